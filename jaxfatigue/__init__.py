@@ -1,0 +1,43 @@
+"""jaxfatigue: differentiable muscle-fatigue prediction for repetitive push/pull work."""
+
+from ._anthropometry import Arm as Arm
+from ._anthropometry import Operator as Operator
+from ._anthropometry import Segment as Segment
+from ._anthropometry import winter_operator as winter_operator
+from ._dynamics import inverse_dynamics as inverse_dynamics
+from ._dynamics import kinetic_energy as kinetic_energy
+from ._dynamics import lagrangian as lagrangian
+from ._dynamics import potential_energy as potential_energy
+from ._fatigue import AbstractFatigueModel as AbstractFatigueModel
+from ._fatigue import Ma2009 as Ma2009
+from ._fatigue import ma_remaining_fraction as ma_remaining_fraction
+from ._kinematics import JointState as JointState
+from ._kinematics import dh_forward_kinematics as dh_forward_kinematics
+from ._kinematics import elbow_position as elbow_position
+from ._kinematics import forward_kinematics as forward_kinematics
+from ._kinematics import inverse_kinematics as inverse_kinematics
+from ._kinematics import is_reachable as is_reachable
+from ._kinematics import jacobian as jacobian
+from ._kinematics import joint_motion as joint_motion
+from ._kinematics import modified_dh_transform as modified_dh_transform
+from ._kinematics import reach_bounds as reach_bounds
+from ._simulate import GROUPS as GROUPS
+from ._simulate import JOINTS as JOINTS
+from ._simulate import PointState as PointState
+from ._simulate import Simulation as Simulation
+from ._simulate import Summary as Summary
+from ._simulate import constant_mvc as constant_mvc
+from ._simulate import group_loads as group_loads
+from ._simulate import point_state as point_state
+from ._simulate import simulate as simulate
+from ._strength import AbstractStrength as AbstractStrength
+from ._strength import ChaffinStrength as ChaffinStrength
+from ._trajectory import HandState as HandState
+from ._trajectory import Task as Task
+from ._trajectory import cubic_time_law as cubic_time_law
+from ._trajectory import hand_state as hand_state
+from ._trajectory import num_phases as num_phases
+from ._trajectory import paper_task as paper_task
+from ._trajectory import phase_starts as phase_starts
+
+__version__ = "0.1.0"

@@ -1,0 +1,90 @@
+"""Inverse dynamics of the two-body arm from its Lagrangian, by automatic differentiation."""
+
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Float
+
+from ._anthropometry import Arm
+from ._kinematics import jacobian
+
+GRAVITY = 9.81  # m/s², along −z (MODEL.md)
+
+
+def _points(q, arm: Arm):
+    """Positions `[x, z]` of the upper-arm CoM, forearm+hand CoM and hand point."""
+    s1 = jnp.stack([jnp.sin(q[0]), -jnp.cos(q[0])])
+    s12 = jnp.stack([jnp.sin(q[0] + q[1]), -jnp.cos(q[0] + q[1])])
+    elbow = arm.upper_length * s1
+    return arm.upper_com * s1, elbow + arm.fore_com * s12, elbow + arm.fore_length * s12
+
+
+def kinetic_energy(
+    q: Float[ArrayLike, "2"], qd: Float[ArrayLike, "2"], arm: Arm, tool_mass=0.0
+) -> Float[Array, ""]:
+    """Kinetic energy E (J) of upper arm, forearm + hand and the point-mass tool.
+
+    **Arguments:** joint angles `q` (rad) and velocities `qd` (rad/s), `(2,)` each; the
+    [`jaxfatigue.Arm`][]; `tool_mass` (kg) at the hand point.
+    """
+    q, qd = jnp.asarray(q), jnp.asarray(qd)
+    _, (vu, vf, vh) = jax.jvp(lambda x: _points(x, arm), (q,), (qd,))
+    return 0.5 * (
+        arm.upper_mass * vu @ vu
+        + arm.fore_mass * vf @ vf
+        + tool_mass * vh @ vh
+        + arm.upper_inertia * qd[0] ** 2
+        + arm.fore_inertia * (qd[0] + qd[1]) ** 2
+    )
+
+
+def potential_energy(q: Float[ArrayLike, "2"], arm: Arm, tool_mass=0.0) -> Float[Array, ""]:
+    """Gravitational potential energy U (J), zero at shoulder height."""
+    pu, pf, ph = _points(jnp.asarray(q), arm)
+    return GRAVITY * (arm.upper_mass * pu[1] + arm.fore_mass * pf[1] + tool_mass * ph[1])
+
+
+def lagrangian(
+    q: Float[ArrayLike, "2"], qd: Float[ArrayLike, "2"], arm: Arm, tool_mass=0.0
+) -> Float[Array, ""]:
+    """The Lagrangian L = E − U (J) of arm and tool."""
+    return kinetic_energy(q, qd, arm, tool_mass) - potential_energy(q, arm, tool_mass)
+
+
+def inverse_dynamics(
+    q: Float[ArrayLike, "2"],
+    qd: Float[ArrayLike, "2"],
+    qdd: Float[ArrayLike, "2"],
+    arm: Arm,
+    *,
+    tool_mass: Float[ArrayLike, ""] = 0.0,
+    hand_force: Float[ArrayLike, "2"] | None = None,
+) -> Float[Array, "2"]:
+    """Joint torques the muscles must produce, `Γ = d/dt ∂L/∂q̇ − ∂L/∂q + Jᵀ F`.
+
+    The Lagrangian terms are derived by automatic differentiation (`d/dt ∂L/∂q̇` is the
+    Jacobian-vector product of `∂L/∂q̇` along `(q̇, q̈)`).
+
+    **Arguments:**
+
+    - `q`, `qd`, `qdd`: joint angles (rad), velocities (rad/s), accelerations (rad/s²),
+      `(2,)` each, ordered `[theta_s, theta_e]`.
+    - `arm`: the [`jaxfatigue.Arm`][].
+    - `tool_mass`: point mass at the hand point, kg (keyword-only).
+    - `hand_force`: force `[Fx, Fz]` (N) the hand applies **on the environment**
+      (keyword-only; default none).
+
+    **Returns:** `[Γ_s, Γ_e]`, N·m, flexion positive.
+
+    **References:** W. Khalil, E. Dombre, *Modeling, Identification and Control of Robots*,
+    Butterworth-Heinemann 2002, ch. 9. doi:10.1016/B978-190399666-9/50009-9
+    """
+    q, qd, qdd = jnp.asarray(q), jnp.asarray(qd), jnp.asarray(qdd)
+    dl_dqd = jax.grad(lagrangian, argnums=1)
+    dl_dq = jax.grad(lagrangian, argnums=0)
+    _, ddt_dl_dqd = jax.jvp(
+        lambda a, b: dl_dqd(a, b, arm, tool_mass), (q, qd), (qd, qdd)
+    )
+    tau = ddt_dl_dqd - dl_dq(q, qd, arm, tool_mass)
+    if hand_force is not None:
+        tau = tau + jacobian(q, arm).T @ jnp.asarray(hand_force)
+    return tau

@@ -1,0 +1,107 @@
+"""Muscle fatigue models: the interface and Ma's model (Ma et al. 2009)."""
+
+import abc
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Bool, Float, PyTree
+
+from ._validation import check, positive
+
+
+class AbstractFatigueModel(eqx.Module):
+    """A fatigue model for the shoulder and elbow muscle groups.
+
+    Every array is joint × group, shape `(2, 2)`: rows `[shoulder, elbow]`, columns
+    `[push, pull]`. A model has a state, initialised from the groups' initial capacity, a
+    vector field (per second) and a map from state to capacity Γcem (N·m).
+    """
+
+    @abc.abstractmethod
+    def initial_state(self, mvc0: Float[Array, "2 2"]) -> PyTree:
+        """State at t = 0 given each group's initial capacity Γcem(0) (N·m)."""
+
+    @abc.abstractmethod
+    def vector_field(
+        self,
+        state: PyTree,
+        load: Float[Array, "2 2"],
+        mvc: Float[Array, "2 2"],
+        active: Bool[Array, "2 2"],
+    ) -> PyTree:
+        """Time derivative of the state (per second) for the groups' loads Γ_joint (N·m),
+        their current Γ_MVC (N·m) and which groups are working."""
+
+    @abc.abstractmethod
+    def capacity(self, state: PyTree) -> Float[Array, "2 2"]:
+        """Current capacity Γcem (N·m) of each group."""
+
+    def validated(self) -> "AbstractFatigueModel":
+        """The model with its parameter checks compiled in when traced (default: itself)."""
+        return self
+
+
+def _as_float_array(x):
+    return jnp.asarray(x, dtype=float)
+
+
+class Ma2009(AbstractFatigueModel):
+    """Ma's fatigue model without recovery, per joint and muscle group:
+
+    `dΓcem/dt = −k (Γ_joint / Γ_MVC(θ(t))) Γcem` while the group works, `0` otherwise.
+
+    **Arguments:**
+
+    - `k_shoulder`: shoulder fatigue rate, **min⁻¹** (default 0.17, the paper's value).
+    - `k_elbow`: elbow fatigue rate, **min⁻¹** (default 0.24, the paper's value).
+
+    The paper's rates are an order of magnitude below measured ones (≈ 1 min⁻¹; see
+    LITERATURE.md); they are kept as the paper's preset.
+
+    **Raises:** `ValueError` if a rate is not > 0.
+
+    **References:** L. Ma, D. Chablat, F. Bennis, W. Zhang, *A new simple dynamic muscle fatigue
+    model and its validation*, Int. J. Ind. Ergon. 39(1):211-220, 2009.
+    doi:10.1016/j.ergon.2008.04.004
+    """
+
+    k_shoulder: Float[Array, ""] = eqx.field(converter=_as_float_array, default=0.17)
+    k_elbow: Float[Array, ""] = eqx.field(converter=_as_float_array, default=0.24)
+
+    def __check_init__(self):
+        check("k_shoulder", self.k_shoulder, positive, "> 0 min⁻¹")
+        check("k_elbow", self.k_elbow, positive, "> 0 min⁻¹")
+
+    def validated(self) -> "Ma2009":
+        return eqx.tree_at(
+            lambda m: (m.k_shoulder, m.k_elbow),
+            self,
+            (
+                check("k_shoulder", self.k_shoulder, positive, "> 0 min⁻¹"),
+                check("k_elbow", self.k_elbow, positive, "> 0 min⁻¹"),
+            ),
+        )
+
+    @property
+    def k_per_second(self) -> Float[Array, "2 1"]:
+        """Rates in s⁻¹, shape `(2, 1)` (shoulder, elbow) to broadcast over groups."""
+        return jnp.stack([self.k_shoulder, self.k_elbow])[:, None] / 60.0
+
+    def initial_state(self, mvc0: Float[Array, "2 2"]) -> Float[Array, "2 2"]:
+        return jnp.asarray(mvc0)
+
+    def vector_field(self, state, load, mvc, active):
+        return jnp.where(active, -self.k_per_second * load / mvc * state, 0.0)
+
+    def capacity(self, state: Float[Array, "2 2"]) -> Float[Array, "2 2"]:
+        return state
+
+
+def ma_remaining_fraction(
+    k: Float[ArrayLike, "*shape"], f: Float[ArrayLike, "*shape"], t: Float[ArrayLike, "*shape"]
+) -> Float[Array, "*shape"]:
+    """Closed form of Ma's model at a constant relative load: `Γcem/Γ_MVC = exp(−k f t)`.
+
+    **Arguments:** `k` in min⁻¹, `f = Γ_joint/Γ_MVC` (dimensionless), `t` in s.
+    """
+    return jnp.exp(-jnp.asarray(k) / 60.0 * jnp.asarray(f) * jnp.asarray(t))

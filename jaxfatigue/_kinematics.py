@@ -1,0 +1,184 @@
+"""Kinematics of the paper's two-link arm: modified DH, forward/inverse kinematics, Jacobian.
+
+Angles follow MODEL.md: `theta_s` is the upper arm's angle from the downward vertical, flexion
+(forward/up) positive; `theta_e` the elbow flexion relative to the upper arm, 0 = straight.
+Positions are `[x, z]` in metres with the shoulder at the origin, x forward and z up.
+Every 2×2 inverse is written in closed form (no LAPACK; see MODEL.md § Numerical notes).
+"""
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike, Float
+
+from ._anthropometry import Arm
+from ._validation import is_traced
+
+
+def elbow_position(q: Float[ArrayLike, "2"], arm: Arm) -> Float[Array, "2"]:
+    """Elbow position `[x, z]` (m) for joint angles `q = [theta_s, theta_e]` (rad)."""
+    q = jnp.asarray(q)
+    return arm.upper_length * jnp.stack([jnp.sin(q[0]), -jnp.cos(q[0])])
+
+
+def forward_kinematics(q: Float[ArrayLike, "2"], arm: Arm) -> Float[Array, "2"]:
+    """Hand-point position `[x, z]` (m) for joint angles `q = [theta_s, theta_e]` (rad)."""
+    q = jnp.asarray(q)
+    a = q[0] + q[1]
+    return elbow_position(q, arm) + arm.fore_length * jnp.stack([jnp.sin(a), -jnp.cos(a)])
+
+
+def jacobian(q: Float[ArrayLike, "2"], arm: Arm) -> Float[Array, "2 2"]:
+    """Jacobian ∂P/∂q (m/rad) of the hand point, shape `(2, 2)`: rows `[x, z]`, columns
+    `[theta_s, theta_e]`. Its determinant is `h_u l_f sin(theta_e)`."""
+    q = jnp.asarray(q)
+    lu, lf = arm.upper_length, arm.fore_length
+    a = q[0] + q[1]
+    return jnp.array(
+        [
+            [lu * jnp.cos(q[0]) + lf * jnp.cos(a), lf * jnp.cos(a)],
+            [lu * jnp.sin(q[0]) + lf * jnp.sin(a), lf * jnp.sin(a)],
+        ]
+    )
+
+
+def _solve2(m, b):
+    """Solve the 2×2 system `m x = b` in closed form (Cramer's rule)."""
+    det = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
+    return jnp.stack(
+        [m[1, 1] * b[0] - m[0, 1] * b[1], m[0, 0] * b[1] - m[1, 0] * b[0]]
+    ) / det
+
+
+def modified_dh_transform(alpha, d, theta, r) -> Float[Array, "4 4"]:
+    """Khalil–Kleinfinger (modified DH) transform `Rot(x, α) Trans(x, d) Rot(z, θ) Trans(z, r)`.
+
+    **References:** W. Khalil, J. Kleinfinger, *A new geometric notation for open and closed-loop
+    robots*, IEEE ICRA 1986. doi:10.1109/ROBOT.1986.1087552
+    """
+    ca, sa, ct, st = jnp.cos(alpha), jnp.sin(alpha), jnp.cos(theta), jnp.sin(theta)
+    zero, one = jnp.zeros_like(ct), jnp.ones_like(ct)
+    return jnp.array(
+        [
+            [ct, -st, zero, d * one],
+            [ca * st, ca * ct, -sa * one, -r * sa * one],
+            [sa * st, sa * ct, ca * one, r * ca * one],
+            [zero, zero, zero, one],
+        ]
+    )
+
+
+def dh_forward_kinematics(q: Float[ArrayLike, "2"], arm: Arm) -> Float[Array, "2"]:
+    """Hand point `[x, z]` (m) computed through the paper's modified-DH table.
+
+    The table (shoulder: α = π/2, d = 0; elbow: α = 0, d = h_u) makes both joint axes the
+    lateral axis −y₀, so the DH joint variables are measured from x₀; they relate to MODEL.md's
+    angles by `θ₁ = theta_s − π/2`, `θ₂ = theta_e`. The hand point lies at `l_f` along x₂.
+    """
+    q = jnp.asarray(q)
+    t01 = modified_dh_transform(jnp.pi / 2, 0.0, q[0] - jnp.pi / 2, 0.0)
+    t12 = modified_dh_transform(0.0, arm.upper_length, q[1], 0.0)
+    hand = t01 @ t12 @ jnp.array([arm.fore_length, 0.0, 0.0, 1.0])
+    return jnp.stack([hand[0], hand[2]])
+
+
+def reach_bounds(arm: Arm) -> tuple[Float[Array, ""], Float[Array, ""]]:
+    """Open interval `(r_min, r_max)` (m) of shoulder-to-hand distances the arm can reach
+    without a singular posture."""
+    return jnp.abs(arm.upper_length - arm.fore_length), arm.upper_length + arm.fore_length
+
+
+def _cos_elbow(p, arm):
+    r2 = p[0] ** 2 + p[1] ** 2
+    lu, lf = arm.upper_length, arm.fore_length
+    return (r2 - lu**2 - lf**2) / (2 * lu * lf)
+
+
+def is_reachable(p: Float[ArrayLike, "2"], arm: Arm) -> Array:
+    """Whether the hand point `p = [x, z]` (m) is strictly inside the arm's reach."""
+    c = _cos_elbow(jnp.asarray(p), arm)
+    return jnp.abs(c) < 1.0
+
+
+def inverse_kinematics(
+    p: Float[ArrayLike, "2"], arm: Arm, *, name: str = "hand position"
+) -> Float[Array, "2"]:
+    """Closed-form inverse kinematics, natural branch (elbow below the shoulder–hand line,
+    `theta_e > 0`).
+
+    **Arguments:**
+
+    - `p`: hand-point position `[x, z]`, m.
+    - `arm`: the [`jaxfatigue.Arm`][].
+    - `name`: how the position is named in error messages (keyword-only).
+
+    **Returns:** `q = [theta_s, theta_e]`, rad, shape `(2,)`.
+
+    **Raises:** `ValueError` (eagerly) or an Equinox runtime error (under `jit`) when `p` is
+    out of reach, i.e. `|p|` is not strictly between `|h_u − l_f|` and `h_u + l_f`.
+    """
+    p = jnp.asarray(p, dtype=float)
+    c = _cos_elbow(p, arm)
+    bad = ~(jnp.abs(c) < 1.0)
+    if is_traced((p, arm)):
+        c = eqx.error_if(c, bad, f"{name} is out of the arm's reach")
+    elif bool(bad):
+        rmin, rmax = (float(v) for v in reach_bounds(arm))
+        raise ValueError(
+            f"{name} {np.round(np.asarray(p), 6).tolist()} m is out of reach: its distance from "
+            f"the shoulder is {float(jnp.linalg.norm(p)):.4f} m, the arm reaches strictly "
+            f"between {rmin:.4f} and {rmax:.4f} m"
+        )
+    c = jnp.clip(c, -1.0 + 1e-15, 1.0 - 1e-15)  # keeps a NaN-free graph if errors are off
+    theta_e = jnp.arccos(c)
+    lu, lf = arm.upper_length, arm.fore_length
+    theta_s = jnp.arctan2(p[0], -p[1]) - jnp.arctan2(
+        lf * jnp.sin(theta_e), lu + lf * jnp.cos(theta_e)
+    )
+    return jnp.stack([theta_s, theta_e])
+
+
+class JointState(eqx.Module):
+    """Joint angles (rad), velocities (rad/s) and accelerations (rad/s²), each shape `(2,)`
+    ordered `[theta_s, theta_e]`."""
+
+    q: Float[Array, "2"]
+    qd: Float[Array, "2"]
+    qdd: Float[Array, "2"]
+
+
+def joint_motion(
+    p: Float[ArrayLike, "2"],
+    v: Float[ArrayLike, "2"],
+    a: Float[ArrayLike, "2"],
+    arm: Arm,
+    *,
+    name: str = "hand position",
+) -> JointState:
+    """Joint angles, velocities and accelerations along a task-space path.
+
+    `q̇ = J⁻¹ v` and `q̈ = J⁻¹ (a − J̇ q̇)`, with the 2×2 inverse in closed form.
+
+    **Arguments:**
+
+    - `p`, `v`, `a`: hand-point position (m), velocity (m/s), acceleration (m/s²), `(2,)` each.
+    - `arm`: the [`jaxfatigue.Arm`][].
+
+    **Returns:** a [`jaxfatigue.JointState`][].
+
+    **Raises:** as [`jaxfatigue.inverse_kinematics`][] for an unreachable `p`.
+    """
+    q = inverse_kinematics(p, arm, name=name)
+    jac = jacobian(q, arm)
+    qd = _solve2(jac, jnp.asarray(v))
+    lu, lf = arm.upper_length, arm.fore_length
+    w1, w12 = qd[0], qd[0] + qd[1]
+    s = q[0] + q[1]
+    jdot_qd = jnp.stack(
+        [
+            -lu * jnp.sin(q[0]) * w1**2 - lf * jnp.sin(s) * w12**2,
+            lu * jnp.cos(q[0]) * w1**2 + lf * jnp.cos(s) * w12**2,
+        ]
+    )
+    qdd = _solve2(jac, jnp.asarray(a) - jdot_qd)
+    return JointState(q, qd, qdd)

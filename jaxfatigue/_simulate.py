@@ -1,0 +1,310 @@
+"""`simulate`: kinematics → dynamics → strength → fatigue ODE (diffrax) over the whole work."""
+
+from typing import Literal
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Bool, Float, Int
+
+from ._anthropometry import Operator, winter_operator
+from ._dynamics import inverse_dynamics
+from ._fatigue import AbstractFatigueModel, Ma2009
+from ._kinematics import elbow_position, inverse_kinematics, joint_motion
+from ._strength import AbstractStrength, ChaffinStrength
+from ._trajectory import PULL, PUSH, Task, hand_state, num_phases, phase_starts
+from ._validation import check, check_choice, positive
+
+Mode = Literal["phase", "phase_signed"]
+MvcMode = Literal["variable", "constant"]
+MODES = ("phase", "phase_signed")
+MVC_MODES = ("variable", "constant")
+JOINTS = ("shoulder", "elbow")
+GROUPS = ("push", "pull")
+
+
+class PointState(eqx.Module):
+    """Everything the model knows at one instant (joint × group arrays are `(2, 2)`)."""
+
+    hand: Float[Array, "2"]
+    q: Float[Array, "2"]
+    qd: Float[Array, "2"]
+    qdd: Float[Array, "2"]
+    torque: Float[Array, "2"]
+    mvc: Float[Array, "2 2"]
+    load: Float[Array, "2 2"]
+    active: Bool[Array, "2 2"]
+
+
+def group_loads(torque: Float[Array, "2"], *, mode: Mode = "phase") -> Float[Array, "2 2"]:
+    """Each group's load Γ_joint (N·m) from the joint torques `[Γ_s, Γ_e]` (flexion positive).
+
+    `phase_signed`: the torque in the group's own direction (push shoulder `+Γ_s`, push elbow
+    `−Γ_e`, pull shoulder `−Γ_s`, pull elbow `+Γ_e`), negative where the torque opposes it.
+    `phase`: its magnitude `|Γ|`. Returns joint × group, shape `(2, 2)`.
+    """
+    ts, te = torque[0], torque[1]
+    signed = jnp.array([[ts, -ts], [-te, te]])
+    return signed if mode == "phase_signed" else jnp.abs(signed)
+
+
+def point_state(
+    task: Task,
+    operator: Operator,
+    strength: AbstractStrength,
+    phase: Int[Array, ""],
+    u: Float[Array, ""],
+    *,
+    mode: Mode = "phase",
+    mvc_constant: Float[Array, "2 2"] | None = None,
+) -> PointState:
+    """The model at normalised time `u` in [0, 1] of a push (`phase=0`) or pull (`1`) phase."""
+    hand = hand_state(task, phase, u)
+    js = joint_motion(hand.p, hand.v, hand.a, operator.arm, name="hand position")
+    torque = inverse_dynamics(
+        js.q, js.qd, js.qdd, operator.arm, tool_mass=task.tool_mass, hand_force=hand.force
+    )
+    mvc = strength(js.q) if mvc_constant is None else mvc_constant
+    is_push = phase == PUSH
+    active = jnp.array([[is_push, ~is_push], [is_push, ~is_push]])
+    return PointState(
+        hand.p, js.q, js.qd, js.qdd, torque, mvc, group_loads(torque, mode=mode), active
+    )
+
+
+class Summary(eqx.Module):
+    """Per joint and group (arrays `(2, 2)`: rows shoulder/elbow, columns push/pull).
+
+    - `mvc_initial`: Γcem(0), N·m.
+    - `cem_final`: Γcem at the end of the work, N·m.
+    - `torque_peak`: the largest load Γ_joint in the group's own phase, N·m (signed in
+      `phase_signed` mode).
+    - `risk_time`: first time (s) the working group's Γcem falls to its Γ_joint;
+      `inf` when not reached within the work time.
+    - `elbow_displacement`: elbow motion `[dx, dz]` (m) when the hand goes from P0 to Pf.
+    """
+
+    mvc_initial: Float[Array, "2 2"]
+    cem_final: Float[Array, "2 2"]
+    torque_peak: Float[Array, "2 2"]
+    risk_time: Float[Array, "2 2"]
+    elbow_displacement: Float[Array, "2"]
+
+
+class Simulation(eqx.Module):
+    """Time series of a simulation, sampled at `samples_per_phase` points per phase (both
+    ends of each phase included, so phase switches appear as jumps), plus its `summary`.
+
+    Shapes: `N = max_phases × samples_per_phase` samples; joint × group arrays `(N, 2, 2)`.
+    Samples past the end of work repeat the final time and are marked `valid = False`.
+
+    - `t` (s), `phase` (0 push, 1 pull), `valid`;
+    - `hand` (m), `q` (rad), `qd` (rad/s), `qdd` (rad/s²), `torque` (N·m), all `(N, 2)`;
+    - `mvc` (Γ_MVC used, N·m), `load` (Γ_joint, N·m), `active`, `cem` (Γcem, N·m) and
+      `remaining` (`Γcem/Γcem(0) = exp(−k ∫ Γ_joint/Γ_MVC du)` for Ma's model).
+    """
+
+    t: Float[Array, " N"]
+    phase: Int[Array, " N"]
+    valid: Bool[Array, " N"]
+    hand: Float[Array, "N 2"]
+    q: Float[Array, "N 2"]
+    qd: Float[Array, "N 2"]
+    qdd: Float[Array, "N 2"]
+    torque: Float[Array, "N 2"]
+    mvc: Float[Array, "N 2 2"]
+    load: Float[Array, "N 2 2"]
+    active: Bool[Array, "N 2 2"]
+    cem: Float[Array, "N 2 2"]
+    remaining: Float[Array, "N 2 2"]
+    summary: Summary
+
+
+def constant_mvc(
+    task: Task, operator: Operator, strength: AbstractStrength, *, samples: int = 1025
+) -> Float[Array, "2"]:
+    """Per joint, the minimum Γ_MVC (N·m) over the configurations of one cycle, both groups
+    (the paper's constant-capacity variant), evaluated on `samples` points of the hand path."""
+    u = jnp.linspace(0.0, 1.0, samples)
+
+    def one(ui):
+        q = inverse_kinematics(hand_state(task, PUSH, ui).p, operator.arm, name="hand position")
+        return strength(q)
+
+    return jnp.min(jax.vmap(one)(u), axis=(0, 2))
+
+
+def _risk_time(t, m, mask, spp):
+    """First time the margin `m = Γcem − Γ_joint` reaches 0 where `mask` (flattened samples,
+    `spp` per phase), linearly interpolated inside a phase; `inf` if never."""
+    crossed = mask & (m <= 0)
+    idx = jnp.argmax(crossed)
+    prev = jnp.maximum(idx - 1, 0)
+    can_interp = (idx % spp != 0) & mask[prev] & (m[prev] > 0)
+    denom = jnp.where(can_interp, m[prev] - m[idx], 1.0)
+    frac = jnp.where(can_interp, m[prev] / denom, 1.0)
+    t_cross = jnp.where(can_interp, t[prev] + frac * (t[idx] - t[prev]), t[idx])
+    return jnp.where(jnp.any(crossed), t_cross, jnp.inf)
+
+
+@eqx.filter_jit
+def _simulate(task, operator, model, strength, mode, mvc_mode, spp, n, rtol, atol, max_steps):
+    task = task.validated()
+    model = model.validated()
+    arm = operator.arm
+    starts = phase_starts(task, n)
+    durations = jnp.where(jnp.arange(n) % 2 == PUSH, task.t_push, task.t_pull)
+    q0 = inverse_kinematics(task.p0, arm, name="p0")
+    qf = inverse_kinematics(task.pf, arm, name="pf")
+    if mvc_mode == "constant":
+        mvc_c = jnp.broadcast_to(constant_mvc(task, operator, strength)[:, None], (2, 2))
+        mvc0 = mvc_c
+    else:
+        mvc_c = None
+        s0, sf = strength(q0), strength(qf)
+        mvc0 = jnp.stack([s0[:, 0], sf[:, 1]], axis=1)
+    mvc0 = check("Γ_MVC (Chaffin capacity at the start postures)", mvc0, positive, "> 0 N·m")
+
+    def at_time(t):
+        j = jnp.clip(jnp.searchsorted(starts, t, side="right") - 1, 0, n - 1)
+        u = jnp.clip((t - starts[j]) / durations[j], 0.0, 1.0)
+        return j, u
+
+    def vector_field(t, y, args):
+        j, u = at_time(t)
+        ps = point_state(task, operator, strength, j % 2, u, mode=mode, mvc_constant=mvc_c)
+        return model.vector_field(y, ps.load, ps.mvc, ps.active)
+
+    # Save grid: `spp` points per phase, both ends included, clipped to the end of work.
+    u_grid = jnp.linspace(0.0, 1.0, spp)
+    t_raw = starts[:n, None] + u_grid[None, :] * durations[:, None]
+    t_grid = jnp.minimum(t_raw, task.duration).reshape(-1)
+    valid = (t_raw <= task.duration).reshape(-1) | (
+        jnp.arange(n * spp) == 0
+    )
+    phase_idx = jnp.repeat(jnp.arange(n), spp)
+    last_j, _ = at_time(task.duration)
+    j_eff = jnp.where(starts[phase_idx] < task.duration, phase_idx, last_j)
+    u_eff = jnp.clip((t_grid - starts[j_eff]) / durations[j_eff], 0.0, 1.0)
+
+    controller = diffrax.ClipStepSizeController(
+        diffrax.PIDController(rtol=rtol, atol=atol), jump_ts=starts[1:n]
+    )
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(vector_field),
+        diffrax.Tsit5(),
+        t0=0.0,
+        t1=task.duration,
+        dt0=None,
+        y0=model.initial_state(mvc0),
+        saveat=diffrax.SaveAt(ts=t_grid),
+        stepsize_controller=controller,
+        max_steps=max_steps,
+    )
+    cem = jax.vmap(model.capacity)(sol.ys)
+    pts = jax.vmap(
+        lambda j, u: point_state(task, operator, strength, j % 2, u, mode=mode, mvc_constant=mvc_c)
+    )(j_eff, u_eff)
+    mvc_series = check("Γ_MVC (Chaffin capacity along the path)", pts.mvc, positive, "> 0 N·m")
+
+    mask = pts.active & valid[:, None, None]
+    peak = jnp.max(jnp.where(mask, pts.load, -jnp.inf), axis=0)
+    risk = jax.vmap(
+        jax.vmap(lambda m, a: _risk_time(t_grid, m, a, spp), in_axes=1), in_axes=1
+    )(cem - pts.load, mask)
+    summary = Summary(
+        mvc_initial=cem[0],
+        cem_final=cem[-1],
+        torque_peak=peak,
+        risk_time=risk,
+        elbow_displacement=elbow_position(qf, arm) - elbow_position(q0, arm),
+    )
+    return Simulation(
+        t=t_grid,
+        phase=j_eff % 2,
+        valid=valid,
+        hand=pts.hand,
+        q=pts.q,
+        qd=pts.qd,
+        qdd=pts.qdd,
+        torque=pts.torque,
+        mvc=mvc_series,
+        load=pts.load,
+        active=pts.active,
+        cem=cem,
+        remaining=cem / cem[0],
+        summary=summary,
+    )
+
+
+def simulate(
+    task: Task | None = None,
+    operator: Operator | None = None,
+    model: AbstractFatigueModel | None = None,
+    *,
+    strength: AbstractStrength | None = None,
+    mode: Mode = "phase",
+    mvc: MvcMode = "variable",
+    samples_per_phase: int = 65,
+    max_phases: int | None = None,
+    rtol: float = 1e-10,
+    atol: float = 1e-10,
+    max_steps: int | None = None,
+) -> Simulation:
+    """Simulate a repetitive push/pull task: hand path → inverse kinematics → Lagrangian
+    torques → Chaffin capacities → Ma's fatigue ODE per joint and muscle group, integrated with
+    diffrax (Tsit5, adaptive steps that stop at every phase switch) over the whole work time.
+
+    jit-compiled (no recompilation for new values of the same shapes and options), and
+    differentiable with respect to every continuous input (fatigue rates, forces, positions,
+    durations, anthropometry, tool mass). Batch it with `jax.vmap` (pass `max_phases`).
+
+    **Arguments:**
+
+    - `task`: the [`jaxfatigue.Task`][] (default: the paper's 20 cm task, 37 min).
+    - `operator`: the [`jaxfatigue.Operator`][] (default: Winter male, 1.88 m, 90 kg).
+    - `model`: the fatigue model (default [`jaxfatigue.Ma2009`][] with k = 0.17 / 0.24 min⁻¹).
+    - `strength`: the strength model (default `ChaffinStrength(operator.sex)`).
+    - `mode`: `"phase"` (group by phase, load `|Γ|`; default) or `"phase_signed"` (the paper
+      read literally: the signed torque in the group's direction).
+    - `mvc`: `"variable"` (Chaffin at the current posture; default) or `"constant"` (per
+      joint, the minimum over the cycle, both groups).
+    - `samples_per_phase`: time-series samples per phase, ≥ 2 (static).
+    - `max_phases`: static number of phases to allocate; default: the task's own count
+      (needs concrete durations — pass it when durations are traced or vmapped).
+    - `rtol`, `atol`: diffrax step-size tolerances.
+    - `max_steps`: solver step budget (default `32 × max_phases + 1024`).
+
+    **Returns:** a [`jaxfatigue.Simulation`][] with the time series and its `summary`.
+
+    **Raises:** `ValueError` (at once, for concrete inputs) naming the parameter: unreachable
+    `p0`/`pf`, non-positive durations, negative forces or tool mass, `k ≤ 0`, unknown `mode` or
+    `mvc`. Under `jit`/`vmap`/`grad` the same checks raise Equinox runtime errors.
+
+    **References:** Sakka, Chablat, Ma & Bennis 2015, doi:10.1504/IJHFMS.2015.068117;
+    Ma et al. 2009, doi:10.1016/j.ergon.2008.04.004; P. Kidger, *On Neural Differential
+    Equations* (diffrax), 2021, arXiv:2202.02435.
+    """
+    task = Task() if task is None else task
+    operator = winter_operator() if operator is None else operator
+    model = Ma2009() if model is None else model
+    strength = ChaffinStrength(operator.sex) if strength is None else strength
+    check_choice("mode", mode, MODES)
+    check_choice("mvc", mvc, MVC_MODES)
+    if int(samples_per_phase) < 2:
+        raise ValueError(f"samples_per_phase must be >= 2, got {samples_per_phase}")
+    n = num_phases(task) if max_phases is None else int(max_phases)
+    if n < 1:
+        raise ValueError(f"max_phases must be >= 1, got {max_phases}")
+    if max_phases is not None and not np.ndim(task.duration) == 0:
+        raise ValueError("simulate takes one task; use jax.vmap over simulate to batch")
+    # Reachability of the path is checked eagerly where values are concrete.
+    for name, p in (("p0", task.p0), ("pf", task.pf)):
+        inverse_kinematics(p, operator.arm, name=name)
+    steps = 32 * n + 1024 if max_steps is None else int(max_steps)
+    return _simulate(
+        task, operator, model, strength, mode, mvc, int(samples_per_phase), n,
+        rtol, atol, steps,
+    )
