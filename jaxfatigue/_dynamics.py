@@ -26,7 +26,7 @@ def kinetic_energy(
     **Arguments:** joint angles `q` (rad) and velocities `qd` (rad/s), `(2,)` each; the
     [`jaxfatigue.Arm`][]; `tool_mass` (kg) at the hand point.
     """
-    q, qd = jnp.asarray(q), jnp.asarray(qd)
+    q, qd = jnp.asarray(q, dtype=float), jnp.asarray(qd, dtype=float)
     _, (vu, vf, vh) = jax.jvp(lambda x: _points(x, arm), (q,), (qd,))
     return 0.5 * (
         arm.upper_mass * vu @ vu
@@ -78,7 +78,7 @@ def inverse_dynamics(
     **References:** W. Khalil, E. Dombre, *Modeling, Identification and Control of Robots*,
     Butterworth-Heinemann 2002, ch. 9. doi:10.1016/B978-190399666-9/50009-9
     """
-    q, qd, qdd = jnp.asarray(q), jnp.asarray(qd), jnp.asarray(qdd)
+    q, qd, qdd = (jnp.asarray(x, dtype=float) for x in (q, qd, qdd))
     dl_dqd = jax.grad(lagrangian, argnums=1)
     dl_dq = jax.grad(lagrangian, argnums=0)
     _, ddt_dl_dqd = jax.jvp(

@@ -104,7 +104,7 @@ def inverse_kinematics(
     p: Float[ArrayLike, "2"], arm: Arm, *, name: str = "hand position"
 ) -> Float[Array, "2"]:
     """Closed-form inverse kinematics, natural branch (elbow below the shoulder–hand line,
-    `theta_e > 0`).
+    `theta_e > 0`). `theta_s` is returned in (−π/2 − β, 3π/2 − β], β the elbow's offset angle.
 
     **Arguments:**
 
@@ -132,7 +132,11 @@ def inverse_kinematics(
     c = jnp.clip(c, -1.0 + 1e-15, 1.0 - 1e-15)  # keeps a NaN-free graph if errors are off
     theta_e = jnp.arccos(c)
     lu, lf = arm.upper_length, arm.fore_length
-    theta_s = jnp.arctan2(p[0], -p[1]) - jnp.arctan2(
+    # Direction of the hand from the downward vertical, in (−π/2, 3π/2]: continuous over the
+    # whole front and overhead workspace (the branch cut lies horizontally behind the back).
+    phi = jnp.arctan2(p[0], -p[1])
+    phi = jnp.where(phi <= -jnp.pi / 2, phi + 2 * jnp.pi, phi)
+    theta_s = phi - jnp.arctan2(
         lf * jnp.sin(theta_e), lu + lf * jnp.cos(theta_e)
     )
     return jnp.stack([theta_s, theta_e])

@@ -1,0 +1,50 @@
+import jax
+import numpy as np
+import pytest
+import reference as ref
+
+import jaxfatigue as jf
+
+
+def test_winter_matches_table_and_parallel_axis():
+    arm = jf.winter_operator(1.88, 90.0).arm
+    want = ref.winter(1.88, 90.0)
+    np.testing.assert_allclose(arm.upper_length, 0.186 * 1.88)
+    np.testing.assert_allclose(arm.upper_mass, 0.028 * 90)
+    np.testing.assert_allclose(arm.upper_com, want["cu"])
+    np.testing.assert_allclose(arm.upper_inertia, want["iu"])
+    np.testing.assert_allclose(arm.fore_length, 0.146 * 1.88 + 0.506 * 0.108 * 1.88)
+    np.testing.assert_allclose(arm.fore_mass, 0.022 * 90)
+    np.testing.assert_allclose(arm.fore_com, want["cf"])
+    np.testing.assert_allclose(arm.fore_inertia, want["if_"])
+
+
+def test_user_segments_replace_the_table():
+    seg = jf.Segment(0.3, 2.0, 0.5, 0.3)
+    hand = jf.Segment(0.1, 0.5, 0.5, 0.3)
+    arm = jf.Arm.from_segments(seg, seg, hand)
+    np.testing.assert_allclose(arm.fore_length, 0.35)
+    np.testing.assert_allclose(arm.fore_com, (2.0 * 0.15 + 0.5 * 0.35) / 2.5)
+    op = jf.Operator(arm, sex="female")
+    assert op.sex == "female"
+
+
+def test_differentiable_in_stature_and_mass():
+    g = jax.grad(lambda h: jf.winter_operator(h, 80.0).arm.fore_length)(1.7)
+    np.testing.assert_allclose(g, 0.146 + 0.506 * 0.108)
+    g = jax.grad(lambda m: jf.winter_operator(1.7, m).arm.fore_mass)(80.0)
+    np.testing.assert_allclose(g, 0.022)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(stature=-1.8), "stature must be > 0 m, got -1.8"),
+        (dict(mass=0.0), "mass must be > 0 kg, got 0.0"),
+        (dict(stature=float("nan")), "stature must be > 0 m, got nan"),
+        (dict(sex="robot"), "sex must be one of 'male', 'female', got 'robot'"),
+    ],
+)
+def test_bad_operator(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        jf.winter_operator(**kwargs)

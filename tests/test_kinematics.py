@@ -1,0 +1,98 @@
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import reference as ref
+
+import jaxfatigue as jf
+
+RNG = np.random.default_rng(0)
+
+
+def random_postures(n):
+    return np.stack([RNG.uniform(-0.5, 2.5, n), RNG.uniform(0.1, 2.8, n)], axis=1)
+
+
+def test_ik_of_fk_round_trip(operator):
+    arm = operator.arm
+    for q in random_postures(50):
+        np.testing.assert_allclose(
+            jf.inverse_kinematics(jf.forward_kinematics(q, arm), arm), q, atol=1e-10
+        )
+
+
+def test_fk_of_ik_round_trip(operator):
+    arm = operator.arm
+    rmin, rmax = (float(v) for v in jf.reach_bounds(arm))
+    for _ in range(50):
+        r, a = RNG.uniform(rmin + 0.02, rmax - 0.02), RNG.uniform(-np.pi, np.pi)
+        p = np.array([r * np.sin(a), -r * np.cos(a)])
+        q = jf.inverse_kinematics(p, arm)
+        assert q[1] > 0  # natural branch
+        np.testing.assert_allclose(jf.forward_kinematics(q, arm), p, atol=1e-12)
+
+
+def test_natural_branch_elbow_below_shoulder_hand_line(operator):
+    arm = operator.arm
+    p = jnp.array([0.4, 0.1])
+    e = jf.elbow_position(jf.inverse_kinematics(p, arm), arm)
+    assert e[1] < p[1] / p[0] * e[0]
+
+
+def test_dh_chain_equals_planar_fk(operator):
+    for q in random_postures(20):
+        np.testing.assert_allclose(
+            jf.dh_forward_kinematics(q, operator.arm),
+            jf.forward_kinematics(q, operator.arm),
+            atol=1e-12,
+        )
+
+
+def test_jacobian_equals_autodiff_and_reference(operator):
+    arm = operator.arm
+    a = ref.winter()
+    for q in random_postures(10):
+        np.testing.assert_allclose(
+            jf.jacobian(q, arm), jax.jacfwd(jf.forward_kinematics)(jnp.asarray(q), arm), atol=1e-12
+        )
+        np.testing.assert_allclose(jf.jacobian(q, arm), ref.jac(q, a), atol=1e-12)
+
+
+def test_joint_motion_matches_finite_differences_of_ik(operator):
+    arm = operator.arm
+    task = jf.Task()
+    h = 1e-4
+    for u in (0.1, 0.37, 0.5, 0.8):
+        for phase in (0, 1):
+            dur = 5.0
+            hs = jf.hand_state(task, phase, u)
+            js = jf.joint_motion(hs.p, hs.v, hs.a, arm)
+            qs = [jf.inverse_kinematics(jf.hand_state(task, phase, u + d / dur).p, arm)
+                  for d in (-h, 0.0, h)]
+            np.testing.assert_allclose(js.q, qs[1], atol=1e-12)
+            np.testing.assert_allclose(js.qd, (qs[2] - qs[0]) / (2 * h), rtol=1e-6, atol=1e-8)
+            np.testing.assert_allclose(
+                js.qdd, (qs[2] - 2 * qs[1] + qs[0]) / h**2, rtol=1e-4, atol=1e-6
+            )
+
+
+def test_unreachable_position_raises_with_values(operator):
+    with pytest.raises(ValueError, match=r"p0 \[1.5, 0.1\] m is out of reach.*1.5033"):
+        jf.inverse_kinematics(jnp.array([1.5, 0.1]), operator.arm, name="p0")
+    with pytest.raises(ValueError, match="out of reach"):
+        jf.inverse_kinematics(jnp.array([0.0, 0.0]), operator.arm)
+
+
+def test_unreachable_position_raises_under_jit(operator):
+    f = jax.jit(lambda p: jf.inverse_kinematics(p, operator.arm, name="p0"))
+    np.testing.assert_allclose(f(jnp.array([0.4, 0.1])), jf.inverse_kinematics([0.4, 0.1],
+                                                                             operator.arm))
+    with pytest.raises(Exception, match="p0 is out of the arm's reach"):
+        jax.block_until_ready(f(jnp.array([1.5, 0.1])))
+
+
+def test_vmap_ik_equals_loop(operator):
+    ps = jax.vmap(lambda q: jf.forward_kinematics(q, operator.arm))(random_postures(8))
+    batched = jax.vmap(lambda p: jf.inverse_kinematics(p, operator.arm))(ps)
+    loop = np.stack([jf.inverse_kinematics(p, operator.arm) for p in ps])
+    np.testing.assert_allclose(batched, loop, atol=1e-14)
