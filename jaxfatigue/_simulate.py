@@ -167,39 +167,40 @@ def _simulate(task, operator, model, strength, mode, mvc_mode, spp, n, rtol, ato
         mvc0 = jnp.stack([s0[:, 0], sf[:, 1]], axis=1)
     mvc0 = check("Γ_MVC (Chaffin capacity at the start postures)", mvc0, positive, "> 0 N·m")
 
-    def at_time(t):
-        j = jnp.clip(jnp.searchsorted(starts, t, side="right") - 1, 0, n - 1)
-        u = jnp.clip((t - starts[j]) / durations[j], 0.0, 1.0)
-        return j, u
+    # The ODE is solved in phase time s: phase j occupies s in [j, j+1], t = start_j + (s−j) T_j.
+    # Phase switches then sit at the integers whatever the durations, so the solver steps
+    # exactly to them (`jump_ts`), and derivatives with respect to the durations are exact.
+    last_j = jnp.clip(jnp.searchsorted(starts, task.duration, side="left") - 1, 0, n - 1)
+    s_end = last_j + (task.duration - starts[last_j]) / durations[last_j]
 
-    def vector_field(t, y, args):
-        j, u = at_time(t)
+    def vector_field(s, y, args):
+        j = jnp.clip(jnp.floor(s).astype(int), 0, n - 1)
+        u = jnp.clip(s - j, 0.0, 1.0)
         ps = point_state(task, operator, strength, j % 2, u, mode=mode, mvc_constant=mvc_c)
-        return model.vector_field(y, ps.load, ps.mvc, ps.active)
+        return jax.tree_util.tree_map(
+            lambda d: durations[j] * d, model.vector_field(y, ps.load, ps.mvc, ps.active)
+        )
 
     # Save grid: `spp` points per phase, both ends included, clipped to the end of work.
     u_grid = jnp.linspace(0.0, 1.0, spp)
-    t_raw = starts[:n, None] + u_grid[None, :] * durations[:, None]
-    t_grid = jnp.minimum(t_raw, task.duration).reshape(-1)
-    valid = (t_raw <= task.duration).reshape(-1) | (
-        jnp.arange(n * spp) == 0
-    )
-    phase_idx = jnp.repeat(jnp.arange(n), spp)
-    last_j, _ = at_time(task.duration)
-    j_eff = jnp.where(starts[phase_idx] < task.duration, phase_idx, last_j)
-    u_eff = jnp.clip((t_grid - starts[j_eff]) / durations[j_eff], 0.0, 1.0)
+    s_raw = (jnp.arange(n)[:, None] + u_grid[None, :]).reshape(-1)
+    s_grid = jnp.minimum(s_raw, s_end)
+    valid = s_raw <= s_end
+    j_eff = jnp.minimum(jnp.repeat(jnp.arange(n), spp), last_j)  # each sample's own phase
+    u_eff = jnp.clip(s_grid - j_eff, 0.0, 1.0)
+    t_grid = starts[j_eff] + u_eff * durations[j_eff]
 
     controller = diffrax.ClipStepSizeController(
-        diffrax.PIDController(rtol=rtol, atol=atol), jump_ts=starts[1:n]
+        diffrax.PIDController(rtol=rtol, atol=atol), jump_ts=jnp.arange(1.0, n)
     )
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(vector_field),
         diffrax.Tsit5(),
         t0=0.0,
-        t1=task.duration,
+        t1=s_end,
         dt0=None,
         y0=model.initial_state(mvc0),
-        saveat=diffrax.SaveAt(ts=t_grid),
+        saveat=diffrax.SaveAt(ts=s_grid),
         stepsize_controller=controller,
         max_steps=max_steps,
     )

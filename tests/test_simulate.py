@@ -1,0 +1,137 @@
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from jax.test_util import check_grads
+
+import jaxfatigue as jf
+import jaxfatigue._simulate as simulate_module
+
+SHORT = jf.Task(duration=20.0)
+
+
+@pytest.mark.parametrize("which, want", [("20cm", (0.07, 0.10)), ("10cm", (0.03, 0.03))])
+def test_paper_elbow_displacements_within_1cm(which, want):
+    # Sakka et al. 2015 §4.1: 0.4→0.6 m moves the elbow ~7 cm forward and ~10 cm up;
+    # 0.3→0.4 m about 3 cm and 3 cm.
+    task = jf.paper_task(which)
+    sim = jf.simulate(jf.Task(p0=task.p0, pf=task.pf, duration=10.0), samples_per_phase=5)
+    np.testing.assert_allclose(sim.summary.elbow_displacement, want, atol=0.01)
+
+
+def test_summary_is_consistent_with_the_series():
+    sim = jf.simulate(SHORT, model=jf.Ma2009(3.0, 3.0), samples_per_phase=17)
+    s = sim.summary
+    np.testing.assert_allclose(s.mvc_initial, sim.cem[0])
+    np.testing.assert_allclose(s.cem_final, sim.cem[-1])
+    assert float(sim.t[-1]) == 20.0
+    push = np.asarray(sim.phase) == 0
+    np.testing.assert_allclose(s.torque_peak[:, 0], np.max(np.asarray(sim.load)[push, :, 0], 0))
+    # Γcem(0) is Chaffin at P0 for push groups and at Pf for pull groups.
+    q0, qf = (jf.inverse_kinematics(p, jf.winter_operator().arm) for p in (SHORT.p0, SHORT.pf))
+    np.testing.assert_allclose(s.mvc_initial[:, 0], jf.ChaffinStrength()(q0)[:, 0])
+    np.testing.assert_allclose(s.mvc_initial[:, 1], jf.ChaffinStrength()(qf)[:, 1])
+
+
+def test_constant_mvc_fatigues_more():
+    var = jf.simulate(SHORT, samples_per_phase=17)
+    const = jf.simulate(SHORT, mvc="constant", samples_per_phase=17)
+    mvc = np.asarray(const.mvc)
+    np.testing.assert_allclose(mvc, np.broadcast_to(mvc[:1], mvc.shape))  # constant in time
+    np.testing.assert_allclose(mvc[0, :, 0], mvc[0, :, 1])  # both groups of a joint
+    assert np.all(mvc[0][:, :, None] <= np.asarray(var.mvc).transpose(1, 2, 0) + 1e-9)
+    assert np.all(const.remaining[-1] <= var.remaining[-1])
+
+
+def final_capacity(k_shoulder, p0x, push_force):
+    task = jf.Task(p0=jnp.stack([p0x, 0.1]), push_force=push_force, duration=20.0)
+    sim = jf.simulate(task, model=jf.Ma2009(k_shoulder, 3.0), samples_per_phase=5)
+    # Shoulder push and elbow pull: their loads keep one sign, so the integrand is smooth in the
+    # parameters (|Γ| of the elbow push group has a kink where its torque crosses zero, which
+    # makes finite differences of an adaptive solve noisy, not the gradient wrong).
+    return sim.summary.cem_final[0, 0] + sim.summary.cem_final[1, 1]
+
+
+def test_check_grads_final_capacity():
+    check_grads(final_capacity, (2.0, 0.4, 20.0), order=1, modes=["rev"], eps=1e-4,
+                atol=1e-6, rtol=1e-6)
+
+
+def test_gradient_wrt_k_matches_closed_form_at_static_posture():
+    task = jf.Task(p0=(0.4, 0.1), pf=(0.4, 0.1), duration=20.0)
+
+    def cem_push_shoulder(k):
+        return jf.simulate(task, model=jf.Ma2009(k, 1.0), samples_per_phase=5).summary.cem_final[
+            0, 0]
+
+    sim = jf.simulate(task, model=jf.Ma2009(2.0, 1.0), samples_per_phase=5)
+    f = sim.load[0, 0, 0] / sim.mvc[0, 0, 0]
+    # Γcem = Γ_MVC exp(−k f t/60), t = 10 s of pushing → dΓ/dk = −f t/60 Γcem.
+    np.testing.assert_allclose(jax.grad(cem_push_shoulder)(2.0),
+                               -f * 10.0 / 60 * sim.summary.cem_final[0, 0], rtol=1e-8)
+
+
+def test_traced_durations_need_and_accept_max_phases():
+    def f(t_push, max_phases):
+        return jf.simulate(jf.Task(t_push=t_push, duration=20.0), max_phases=max_phases,
+                           samples_per_phase=5).summary.cem_final[0, 0]
+
+    with pytest.raises(ValueError, match="pass max_phases="):
+        jax.grad(f)(5.0, None)
+    # At t_push = 4.3 s the 20 s of work end inside the third push phase (no kink nearby).
+    g = jax.grad(f)(4.3, 6)
+    h = 1e-4
+    fd = (f(4.3 + h, 6) - f(4.3 - h, 6)) / (2 * h)
+    np.testing.assert_allclose(g, fd, rtol=1e-5)
+    np.testing.assert_allclose(f(4.3, 6), f(4.3, None), rtol=1e-9)
+
+
+def test_vmap_equals_loop():
+    ks = jnp.array([0.5, 1.0, 2.0])
+    p0x = jnp.array([0.38, 0.4, 0.42])
+
+    def one(k, x):
+        task = jf.Task(p0=jnp.stack([x, 0.1]), duration=20.0)
+        return jf.simulate(task, model=jf.Ma2009(k, k), samples_per_phase=5).summary
+
+    batched = jax.vmap(one)(ks, p0x)
+    for i in range(3):
+        single = one(ks[i], p0x[i])
+        for name in ("cem_final", "torque_peak", "mvc_initial", "elbow_displacement"):
+            np.testing.assert_allclose(getattr(batched, name)[i], getattr(single, name),
+                                       rtol=1e-10)
+
+
+def test_no_recompilation_on_second_call(monkeypatch):
+    traces = []
+    original = simulate_module.point_state
+    monkeypatch.setattr(simulate_module, "point_state",
+                        lambda *a, **k: traces.append(1) or original(*a, **k))
+    jf.simulate(SHORT, model=jf.Ma2009(1.0, 1.0), samples_per_phase=7)
+    first = len(traces)
+    assert first > 0
+    jf.simulate(jf.Task(p0=(0.41, 0.1), push_force=25.0, duration=20.0),
+                model=jf.Ma2009(2.0, 1.5), samples_per_phase=7)
+    assert len(traces) == first
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(task=jf.Task(p0=(1.5, 0.1))), r"p0 \[1.5, 0.1\] m is out of reach"),
+        (dict(task=jf.Task(pf=(0.0, 0.9))), r"pf \[0.0, 0.9\] m is out of reach"),
+        (dict(mode="torque"), "mode must be one of 'phase', 'phase_signed', got 'torque'"),
+        (dict(mvc="fixed"), "mvc must be one of 'variable', 'constant', got 'fixed'"),
+        (dict(samples_per_phase=1), "samples_per_phase must be >= 2"),
+    ],
+)
+def test_bad_inputs_raise_before_work(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        jf.simulate(**kwargs)
+
+
+def test_unreachable_under_jit_raises():
+    f = jax.jit(lambda x: jf.simulate(jf.Task(p0=jnp.stack([x, 0.1]), duration=20.0),
+                                      max_phases=4, samples_per_phase=5).summary.cem_final)
+    with pytest.raises(Exception, match="p0 is out of the arm's reach"):
+        jax.block_until_ready(f(1.5))
