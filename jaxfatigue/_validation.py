@@ -31,7 +31,8 @@ def check(name: str, value, predicate: Callable, requirement: str):
 
     - `name`: the parameter's name as the user knows it (for example `"k_elbow"`).
     - `value`: a scalar or array.
-    - `predicate`: elementwise test, written with `jnp` so it works on tracers too.
+    - `predicate`: elementwise test written with operators only, so that it works on NumPy
+      arrays (eagerly, even inside a trace) and on tracers.
     - `requirement`: human-readable requirement, e.g. `"> 0"`.
 
     **Returns:** `value` (wrapped in `eqx.error_if` when traced).
@@ -41,7 +42,7 @@ def check(name: str, value, predicate: Callable, requirement: str):
     """
     if is_traced(value):
         return eqx.error_if(value, ~jnp.all(predicate(value)), f"{name} must be {requirement}")
-    ok = bool(np.all(np.asarray(predicate(jnp.asarray(value)))))
+    ok = bool(np.all(predicate(np.asarray(value, dtype=float))))
     if not ok:
         raise ValueError(f"{name} must be {requirement}, got {_fmt(value)}")
     return value
@@ -56,7 +57,7 @@ def non_negative(v):
 
 
 def finite(v):
-    return jnp.isfinite(v)
+    return (v == v) & (abs(v) < float("inf"))  # works on NumPy arrays and tracers alike
 
 
 def check_choice(name: str, value: str, choices: tuple[str, ...]) -> str:
