@@ -21,6 +21,12 @@ from ._kinematics import jacobian as jacobian
 from ._kinematics import joint_motion as joint_motion
 from ._kinematics import modified_dh_transform as modified_dh_transform
 from ._kinematics import reach_bounds as reach_bounds
+from ._plotting import figure_capacity as figure_capacity
+from ._plotting import figure_joint_motion as figure_joint_motion
+from ._plotting import figure_mvc as figure_mvc
+from ._plotting import figure_posture as figure_posture
+from ._plotting import figure_torques as figure_torques
+from ._plotting import plot_simulation as plot_simulation
 from ._simulate import GROUPS as GROUPS
 from ._simulate import JOINTS as JOINTS
 from ._simulate import PointState as PointState

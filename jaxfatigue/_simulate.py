@@ -250,8 +250,8 @@ def simulate(
     mvc: MvcMode = "variable",
     samples_per_phase: int = 65,
     max_phases: int | None = None,
-    rtol: float = 1e-10,
-    atol: float = 1e-10,
+    rtol: float | None = None,
+    atol: float | None = None,
     max_steps: int | None = None,
 ) -> Simulation:
     """Simulate a repetitive push/pull task: hand path → inverse kinematics → Lagrangian
@@ -275,7 +275,8 @@ def simulate(
     - `samples_per_phase`: time-series samples per phase, ≥ 2 (static).
     - `max_phases`: static number of phases to allocate; default: the task's own count
       (needs concrete durations — pass it when durations are traced or vmapped).
-    - `rtol`, `atol`: diffrax step-size tolerances.
+    - `rtol`, `atol`: diffrax step-size tolerances (default 1e-10 with float64 enabled,
+      1e-6 in float32).
     - `max_steps`: solver step budget (default `32 × max_phases + 1024`).
 
     **Returns:** a [`jaxfatigue.Simulation`][] with the time series and its `summary`.
@@ -305,6 +306,9 @@ def simulate(
     for name, p in (("p0", task.p0), ("pf", task.pf)):
         inverse_kinematics(p, operator.arm, name=name)
     steps = 32 * n + 1024 if max_steps is None else int(max_steps)
+    default_tol = 1e-10 if jax.config.jax_enable_x64 else 1e-6
+    rtol = default_tol if rtol is None else float(rtol)
+    atol = default_tol if atol is None else float(atol)
     return _simulate(
         task, operator, model, strength, mode, mvc, int(samples_per_phase), n,
         rtol, atol, steps,

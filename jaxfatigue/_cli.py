@@ -1,0 +1,187 @@
+"""Command-line interface: a thin layer over the public API.
+
+`jaxfatigue simulate [options]` runs one task (default: the paper's 20 cm task) and prints a
+summary table, or with `--json` a JSON object; `--plot DIR` writes the figures.
+"""
+
+import argparse
+import json
+import math
+import sys
+import tomllib
+from pathlib import Path
+
+# Task-file keys and CLI options share these names (options use dashes).
+FIELDS = {
+    "p0": "hand start [x, z], m",
+    "pf": "hand end [x, z], m",
+    "minutes": "work time, min",
+    "push_force": "push force, N",
+    "pull_force": "pull force, N",
+    "t_push": "push phase duration, s",
+    "t_pull": "pull phase duration, s",
+    "stature": "operator stature, m",
+    "mass": "operator body mass, kg",
+    "sex": "male or female",
+    "tool_mass": "tool mass at the hand, kg",
+    "k_shoulder": "shoulder fatigue rate, 1/min",
+    "k_elbow": "elbow fatigue rate, 1/min",
+    "mode": "phase or phase_signed",
+    "mvc": "variable or constant",
+}
+DEFAULTS = {
+    "p0": [0.4, 0.1], "pf": [0.6, 0.1], "minutes": 37.0, "push_force": 20.0,
+    "pull_force": 10.0, "t_push": 5.0, "t_pull": 5.0, "stature": 1.88, "mass": 90.0,
+    "sex": "male", "tool_mass": 2.0, "k_shoulder": 0.17, "k_elbow": 0.24, "mode": "phase",
+    "mvc": "variable",
+}
+STRINGS = {"sex", "mode", "mvc"}
+PAIRS = {"p0", "pf"}
+
+
+class CliError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise CliError(message)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="jaxfatigue", description="Muscle fatigue in repetitive push/pull work.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    s = sub.add_parser("simulate", help="simulate a task (default: the paper's 20 cm task)")
+    s.add_argument("--task", metavar="FILE", help="TOML task file with the fields below")
+    for key, help_ in FIELDS.items():
+        opt = "--" + key.replace("_", "-")
+        if key in PAIRS:
+            s.add_argument(opt, nargs=2, type=float, metavar=("X", "Z"), help=help_)
+        elif key in STRINGS:
+            s.add_argument(opt, help=help_)
+        else:
+            s.add_argument(opt, type=float, help=help_)
+    s.add_argument("--json", action="store_true", help="print only a JSON summary")
+    s.add_argument("--plot", metavar="DIR", help="write the figures as PNG into DIR")
+    return p
+
+
+def _read_task_file(path: str) -> dict:
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except OSError as e:
+        raise CliError(f"--task: cannot read {path}: {e.strerror}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise CliError(f"--task: {path} is not valid TOML: {e}") from None
+    for key, value in data.items():
+        if key not in FIELDS:
+            raise CliError(f"--task: {path}: unknown field {key!r} (known: {', '.join(FIELDS)})")
+        if key in STRINGS:
+            if not isinstance(value, str):
+                raise CliError(f"--task: {path}: {key} must be a string, got {value!r}")
+        elif key in PAIRS:
+            if (not isinstance(value, list) or len(value) != 2
+                    or not all(isinstance(v, int | float) for v in value)):
+                raise CliError(f"--task: {path}: {key} must be [x, z] in m, got {value!r}")
+        elif not isinstance(value, int | float) or isinstance(value, bool):
+            raise CliError(f"--task: {path}: {key} must be a number, got {value!r}")
+    return data
+
+
+def _settings(args) -> dict:
+    cfg = dict(DEFAULTS)
+    if args.task:
+        cfg.update(_read_task_file(args.task))
+    for key in FIELDS:
+        value = getattr(args, key)
+        if value is not None:
+            cfg[key] = list(value) if key in PAIRS else value
+    if not cfg["minutes"] > 0:
+        raise ValueError(f"minutes must be > 0 min, got {cfg['minutes']!r}")
+    return cfg
+
+
+def _run_simulation(cfg: dict):
+    import jaxfatigue as jf
+
+    task = jf.Task(
+        p0=cfg["p0"], pf=cfg["pf"], push_force=cfg["push_force"], pull_force=cfg["pull_force"],
+        t_push=cfg["t_push"], t_pull=cfg["t_pull"], duration=60.0 * cfg["minutes"],
+        tool_mass=cfg["tool_mass"],
+    )
+    operator = jf.winter_operator(cfg["stature"], cfg["mass"], sex=cfg["sex"])
+    model = jf.Ma2009(cfg["k_shoulder"], cfg["k_elbow"])
+    sim = jf.simulate(task, operator, model, mode=cfg["mode"], mvc=cfg["mvc"])
+    return task, operator, sim
+
+
+def summary_dict(sim) -> dict:
+    """The `--json` object: N·m, minutes, m; `risk_time_min` null when not reached."""
+    from jaxfatigue import GROUPS, JOINTS
+
+    s = sim.summary
+    joints = {}
+    for j, joint in enumerate(JOINTS):
+        joints[joint] = {}
+        for g, group in enumerate(GROUPS):
+            risk = float(s.risk_time[j, g])
+            joints[joint][group] = {
+                "mvc_initial": float(s.mvc_initial[j, g]),
+                "cem_final": float(s.cem_final[j, g]),
+                "torque_peak": float(s.torque_peak[j, g]),
+                "risk_time_min": risk / 60.0 if math.isfinite(risk) else None,
+            }
+    return {"joints": joints, "elbow_displacement": [float(v) for v in s.elbow_displacement]}
+
+
+def _table(cfg: dict, out: dict) -> str:
+    lines = [
+        f"jaxfatigue: push/pull task P0={cfg['p0']} m -> Pf={cfg['pf']} m, "
+        f"{cfg['push_force']:g} N push / {cfg['pull_force']:g} N pull, "
+        f"{cfg['t_push']:g} s + {cfg['t_pull']:g} s, {cfg['minutes']:g} min",
+        f"operator: {cfg['sex']}, {cfg['stature']:g} m, {cfg['mass']:g} kg, tool "
+        f"{cfg['tool_mass']:g} kg; Ma model k_shoulder={cfg['k_shoulder']:g}, "
+        f"k_elbow={cfg['k_elbow']:g} 1/min; mode={cfg['mode']}, mvc={cfg['mvc']}",
+        "",
+        f"{'joint':<9}{'group':<6}{'Γcem(0) N·m':>13}{'Γcem end N·m':>14}{'peak load N·m':>15}"
+        f"{'risk time':>12}",
+    ]
+    for joint, groups in out["joints"].items():
+        for group, v in groups.items():
+            risk = v["risk_time_min"]
+            risk_s = f"{risk:.1f} min" if risk is not None else "not reached"
+            lines.append(
+                f"{joint:<9}{group:<6}{v['mvc_initial']:>13.2f}{v['cem_final']:>14.2f}"
+                f"{v['torque_peak']:>15.2f}{risk_s:>12}"
+            )
+    dx, dz = out["elbow_displacement"]
+    lines += ["", f"elbow displacement P0 -> Pf: {100 * dx:+.1f} cm forward, {100 * dz:+.1f} cm up"]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `jaxfatigue` console script."""
+    try:
+        args = _parser().parse_args(argv)
+        cfg = _settings(args)
+        import jax
+
+        jax.config.update("jax_enable_x64", True)  # an application entry point may do this
+        task, operator, sim = _run_simulation(cfg)
+        out = summary_dict(sim)
+        if args.json:
+            print(json.dumps(out))
+        else:
+            print(_table(cfg, out))
+        if args.plot:
+            from jaxfatigue import plot_simulation
+
+            paths = plot_simulation(sim, Path(args.plot), task=task, operator=operator)
+            if not args.json:
+                print(f"wrote {len(paths)} figures to {args.plot}")
+        return 0
+    except (CliError, ValueError, TypeError) as e:
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        print(f"jaxfatigue: error: {msg}", file=sys.stderr)
+        return 2

@@ -1,0 +1,95 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from jaxfatigue._cli import main
+
+KEYS = {"mvc_initial", "cem_final", "torque_peak", "risk_time_min"}
+
+
+def run_json(capsys, *args):
+    assert main(["simulate", "--json", *args]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_json_parses_and_has_every_key(capsys):
+    out = run_json(capsys, "--minutes", "0.5")
+    assert set(out) == {"joints", "elbow_displacement"}
+    assert set(out["joints"]) == {"shoulder", "elbow"}
+    for joint in out["joints"].values():
+        assert set(joint) == {"push", "pull"}
+        for group in joint.values():
+            assert set(group) == KEYS
+            assert group["risk_time_min"] is None
+    assert len(out["elbow_displacement"]) == 2
+
+
+def test_options_and_task_file_agree(capsys, tmp_path):
+    f = tmp_path / "task.toml"
+    f.write_text('p0 = [0.3, 0.1]\npf = [0.4, 0.1]\nminutes = 0.5\nk_elbow = 300.0\n'
+                 'mode = "phase_signed"\n')
+    from_file = run_json(capsys, "--task", str(f))
+    from_flags = run_json(capsys, "--p0", "0.3", "0.1", "--pf", "0.4", "0.1", "--minutes", "0.5",
+                          "--k-elbow", "300", "--mode", "phase_signed")
+    assert from_file == from_flags
+    # a flag overrides the file
+    override = run_json(capsys, "--task", str(f), "--k-elbow", "0.24")
+    assert override != from_file
+    # a high rate reaches the risk, reported in minutes
+    assert from_file["joints"]["elbow"]["pull"]["risk_time_min"] is not None
+
+
+def test_table_and_plots(capsys, tmp_path):
+    assert main(["simulate", "--minutes", "0.5", "--plot", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    assert "shoulder push" in text and "elbow displacement" in text
+    assert len(list(tmp_path.glob("*.png"))) == 6
+
+
+@pytest.mark.parametrize(
+    "args, match",
+    [
+        (["--p0", "1.5", "0.1"], "p0 [1.5, 0.1] m is out of reach"),
+        (["--minutes", "-3"], "minutes must be > 0 min, got -3.0"),
+        (["--t-push", "-1"], "t_push must be > 0 s, got -1.0"),
+        (["--k-shoulder", "0"], "k_shoulder must be > 0 min⁻¹, got 0.0"),
+        (["--sex", "robot"], "sex must be one of 'male', 'female', got 'robot'"),
+        (["--mode", "x"], "mode must be one of 'phase', 'phase_signed'"),
+        (["--mvc", "x"], "mvc must be one of 'variable', 'constant'"),
+        (["--minutes", "abc"], "argument --minutes: invalid float value"),
+    ],
+)
+def test_bad_values_exit_with_one_line(capsys, args, match):
+    assert main(["simulate", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and match in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "content, match",
+    [
+        ("p0 = [0.4, 0.1", "is not valid TOML"),
+        ("speed = 3", "unknown field 'speed'"),
+        ("p0 = 0.4", "p0 must be [x, z] in m"),
+        ('minutes = "long"', "minutes must be a number"),
+    ],
+)
+def test_bad_task_file(capsys, tmp_path, content, match):
+    f = tmp_path / "bad.toml"
+    f.write_text(content)
+    assert main(["simulate", "--task", str(f)]) == 2
+    assert match in capsys.readouterr().err
+
+
+def test_missing_task_file(capsys, tmp_path):
+    assert main(["simulate", "--task", str(tmp_path / "none.toml")]) == 2
+    assert "cannot read" in capsys.readouterr().err
+
+
+def test_console_script_module_entry():
+    r = subprocess.run([sys.executable, "-m", "jaxfatigue", "simulate", "--sex", "x"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    assert r.stderr.strip() == "jaxfatigue: error: sex must be one of 'male', 'female', got 'x'"
