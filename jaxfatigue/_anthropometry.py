@@ -81,10 +81,9 @@ class Arm(eqx.Module):
         c2 = forearm.length + hand.com * hand.length
         m = forearm.mass + hand.mass
         c = (forearm.mass * c1 + hand.mass * c2) / m
-        inertia = (
-            forearm.mass * ((forearm.gyration * forearm.length) ** 2 + (c1 - c) ** 2)
-            + hand.mass * ((hand.gyration * hand.length) ** 2 + (c2 - c) ** 2)
-        )
+        inertia = forearm.mass * (
+            (forearm.gyration * forearm.length) ** 2 + (c1 - c) ** 2
+        ) + hand.mass * ((hand.gyration * hand.length) ** 2 + (c2 - c) ** 2)
         return cls(
             upper_length=upper_arm.length,
             upper_mass=upper_arm.mass,

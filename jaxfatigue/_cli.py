@@ -30,9 +30,20 @@ FIELDS = {
     "mvc": "variable or constant",
 }
 DEFAULTS = {
-    "p0": [0.4, 0.1], "pf": [0.6, 0.1], "minutes": 37.0, "push_force": 20.0,
-    "pull_force": 10.0, "t_push": 5.0, "t_pull": 5.0, "stature": 1.88, "mass": 90.0,
-    "sex": "male", "tool_mass": 2.0, "k_shoulder": 0.17, "k_elbow": 0.24, "mode": "phase",
+    "p0": [0.4, 0.1],
+    "pf": [0.6, 0.1],
+    "minutes": 37.0,
+    "push_force": 20.0,
+    "pull_force": 10.0,
+    "t_push": 5.0,
+    "t_pull": 5.0,
+    "stature": 1.88,
+    "mass": 90.0,
+    "sex": "male",
+    "tool_mass": 2.0,
+    "k_shoulder": 0.17,
+    "k_elbow": 0.24,
+    "mode": "phase",
     "mvc": "variable",
 }
 STRINGS = {"sex", "mode", "mvc"}
@@ -81,8 +92,11 @@ def _read_task_file(path: str) -> dict:
             if not isinstance(value, str):
                 raise CliError(f"--task: {path}: {key} must be a string, got {value!r}")
         elif key in PAIRS:
-            if (not isinstance(value, list) or len(value) != 2
-                    or not all(isinstance(v, int | float) for v in value)):
+            if (
+                not isinstance(value, list)
+                or len(value) != 2
+                or not all(isinstance(v, int | float) for v in value)
+            ):
                 raise CliError(f"--task: {path}: {key} must be [x, z] in m, got {value!r}")
         elif not isinstance(value, int | float) or isinstance(value, bool):
             raise CliError(f"--task: {path}: {key} must be a number, got {value!r}")
@@ -106,8 +120,13 @@ def _run_simulation(cfg: dict):
     import jaxfatigue as jf
 
     task = jf.Task(
-        p0=cfg["p0"], pf=cfg["pf"], push_force=cfg["push_force"], pull_force=cfg["pull_force"],
-        t_push=cfg["t_push"], t_pull=cfg["t_pull"], duration=60.0 * cfg["minutes"],
+        p0=cfg["p0"],
+        pf=cfg["pf"],
+        push_force=cfg["push_force"],
+        pull_force=cfg["pull_force"],
+        t_push=cfg["t_push"],
+        t_pull=cfg["t_pull"],
+        duration=60.0 * cfg["minutes"],
         tool_mass=cfg["tool_mass"],
     )
     operator = jf.winter_operator(cfg["stature"], cfg["mass"], sex=cfg["sex"])
@@ -156,7 +175,10 @@ def _table(cfg: dict, out: dict) -> str:
                 f"{v['torque_peak']:>15.2f}{risk_s:>12}"
             )
     dx, dz = out["elbow_displacement"]
-    lines += ["", f"elbow displacement P0 -> Pf: {100 * dx:+.1f} cm forward, {100 * dz:+.1f} cm up"]
+    lines += [
+        "",
+        f"elbow displacement P0 -> Pf: {100 * dx:+.1f} cm forward, {100 * dz:+.1f} cm up",
+    ]
     return "\n".join(lines)
 
 

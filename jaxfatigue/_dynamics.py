@@ -81,9 +81,7 @@ def inverse_dynamics(
     q, qd, qdd = (jnp.asarray(x, dtype=float) for x in (q, qd, qdd))
     dl_dqd = jax.grad(lagrangian, argnums=1)
     dl_dq = jax.grad(lagrangian, argnums=0)
-    _, ddt_dl_dqd = jax.jvp(
-        lambda a, b: dl_dqd(a, b, arm, tool_mass), (q, qd), (qd, qdd)
-    )
+    _, ddt_dl_dqd = jax.jvp(lambda a, b: dl_dqd(a, b, arm, tool_mass), (q, qd), (qd, qdd))
     tau = ddt_dl_dqd - dl_dq(q, qd, arm, tool_mass)
     if hand_force is not None:
         tau = tau + jacobian(q, arm).T @ jnp.asarray(hand_force)

@@ -45,9 +45,7 @@ def jacobian(q: Float[ArrayLike, "2"], arm: Arm) -> Float[Array, "2 2"]:
 def _solve2(m, b):
     """Solve the 2×2 system `m x = b` in closed form (Cramer's rule)."""
     det = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
-    return jnp.stack(
-        [m[1, 1] * b[0] - m[0, 1] * b[1], m[0, 0] * b[1] - m[1, 0] * b[0]]
-    ) / det
+    return jnp.stack([m[1, 1] * b[0] - m[0, 1] * b[1], m[0, 0] * b[1] - m[1, 0] * b[0]]) / det
 
 
 def modified_dh_transform(alpha, d, theta, r) -> Float[Array, "4 4"]:
@@ -136,9 +134,7 @@ def inverse_kinematics(
     # whole front and overhead workspace (the branch cut lies horizontally behind the back).
     phi = jnp.arctan2(p[0], -p[1])
     phi = jnp.where(phi <= -jnp.pi / 2, phi + 2 * jnp.pi, phi)
-    theta_s = phi - jnp.arctan2(
-        lf * jnp.sin(theta_e), lu + lf * jnp.cos(theta_e)
-    )
+    theta_s = phi - jnp.arctan2(lf * jnp.sin(theta_e), lu + lf * jnp.cos(theta_e))
     return jnp.stack([theta_s, theta_e])
 
 

@@ -118,8 +118,12 @@ def figure_posture(task: Task, operator: Operator, *, n: int = 5, ax=None):
 
 
 def plot_simulation(
-    sim: Simulation, outdir: str | Path, *, task: Task | None = None,
-    operator: Operator | None = None, prefix: str = "",
+    sim: Simulation,
+    outdir: str | Path,
+    *,
+    task: Task | None = None,
+    operator: Operator | None = None,
+    prefix: str = "",
 ) -> list[Path]:
     """Write the figures of a simulation as PNG files into `outdir` (created if needed).
 

@@ -14,7 +14,7 @@ from ._dynamics import inverse_dynamics
 from ._fatigue import AbstractFatigueModel, Ma2009
 from ._kinematics import elbow_position, inverse_kinematics, joint_motion
 from ._strength import AbstractStrength, ChaffinStrength
-from ._trajectory import PULL, PUSH, Task, hand_state, num_phases, phase_starts
+from ._trajectory import PUSH, Task, hand_state, num_phases, phase_starts
 from ._validation import check, check_choice, positive
 
 Mode = Literal["phase", "phase_signed"]
@@ -212,9 +212,9 @@ def _simulate(task, operator, model, strength, mode, mvc_mode, spp, n, rtol, ato
 
     mask = pts.active & valid[:, None, None]
     peak = jnp.max(jnp.where(mask, pts.load, -jnp.inf), axis=0)
-    risk = jax.vmap(
-        jax.vmap(lambda m, a: _risk_time(t_grid, m, a, spp), in_axes=1), in_axes=1
-    )(cem - pts.load, mask)
+    risk = jax.vmap(jax.vmap(lambda m, a: _risk_time(t_grid, m, a, spp), in_axes=1), in_axes=1)(
+        cem - pts.load, mask
+    )
     summary = Summary(
         mvc_initial=cem[0],
         cem_final=cem[-1],
@@ -310,6 +310,15 @@ def simulate(
     rtol = default_tol if rtol is None else float(rtol)
     atol = default_tol if atol is None else float(atol)
     return _simulate(
-        task, operator, model, strength, mode, mvc, int(samples_per_phase), n,
-        rtol, atol, steps,
+        task,
+        operator,
+        model,
+        strength,
+        mode,
+        mvc,
+        int(samples_per_phase),
+        n,
+        rtol,
+        atol,
+        steps,
     )

@@ -17,9 +17,12 @@ def winter(stature=1.88, mass=90.0):
     c1, c2 = 0.430 * lfa, lfa + 0.506 * lh
     mf = mfa + mh
     cf = (mfa * c1 + mh * c2) / mf
-    i_f = mfa * (0.303 * lfa) ** 2 + mfa * (c1 - cf) ** 2 + mh * (0.297 * lh) ** 2 + mh * (
-        c2 - cf
-    ) ** 2
+    i_f = (
+        mfa * (0.303 * lfa) ** 2
+        + mfa * (c1 - cf) ** 2
+        + mh * (0.297 * lh) ** 2
+        + mh * (c2 - cf) ** 2
+    )
     return dict(
         lu=lu, mu=mu, cu=0.436 * lu, iu=mu * (0.322 * lu) ** 2, lf=c2, mf=mf, cf=cf, if_=i_f
     )
@@ -63,17 +66,17 @@ def torques(q, qd, qdd, a, mt, force):
         + a["mf"] * (a["lu"] ** 2 + a["cf"] ** 2 + 2 * a["lu"] * a["cf"] * c2)
         + mt * (a["lu"] ** 2 + a["lf"] ** 2 + 2 * a["lu"] * a["lf"] * c2)
     )
-    m12 = a["if_"] + a["mf"] * (a["cf"] ** 2 + a["lu"] * a["cf"] * c2) + mt * (
-        a["lf"] ** 2 + a["lu"] * a["lf"] * c2
+    m12 = (
+        a["if_"]
+        + a["mf"] * (a["cf"] ** 2 + a["lu"] * a["cf"] * c2)
+        + mt * (a["lf"] ** 2 + a["lu"] * a["lf"] * c2)
     )
     m22 = a["if_"] + a["mf"] * a["cf"] ** 2 + mt * a["lf"] ** 2
     h = a["lu"] * s2 * (a["mf"] * a["cf"] + mt * a["lf"])
     cor = np.array([-h * (2 * qd[0] * qd[1] + qd[1] ** 2), h * qd[0] ** 2])
     w1 = a["mu"] * a["cu"] + (a["mf"] + mt) * a["lu"]
     w2 = a["mf"] * a["cf"] + mt * a["lf"]
-    grav = G * np.array(
-        [w1 * np.sin(q[0]) + w2 * np.sin(q[0] + q[1]), w2 * np.sin(q[0] + q[1])]
-    )
+    grav = G * np.array([w1 * np.sin(q[0]) + w2 * np.sin(q[0] + q[1]), w2 * np.sin(q[0] + q[1])])
     mass = np.array([[m11, m12], [m12, m22]])
     return mass @ qdd + cor + grav + jac(q, a).T @ force
 

@@ -28,11 +28,25 @@ def test_json_parses_and_has_every_key(capsys):
 
 def test_options_and_task_file_agree(capsys, tmp_path):
     f = tmp_path / "task.toml"
-    f.write_text('p0 = [0.3, 0.1]\npf = [0.4, 0.1]\nminutes = 0.5\nk_elbow = 300.0\n'
-                 'mode = "phase_signed"\n')
+    f.write_text(
+        'p0 = [0.3, 0.1]\npf = [0.4, 0.1]\nminutes = 0.5\nk_elbow = 300.0\nmode = "phase_signed"\n'
+    )
     from_file = run_json(capsys, "--task", str(f))
-    from_flags = run_json(capsys, "--p0", "0.3", "0.1", "--pf", "0.4", "0.1", "--minutes", "0.5",
-                          "--k-elbow", "300", "--mode", "phase_signed")
+    from_flags = run_json(
+        capsys,
+        "--p0",
+        "0.3",
+        "0.1",
+        "--pf",
+        "0.4",
+        "0.1",
+        "--minutes",
+        "0.5",
+        "--k-elbow",
+        "300",
+        "--mode",
+        "phase_signed",
+    )
     assert from_file == from_flags
     # a flag overrides the file
     override = run_json(capsys, "--task", str(f), "--k-elbow", "0.24")
@@ -89,7 +103,11 @@ def test_missing_task_file(capsys, tmp_path):
 
 
 def test_console_script_module_entry():
-    r = subprocess.run([sys.executable, "-m", "jaxfatigue", "simulate", "--sex", "x"],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "jaxfatigue", "simulate", "--sex", "x"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 2
     assert r.stderr.strip() == "jaxfatigue: error: sex must be one of 'male', 'female', got 'x'"

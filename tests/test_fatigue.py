@@ -41,7 +41,9 @@ def test_static_risk_time_is_the_maximum_endurance_time():
     k = jf.Ma2009(6.0, 8.0)
     sim = jf.simulate(static_task(400.0), model=k, samples_per_phase=65)
     i_pull = int(np.argmax(np.asarray(sim.phase) == 1))
-    f = np.stack([sim.load[0, :, 0] / sim.mvc[0, :, 0], sim.load[i_pull, :, 1] / sim.mvc[0, :, 1]], 1)
+    f = np.stack(
+        [sim.load[0, :, 0] / sim.mvc[0, :, 0], sim.load[i_pull, :, 1] / sim.mvc[0, :, 1]], 1
+    )
     met = -np.log(f) / (np.array([6.0, 8.0])[:, None] / 60 * f)  # working seconds
     # working time t_w of a group maps to wall time: push t_w → 10·⌊t_w/5⌋ + t_w mod 5.
     wall = 10.0 * np.floor(met / 5.0) + np.mod(met, 5.0) + np.array([0.0, 5.0])[None]
@@ -81,8 +83,13 @@ def test_phase_signed_capacity_grows_under_negative_load():
     assert sim.summary.cem_final[0, 1] > sim.summary.mvc_initial[0, 1]
 
 
-@pytest.mark.parametrize("kw, match", [(dict(k_shoulder=0.0), "k_shoulder must be > 0"),
-                                       (dict(k_elbow=-0.1), "k_elbow must be > 0 min⁻¹, got -0.1")])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        (dict(k_shoulder=0.0), "k_shoulder must be > 0"),
+        (dict(k_elbow=-0.1), "k_elbow must be > 0 min⁻¹, got -0.1"),
+    ],
+)
 def test_bad_rates(kw, match):
     with pytest.raises(ValueError, match=match):
         jf.Ma2009(**kw)
@@ -91,7 +98,11 @@ def test_bad_rates(kw, match):
 def test_vector_field_is_zero_when_inactive():
     m = jf.Ma2009()
     y = jnp.full((2, 2), 50.0)
-    dy = m.vector_field(y, jnp.full((2, 2), 10.0), jnp.full((2, 2), 60.0),
-                        jnp.array([[True, False], [True, False]]))
+    dy = m.vector_field(
+        y,
+        jnp.full((2, 2), 10.0),
+        jnp.full((2, 2), 60.0),
+        jnp.array([[True, False], [True, False]]),
+    )
     np.testing.assert_allclose(dy[:, 1], 0.0)
     np.testing.assert_allclose(dy[:, 0], [-0.17 / 60 * 10 / 60 * 50, -0.24 / 60 * 10 / 60 * 50])

@@ -67,8 +67,10 @@ def test_joint_motion_matches_finite_differences_of_ik(operator):
             dur = 5.0
             hs = jf.hand_state(task, phase, u)
             js = jf.joint_motion(hs.p, hs.v, hs.a, arm)
-            qs = [jf.inverse_kinematics(jf.hand_state(task, phase, u + d / dur).p, arm)
-                  for d in (-h, 0.0, h)]
+            qs = [
+                jf.inverse_kinematics(jf.hand_state(task, phase, u + d / dur).p, arm)
+                for d in (-h, 0.0, h)
+            ]
             np.testing.assert_allclose(js.q, qs[1], atol=1e-12)
             np.testing.assert_allclose(js.qd, (qs[2] - qs[0]) / (2 * h), rtol=1e-6, atol=1e-8)
             np.testing.assert_allclose(
@@ -85,8 +87,9 @@ def test_unreachable_position_raises_with_values(operator):
 
 def test_unreachable_position_raises_under_jit(operator):
     f = jax.jit(lambda p: jf.inverse_kinematics(p, operator.arm, name="p0"))
-    np.testing.assert_allclose(f(jnp.array([0.4, 0.1])), jf.inverse_kinematics([0.4, 0.1],
-                                                                             operator.arm))
+    np.testing.assert_allclose(
+        f(jnp.array([0.4, 0.1])), jf.inverse_kinematics([0.4, 0.1], operator.arm)
+    )
     with pytest.raises(Exception, match="p0 is out of the arm's reach"):
         jax.block_until_ready(f(jnp.array([1.5, 0.1])))
 

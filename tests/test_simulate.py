@@ -53,8 +53,9 @@ def final_capacity(k_shoulder, p0x, push_force):
 
 
 def test_check_grads_final_capacity():
-    check_grads(final_capacity, (2.0, 0.4, 20.0), order=1, modes=["rev"], eps=1e-4,
-                atol=1e-6, rtol=1e-6)
+    check_grads(
+        final_capacity, (2.0, 0.4, 20.0), order=1, modes=["rev"], eps=1e-4, atol=1e-6, rtol=1e-6
+    )
 
 
 def test_gradient_wrt_k_matches_closed_form_at_static_posture():
@@ -62,19 +63,22 @@ def test_gradient_wrt_k_matches_closed_form_at_static_posture():
 
     def cem_push_shoulder(k):
         return jf.simulate(task, model=jf.Ma2009(k, 1.0), samples_per_phase=5).summary.cem_final[
-            0, 0]
+            0, 0
+        ]
 
     sim = jf.simulate(task, model=jf.Ma2009(2.0, 1.0), samples_per_phase=5)
     f = sim.load[0, 0, 0] / sim.mvc[0, 0, 0]
     # Γcem = Γ_MVC exp(−k f t/60), t = 10 s of pushing → dΓ/dk = −f t/60 Γcem.
-    np.testing.assert_allclose(jax.grad(cem_push_shoulder)(2.0),
-                               -f * 10.0 / 60 * sim.summary.cem_final[0, 0], rtol=1e-8)
+    np.testing.assert_allclose(
+        jax.grad(cem_push_shoulder)(2.0), -f * 10.0 / 60 * sim.summary.cem_final[0, 0], rtol=1e-8
+    )
 
 
 def test_traced_durations_need_and_accept_max_phases():
     def f(t_push, max_phases):
-        return jf.simulate(jf.Task(t_push=t_push, duration=20.0), max_phases=max_phases,
-                           samples_per_phase=5).summary.cem_final[0, 0]
+        return jf.simulate(
+            jf.Task(t_push=t_push, duration=20.0), max_phases=max_phases, samples_per_phase=5
+        ).summary.cem_final[0, 0]
 
     with pytest.raises(ValueError, match="pass max_phases="):
         jax.grad(f)(5.0, None)
@@ -98,20 +102,25 @@ def test_vmap_equals_loop():
     for i in range(3):
         single = one(ks[i], p0x[i])
         for name in ("cem_final", "torque_peak", "mvc_initial", "elbow_displacement"):
-            np.testing.assert_allclose(getattr(batched, name)[i], getattr(single, name),
-                                       rtol=1e-10)
+            np.testing.assert_allclose(
+                getattr(batched, name)[i], getattr(single, name), rtol=1e-10
+            )
 
 
 def test_no_recompilation_on_second_call(monkeypatch):
     traces = []
     original = simulate_module.point_state
-    monkeypatch.setattr(simulate_module, "point_state",
-                        lambda *a, **k: traces.append(1) or original(*a, **k))
+    monkeypatch.setattr(
+        simulate_module, "point_state", lambda *a, **k: traces.append(1) or original(*a, **k)
+    )
     jf.simulate(SHORT, model=jf.Ma2009(1.0, 1.0), samples_per_phase=7)
     first = len(traces)
     assert first > 0
-    jf.simulate(jf.Task(p0=(0.41, 0.1), push_force=25.0, duration=20.0),
-                model=jf.Ma2009(2.0, 1.5), samples_per_phase=7)
+    jf.simulate(
+        jf.Task(p0=(0.41, 0.1), push_force=25.0, duration=20.0),
+        model=jf.Ma2009(2.0, 1.5),
+        samples_per_phase=7,
+    )
     assert len(traces) == first
 
 
@@ -131,7 +140,12 @@ def test_bad_inputs_raise_before_work(kwargs, match):
 
 
 def test_unreachable_under_jit_raises():
-    f = jax.jit(lambda x: jf.simulate(jf.Task(p0=jnp.stack([x, 0.1]), duration=20.0),
-                                      max_phases=4, samples_per_phase=5).summary.cem_final)
+    f = jax.jit(
+        lambda x: (
+            jf.simulate(
+                jf.Task(p0=jnp.stack([x, 0.1]), duration=20.0), max_phases=4, samples_per_phase=5
+            ).summary.cem_final
+        )
+    )
     with pytest.raises(Exception, match="p0 is out of the arm's reach"):
         jax.block_until_ready(f(1.5))

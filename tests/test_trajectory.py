@@ -10,7 +10,9 @@ def test_cubic_time_law_is_rest_to_rest():
     np.testing.assert_allclose(p, [0.0, 0.5, 1.0])
     np.testing.assert_allclose(dp, [0.0, 1.5, 0.0])
     np.testing.assert_allclose(ddp, [6.0, 0.0, -6.0])
-    np.testing.assert_allclose(jax.grad(lambda u: jf.cubic_time_law(u)[0])(0.3), 6 * 0.3 - 6 * 0.09)
+    np.testing.assert_allclose(
+        jax.grad(lambda u: jf.cubic_time_law(u)[0])(0.3), 6 * 0.3 - 6 * 0.09
+    )
 
 
 def test_hand_state_push_and_pull():
@@ -27,8 +29,13 @@ def test_hand_state_push_and_pull():
 
 @pytest.mark.parametrize(
     "duration, t_push, t_pull, n",
-    [(2220.0, 5.0, 5.0, 444), (3.0, 5.0, 5.0, 1), (7.0, 5.0, 5.0, 2), (10.0, 5.0, 5.0, 2),
-     (12.0, 4.0, 6.0, 3)],
+    [
+        (2220.0, 5.0, 5.0, 444),
+        (3.0, 5.0, 5.0, 1),
+        (7.0, 5.0, 5.0, 2),
+        (10.0, 5.0, 5.0, 2),
+        (12.0, 4.0, 6.0, 3),
+    ],
 )
 def test_num_phases(duration, t_push, t_pull, n):
     task = jf.Task(duration=duration, t_push=t_push, t_pull=t_pull)
