@@ -189,19 +189,16 @@ def main(argv: list[str] | None = None) -> int:
         cfg = _settings(args)
         import jax
 
-        jax.config.update("jax_enable_x64", True)  # an application entry point may do this
-        task, operator, sim = _run_simulation(cfg)
-        out = summary_dict(sim)
-        if args.json:
-            print(json.dumps(out))
-        else:
-            print(_table(cfg, out))
-        if args.plot:
-            from jaxfatigue import plot_simulation
+        with jax.enable_x64(True):  # scoped: the CLI leaves the global JAX config alone
+            task, operator, sim = _run_simulation(cfg)
+            out = summary_dict(sim)
+            print(json.dumps(out) if args.json else _table(cfg, out))
+            if args.plot:
+                from jaxfatigue import plot_simulation
 
-            paths = plot_simulation(sim, Path(args.plot), task=task, operator=operator)
-            if not args.json:
-                print(f"wrote {len(paths)} figures to {args.plot}")
+                paths = plot_simulation(sim, Path(args.plot), task=task, operator=operator)
+                if not args.json:
+                    print(f"wrote {len(paths)} figures to {args.plot}")
         return 0
     except (CliError, ValueError, TypeError) as e:
         msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
