@@ -29,23 +29,6 @@ FIELDS = {
     "mode": "phase or phase_signed",
     "mvc": "variable or constant",
 }
-DEFAULTS = {
-    "p0": [0.4, 0.1],
-    "pf": [0.6, 0.1],
-    "minutes": 37.0,
-    "push_force": 20.0,
-    "pull_force": 10.0,
-    "t_push": 5.0,
-    "t_pull": 5.0,
-    "stature": 1.88,
-    "mass": 90.0,
-    "sex": "male",
-    "tool_mass": 2.0,
-    "k_shoulder": 0.17,
-    "k_elbow": 0.24,
-    "mode": "phase",
-    "mvc": "variable",
-}
 STRINGS = {"sex", "mode", "mvc"}
 PAIRS = {"p0", "pf"}
 
@@ -103,8 +86,36 @@ def _read_task_file(path: str) -> dict:
     return data
 
 
+def _defaults() -> dict:
+    """The library's own defaults (the paper's task, operator and rates), in CLI units."""
+    import inspect
+
+    import jaxfatigue as jf
+
+    task, model = jf.Task(), jf.Ma2009()
+    op = {k: p.default for k, p in inspect.signature(jf.winter_operator).parameters.items()}
+    sim = {k: p.default for k, p in inspect.signature(jf.simulate).parameters.items()}
+    cfg = {
+        k: float(getattr(task, k))
+        for k in ("push_force", "pull_force", "t_push", "t_pull", "tool_mass")
+    }
+    cfg.update(
+        p0=task.p0.tolist(),
+        pf=task.pf.tolist(),
+        minutes=float(task.duration) / 60.0,
+        k_shoulder=float(model.k_shoulder),
+        k_elbow=float(model.k_elbow),
+        stature=op["stature"],
+        mass=op["mass"],
+        sex=op["sex"],
+        mode=sim["mode"],
+        mvc=sim["mvc"],
+    )
+    return cfg
+
+
 def _settings(args) -> dict:
-    cfg = dict(DEFAULTS)
+    cfg = _defaults()
     if args.task:
         cfg.update(_read_task_file(args.task))
     for key in FIELDS:

@@ -6,7 +6,6 @@ import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
 from ._anthropometry import Operator, winter_operator
@@ -173,10 +172,12 @@ def _simulate(task, operator, model, strength, mode, mvc_mode, spp, n, rtol, ato
     last_j = jnp.clip(jnp.searchsorted(starts, task.duration, side="left") - 1, 0, n - 1)
     s_end = last_j + (task.duration - starts[last_j]) / durations[last_j]
 
+    def state_at(j, u):  # the model at normalised time u of phase j
+        return point_state(task, operator, strength, j % 2, u, mode=mode, mvc_constant=mvc_c)
+
     def vector_field(s, y, args):
         j = jnp.clip(jnp.floor(s).astype(int), 0, n - 1)
-        u = jnp.clip(s - j, 0.0, 1.0)
-        ps = point_state(task, operator, strength, j % 2, u, mode=mode, mvc_constant=mvc_c)
+        ps = state_at(j, jnp.clip(s - j, 0.0, 1.0))
         return jax.tree_util.tree_map(
             lambda d: durations[j] * d, model.vector_field(y, ps.load, ps.mvc, ps.active)
         )
@@ -205,9 +206,7 @@ def _simulate(task, operator, model, strength, mode, mvc_mode, spp, n, rtol, ato
         max_steps=max_steps,
     )
     cem = jax.vmap(model.capacity)(sol.ys)
-    pts = jax.vmap(
-        lambda j, u: point_state(task, operator, strength, j % 2, u, mode=mode, mvc_constant=mvc_c)
-    )(j_eff, u_eff)
+    pts = jax.vmap(state_at)(j_eff, u_eff)
     mvc_series = check("Γ_MVC (Chaffin capacity along the path)", pts.mvc, positive, "> 0 N·m")
 
     mask = pts.active & valid[:, None, None]
@@ -300,8 +299,6 @@ def simulate(
     n = num_phases(task) if max_phases is None else int(max_phases)
     if n < 1:
         raise ValueError(f"max_phases must be >= 1, got {max_phases}")
-    if max_phases is not None and not np.ndim(task.duration) == 0:
-        raise ValueError("simulate takes one task; use jax.vmap over simulate to batch")
     # Reachability of the path is checked eagerly where values are concrete.
     for name, p in (("p0", task.p0), ("pf", task.pf)):
         inverse_kinematics(p, operator.arm, name=name)

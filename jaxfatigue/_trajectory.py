@@ -73,7 +73,7 @@ class Task(eqx.Module):
         concrete values were already checked at construction."""
         if not is_traced(self):
             return self
-        return eqx.tree_at(_FIELDS, self, self._checked_fields())
+        return eqx.tree_at(_task_fields, self, self._checked_fields())
 
     @property
     def period(self) -> Float[Array, ""]:
@@ -81,7 +81,7 @@ class Task(eqx.Module):
         return self.t_push + self.t_pull
 
 
-def _FIELDS(t: Task) -> list:
+def _task_fields(t: Task) -> list:
     return [t.p0, t.pf, t.push_force, t.pull_force, t.t_push, t.t_pull, t.duration, t.tool_mass]
 
 
