@@ -87,14 +87,19 @@ class Ma2009(AbstractFatigueModel):
         """Rates in s⁻¹, shape `(2, 1)` (shoulder, elbow) to broadcast over groups."""
         return jnp.stack([self.k_shoulder, self.k_elbow])[:, None] / 60.0
 
+    # The state is log Γcem: the ODE is linear in Γcem, so its logarithm has the right-hand
+    # side −k Γ_joint/Γ_MVC, free of the state. The solver then resolves the decay exactly
+    # (a constant load is integrated in a handful of steps) and Γcem stays positive.
+
     def initial_state(self, mvc0: Float[Array, "2 2"]) -> Float[Array, "2 2"]:
-        return jnp.asarray(mvc0)
+        return jnp.log(jnp.asarray(mvc0))
 
     def vector_field(self, state, load, mvc, active):
-        return jnp.where(active, -self.k_per_second * load / mvc * state, 0.0)
+        rate = jnp.where(active, -self.k_per_second * load / mvc, 0.0)
+        return jnp.broadcast_to(rate, jnp.shape(state))
 
     def capacity(self, state: Float[Array, "2 2"]) -> Float[Array, "2 2"]:
-        return state
+        return jnp.exp(state)
 
 
 def ma_remaining_fraction(

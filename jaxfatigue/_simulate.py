@@ -148,8 +148,69 @@ def _risk_time(t, m, mask, spp):
     return jnp.where(jnp.any(crossed), t_cross, jnp.inf)
 
 
-@eqx.filter_jit
-def _simulate(task, operator, model, strength, mode, mvc_mode, spp, n, rtol, atol, max_steps):
+class _Problem(eqx.Module):
+    """The fatigue ODE of a task in phase time s: phase j occupies s in [j, j+1] and
+    t = start_j + (s − j) T_j. Phase switches then sit at the integers whatever the durations,
+    so the solver steps exactly onto them (`jump_ts`) and derivatives with respect to the
+    durations are exact."""
+
+    task: Task
+    operator: Operator
+    model: AbstractFatigueModel
+    strength: AbstractStrength
+    mode: str = eqx.field(static=True)
+    n: int = eqx.field(static=True)
+    mvc_c: Float[Array, "2 2"] | None
+    mvc0: Float[Array, "2 2"]
+    starts: Float[Array, " n+1"]
+    durations: Float[Array, " n"]
+    last_j: Int[Array, ""]
+    s_end: Float[Array, ""]
+
+    def state_at(self, j, u) -> PointState:
+        """The model at normalised time u of phase j."""
+        return point_state(
+            self.task,
+            self.operator,
+            self.strength,
+            j % 2,
+            u,
+            mode=self.mode,
+            mvc_constant=self.mvc_c,
+        )
+
+    def phase_time(self, t: Float[Array, "*shape"]) -> Float[Array, "*shape"]:
+        """Phase time s of wall times t (s), clipped to the work time."""
+        t = jnp.clip(t, 0.0, self.task.duration)
+        j = jnp.clip(jnp.searchsorted(self.starts, t, side="right") - 1, 0, self.n - 1)
+        return jnp.minimum(j + (t - self.starts[j]) / self.durations[j], self.s_end)
+
+    def solve(self, s_save, rtol, atol, max_steps, adjoint):
+        def vector_field(s, y, args):
+            j = jnp.clip(jnp.floor(s).astype(int), 0, self.n - 1)
+            ps = self.state_at(j, jnp.clip(s - j, 0.0, 1.0))
+            dy = self.model.vector_field(y, ps.load, ps.mvc, ps.active)
+            return jax.tree_util.tree_map(lambda d: self.durations[j] * d, dy)
+
+        controller = diffrax.ClipStepSizeController(
+            diffrax.PIDController(rtol=rtol, atol=atol), jump_ts=jnp.arange(1.0, self.n)
+        )
+        sol = diffrax.diffeqsolve(
+            diffrax.ODETerm(vector_field),
+            diffrax.Tsit5(),
+            t0=0.0,
+            t1=self.s_end,
+            dt0=None,
+            y0=self.model.initial_state(self.mvc0),
+            saveat=diffrax.SaveAt(ts=s_save),
+            stepsize_controller=controller,
+            max_steps=max_steps,
+            adjoint=diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint,
+        )
+        return jax.vmap(self.model.capacity)(sol.ys)
+
+
+def _problem(task, operator, model, strength, mode, mvc_mode, n) -> _Problem:
     task = task.validated()
     model = model.validated()
     arm = operator.arm
@@ -165,22 +226,20 @@ def _simulate(task, operator, model, strength, mode, mvc_mode, spp, n, rtol, ato
         s0, sf = strength(q0), strength(qf)
         mvc0 = jnp.stack([s0[:, 0], sf[:, 1]], axis=1)
     mvc0 = check("Γ_MVC (Chaffin capacity at the start postures)", mvc0, positive, "> 0 N·m")
-
-    # The ODE is solved in phase time s: phase j occupies s in [j, j+1], t = start_j + (s−j) T_j.
-    # Phase switches then sit at the integers whatever the durations, so the solver steps
-    # exactly to them (`jump_ts`), and derivatives with respect to the durations are exact.
     last_j = jnp.clip(jnp.searchsorted(starts, task.duration, side="left") - 1, 0, n - 1)
     s_end = last_j + (task.duration - starts[last_j]) / durations[last_j]
+    return _Problem(
+        task, operator, model, strength, mode, n, mvc_c, mvc0, starts, durations, last_j, s_end
+    )
 
-    def state_at(j, u):  # the model at normalised time u of phase j
-        return point_state(task, operator, strength, j % 2, u, mode=mode, mvc_constant=mvc_c)
 
-    def vector_field(s, y, args):
-        j = jnp.clip(jnp.floor(s).astype(int), 0, n - 1)
-        ps = state_at(j, jnp.clip(s - j, 0.0, 1.0))
-        return jax.tree_util.tree_map(
-            lambda d: durations[j] * d, model.vector_field(y, ps.load, ps.mvc, ps.active)
-        )
+@eqx.filter_jit
+def _simulate(task, operator, model, strength, mode, mvc_mode, spp, n, rtol, atol, max_steps):
+    pb = _problem(task, operator, model, strength, mode, mvc_mode, n)
+    task, arm, n, last_j, s_end = pb.task, operator.arm, pb.n, pb.last_j, pb.s_end
+    starts, durations, state_at = pb.starts, pb.durations, pb.state_at
+    q0 = inverse_kinematics(task.p0, arm, name="p0")
+    qf = inverse_kinematics(task.pf, arm, name="pf")
 
     # Save grid: `spp` points per phase, both ends included, clipped to the end of work.
     u_grid = jnp.linspace(0.0, 1.0, spp)
@@ -190,22 +249,7 @@ def _simulate(task, operator, model, strength, mode, mvc_mode, spp, n, rtol, ato
     j_eff = jnp.minimum(jnp.repeat(jnp.arange(n), spp), last_j)  # each sample's own phase
     u_eff = jnp.clip(s_grid - j_eff, 0.0, 1.0)
     t_grid = starts[j_eff] + u_eff * durations[j_eff]
-
-    controller = diffrax.ClipStepSizeController(
-        diffrax.PIDController(rtol=rtol, atol=atol), jump_ts=jnp.arange(1.0, n)
-    )
-    sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(vector_field),
-        diffrax.Tsit5(),
-        t0=0.0,
-        t1=s_end,
-        dt0=None,
-        y0=model.initial_state(mvc0),
-        saveat=diffrax.SaveAt(ts=s_grid),
-        stepsize_controller=controller,
-        max_steps=max_steps,
-    )
-    cem = jax.vmap(model.capacity)(sol.ys)
+    cem = pb.solve(s_grid, rtol, atol, max_steps, None)
     pts = jax.vmap(state_at)(j_eff, u_eff)
     mvc_series = check("Γ_MVC (Chaffin capacity along the path)", pts.mvc, positive, "> 0 N·m")
 
@@ -288,14 +332,43 @@ def simulate(
     Ma et al. 2009, doi:10.1016/j.ergon.2008.04.004; P. Kidger, *On Neural Differential
     Equations* (diffrax), 2021, arXiv:2202.02435.
     """
+    o = _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps)
+    if int(samples_per_phase) < 2:
+        raise ValueError(f"samples_per_phase must be >= 2, got {samples_per_phase}")
+    return _simulate(
+        o.task,
+        o.operator,
+        o.model,
+        o.strength,
+        mode,
+        mvc,
+        int(samples_per_phase),
+        o.n,
+        o.rtol,
+        o.atol,
+        o.max_steps,
+    )
+
+
+class _Options(eqx.Module):
+    task: Task
+    operator: Operator
+    model: AbstractFatigueModel
+    strength: AbstractStrength
+    n: int
+    rtol: float
+    atol: float
+    max_steps: int
+
+
+def _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps):
+    """Defaults and eager checks shared by `simulate` and `capacity_at`."""
     task = Task() if task is None else task
     operator = winter_operator() if operator is None else operator
     model = Ma2009() if model is None else model
     strength = ChaffinStrength(operator.sex) if strength is None else strength
     check_choice("mode", mode, MODES)
     check_choice("mvc", mvc, MVC_MODES)
-    if int(samples_per_phase) < 2:
-        raise ValueError(f"samples_per_phase must be >= 2, got {samples_per_phase}")
     n = num_phases(task) if max_phases is None else int(max_phases)
     if n < 1:
         raise ValueError(f"max_phases must be >= 1, got {max_phases}")
@@ -306,16 +379,4 @@ def simulate(
     default_tol = 1e-10 if jax.config.jax_enable_x64 else 1e-6
     rtol = default_tol if rtol is None else float(rtol)
     atol = default_tol if atol is None else float(atol)
-    return _simulate(
-        task,
-        operator,
-        model,
-        strength,
-        mode,
-        mvc,
-        int(samples_per_phase),
-        n,
-        rtol,
-        atol,
-        steps,
-    )
+    return _Options(task, operator, model, strength, n, rtol, atol, steps)

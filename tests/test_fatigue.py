@@ -96,9 +96,12 @@ def test_bad_rates(kw, match):
 
 
 def test_vector_field_is_zero_when_inactive():
+    """dΓcem/dt = −k (Γ_joint/Γ_MVC) Γcem for working groups, 0 for resting ones (the state
+    is log Γcem, so dΓcem/dt = Γcem · d(state)/dt)."""
     m = jf.Ma2009()
-    y = jnp.full((2, 2), 50.0)
-    dy = m.vector_field(
+    y = m.initial_state(jnp.full((2, 2), 50.0))
+    np.testing.assert_allclose(m.capacity(y), 50.0)
+    dy = m.capacity(y) * m.vector_field(
         y,
         jnp.full((2, 2), 10.0),
         jnp.full((2, 2), 60.0),

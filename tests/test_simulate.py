@@ -77,14 +77,18 @@ def test_gradient_wrt_k_matches_closed_form_at_static_posture():
 def test_traced_durations_need_and_accept_max_phases():
     def f(t_push, max_phases):
         return jf.simulate(
-            jf.Task(t_push=t_push, duration=20.0), max_phases=max_phases, samples_per_phase=5
+            jf.Task(t_push=t_push, duration=20.0),
+            max_phases=max_phases,
+            samples_per_phase=5,
+            rtol=1e-12,
+            atol=1e-12,  # tight, so that the finite difference is not solver noise
         ).summary.cem_final[0, 0]
 
     with pytest.raises(ValueError, match="pass max_phases="):
         jax.grad(f)(5.0, None)
     # At t_push = 4.3 s the 20 s of work end inside the third push phase (no kink nearby).
     g = jax.grad(f)(4.3, 6)
-    h = 1e-4
+    h = 1e-3
     fd = (f(4.3 + h, 6) - f(4.3 - h, 6)) / (2 * h)
     np.testing.assert_allclose(g, fd, rtol=1e-5)
     np.testing.assert_allclose(f(4.3, 6), f(4.3, None), rtol=1e-9)
@@ -96,7 +100,11 @@ def test_vmap_equals_loop():
 
     def one(k, x):
         task = jf.Task(p0=jnp.stack([x, 0.1]), duration=20.0)
-        return jf.simulate(task, model=jf.Ma2009(k, k), samples_per_phase=5).summary
+        # Tight tolerances: batched and single solves may place their adaptive steps a
+        # rounding error apart, so they agree to the solver's accuracy, not to the last bit.
+        return jf.simulate(
+            task, model=jf.Ma2009(k, k), samples_per_phase=5, rtol=1e-12, atol=1e-12
+        ).summary
 
     batched = jax.vmap(one)(ks, p0x)
     for i in range(3):

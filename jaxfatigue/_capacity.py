@@ -1,0 +1,82 @@
+"""`capacity_at`: the muscle groups' capacity Γcem at given times of a task."""
+
+import diffrax
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike, Float
+
+from ._anthropometry import Operator
+from ._fatigue import AbstractFatigueModel
+from ._simulate import Mode, MvcMode, _options, _problem
+from ._strength import AbstractStrength
+from ._trajectory import Task
+from ._validation import check, finite, is_traced, non_negative
+
+
+@eqx.filter_jit
+def _capacity_at(task, operator, model, strength, t, mode, mvc, n, rtol, atol, steps, adjoint):
+    pb = _problem(task, operator, model, strength, mode, mvc, n)
+    t = check("t", t, non_negative, ">= 0 s")
+    t = eqx.error_if(t, jnp.any(t > pb.task.duration), "t must be <= the task's duration")
+    t = eqx.error_if(t, jnp.any(jnp.diff(t) < 0), "t must be sorted (non-decreasing)")
+    return pb.solve(pb.phase_time(t), rtol, atol, steps, adjoint)
+
+
+def capacity_at(
+    task: Task | None,
+    operator: Operator | None,
+    model: AbstractFatigueModel | None,
+    t: Float[ArrayLike, " N"],
+    *,
+    strength: AbstractStrength | None = None,
+    mode: Mode = "phase",
+    mvc: MvcMode = "variable",
+    max_phases: int | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+    max_steps: int | None = None,
+    adjoint: diffrax.AbstractAdjoint | None = None,
+) -> Float[Array, "N 2 2"]:
+    """Each muscle group's capacity Γcem (N·m) at the wall times `t` of a task: the same
+    diffrax solve as [`jaxfatigue.simulate`][], saved exactly at `t` (no interpolation of a
+    grid). This is what capacity time series are fitted against.
+
+    **Arguments:**
+
+    - `task`, `operator`, `model`: as for `simulate` (`None` for its defaults).
+    - `t`: times, s, shape `(N,)`, sorted, in `[0, task.duration]`.
+    - `strength`, `mode`, `mvc`, `max_phases`, `rtol`, `atol`, `max_steps`: as for `simulate`.
+    - `adjoint`: diffrax adjoint (default `diffrax.RecursiveCheckpointAdjoint()`, for
+      reverse mode); pass `diffrax.ForwardMode()` for `jax.jvp`/`jax.jacfwd`.
+
+    **Returns:** Γcem, shape `(N, 2, 2)`: joint (shoulder, elbow) × group (push, pull).
+
+    **Raises:** `ValueError` for a time that is negative, NaN, after the end of the work or out
+    of order, and for every bad input `simulate` rejects.
+    """
+    o = _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps)
+    t = jnp.asarray(t, dtype=float)
+    if t.ndim != 1:
+        raise ValueError(f"t must be a 1-D array of times in s, got shape {t.shape}")
+    if not is_traced((t, o.task.duration)):
+        check("t", t, finite, "finite")
+        check("t", t, non_negative, ">= 0 s")
+        duration = float(o.task.duration)
+        check("t", t, lambda v: v <= duration, f"<= the task's duration ({duration:g} s)")
+        if np.any(np.diff(np.asarray(t)) < 0):
+            raise ValueError(f"t must be sorted (non-decreasing), got {np.asarray(t)}")
+    return _capacity_at(
+        o.task,
+        o.operator,
+        o.model,
+        o.strength,
+        t,
+        mode,
+        mvc,
+        o.n,
+        o.rtol,
+        o.atol,
+        o.max_steps,
+        adjoint,
+    )

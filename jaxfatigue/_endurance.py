@@ -1,0 +1,126 @@
+"""`endurance_time`: how long a sustained isometric hold can last, integrated with diffrax."""
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import optimistix as optx
+from jaxtyping import Array, ArrayLike, Float, Int
+
+from ._fatigue import AbstractFatigueModel
+from ._validation import check, is_traced
+
+JOINT_INDEX = {"shoulder": 0, "elbow": 1}
+
+#: Default horizon of an endurance solve: 24 h, in s.
+DEFAULT_HORIZON = 24 * 3600.0
+
+
+def joint_index(joint: "str | int | Int[ArrayLike, '']") -> "int | Int[Array, '']":
+    """`0` for `"shoulder"`, `1` for `"elbow"`; integers (or integer arrays) pass through."""
+    if isinstance(joint, str):
+        if joint not in JOINT_INDEX:
+            raise ValueError(f"joint must be 'shoulder' or 'elbow', got {joint!r}")
+        return JOINT_INDEX[joint]
+    return joint
+
+
+@eqx.filter_jit
+def _endurance_time(model, joint, f, horizon, rtol, atol, max_steps, adjoint):
+    model = model.validated()
+    f = check("relative_load", f, lambda v: (v > 0) & (v <= 1), "in (0, 1]")
+    # One group per joint (the models broadcast over the group axis), capacities relative to
+    # the MVC: shape (2, 1).
+    mvc = jnp.ones((2, 1))
+    load = jnp.full((2, 1), f)
+    active = jnp.ones((2, 1), dtype=bool)
+    y0 = model.initial_state(mvc)
+
+    def margin(y):  # the hold fails when the capacity falls to the load
+        return model.capacity(y)[joint, 0] - f
+
+    def vector_field(t, y, args):
+        return model.vector_field(y, load, mvc, active)
+
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(vector_field),
+        diffrax.Tsit5(),
+        t0=0.0,
+        t1=horizon,
+        dt0=None,
+        y0=y0,
+        saveat=diffrax.SaveAt(t1=True),
+        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
+        event=diffrax.Event(
+            lambda t, y, args, **kw: margin(y),
+            root_finder=optx.Newton(rtol=rtol, atol=atol * horizon),
+        ),
+        max_steps=max_steps,
+        adjoint=adjoint,
+        throw=False,
+    )
+    sol = eqx.error_if(
+        sol,
+        (sol.result != diffrax.RESULTS.successful) & ~sol.event_mask,
+        "endurance_time: the solve failed (raise max_steps?)",
+    )
+    failed_at_start = margin(y0) <= 0  # load at or above the fresh capacity: no hold at all
+    reached = sol.event_mask | failed_at_start
+    et = jnp.where(failed_at_start, 0.0, sol.ts[-1])
+    return jnp.where(reached, et, jnp.inf)
+
+
+def endurance_time(
+    model: AbstractFatigueModel,
+    joint: "str | int | Int[ArrayLike, '']",
+    relative_load: Float[ArrayLike, ""],
+    *,
+    horizon: float = DEFAULT_HORIZON,
+    rtol: float | None = None,
+    atol: float | None = None,
+    max_steps: int = 4096,
+    adjoint: diffrax.AbstractAdjoint | None = None,
+) -> Float[Array, ""]:
+    """Endurance time of a sustained isometric hold at a fraction `relative_load` of the MVC:
+    the first time the joint's capacity Γcem falls to the load. Integrated with diffrax (Tsit5,
+    adaptive steps) and located by a diffrax event with a Newton root find on the dense
+    solution, so it is differentiable (implicit-function theorem through optimistix, and
+    through the solve) in `relative_load` and every model parameter. For Ma's model it equals
+    the closed form `MET = −ln f / (k f)` (Ma et al. 2009).
+
+    **Arguments:**
+
+    - `model`: a fatigue model (e.g. [`jaxfatigue.Ma2009`][]); the joint's parameters apply.
+    - `joint`: `"shoulder"`, `"elbow"`, or its index 0 / 1 (may be traced).
+    - `relative_load`: f = Γ_joint / Γ_MVC in (0, 1] (dimensionless).
+    - `horizon`: longest hold considered, s (default 24 h).
+    - `rtol`, `atol`: solver tolerances on the relative capacity (default 1e-10 in float64,
+      1e-6 in float32); the event time is located to the same relative tolerance.
+    - `max_steps`: solver step budget.
+    - `adjoint`: diffrax adjoint (default `RecursiveCheckpointAdjoint` for `jax.grad`); pass
+      `diffrax.ForwardMode()` for `jax.jvp`, `jax.jacfwd` and Hessians.
+
+    **Returns:** the endurance time, s (scalar); `0` for `f = 1` where the model fails at once,
+    `inf` when the hold outlasts `horizon` (a load that can be held indefinitely).
+
+    **Raises:** `ValueError` if `relative_load` is not in (0, 1] or `joint` is unknown, and for
+    the model's own invalid parameters.
+
+    **References:** L. Ma, D. Chablat, F. Bennis, W. Zhang, Int. J. Ind. Ergon.
+    39(1):211-220, 2009, doi:10.1016/j.ergon.2008.04.004.
+    """
+    j = joint_index(joint)
+    if not is_traced(j) and int(j) not in (0, 1):
+        raise ValueError(f"joint must be 'shoulder' (0) or 'elbow' (1), got {joint!r}")
+    f = jnp.asarray(relative_load, dtype=float)
+    if not is_traced(f):
+        check("relative_load", f, lambda v: (v > 0) & (v <= 1), "in (0, 1]")
+    if not horizon > 0:
+        raise ValueError(f"horizon must be > 0 s, got {horizon!r}")
+    default_tol = 1e-10 if jax.config.jax_enable_x64 else 1e-6
+    rtol = default_tol if rtol is None else float(rtol)
+    atol = default_tol if atol is None else float(atol)
+    adjoint = diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint
+    return _endurance_time(
+        model, jnp.asarray(j), f, float(horizon), rtol, atol, int(max_steps), adjoint
+    )

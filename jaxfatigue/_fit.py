@@ -1,0 +1,465 @@
+"""`fit`: identify fatigue-model parameters from measured data, through the diffrax solve."""
+
+from collections.abc import Callable, Sequence
+from typing import Literal
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from jaxtyping import Array, Bool, Float, Int
+
+from ._anthropometry import Operator
+from ._capacity import _capacity_at
+from ._data import CapacityData, EnduranceData
+from ._endurance import DEFAULT_HORIZON, _endurance_time
+from ._fatigue import AbstractFatigueModel
+from ._simulate import Mode, MvcMode, _options
+from ._strength import AbstractStrength
+from ._trajectory import Task
+from ._validation import check_choice
+
+Loss = Literal["least_squares", "huber"]
+Optimizer = Literal["lbfgs", "adam"]
+JOINT_SUFFIX = ("_shoulder", "_elbow")
+_U_MAX = 40.0  # |log θ| bound of the optimiser's trial points
+
+
+class FitResult(eqx.Module):
+    """The outcome of [`jaxfatigue.fit`][] for every subject (leading axis `S`).
+
+    - `names` (static): the free parameters, in order (e.g. `("k_shoulder", "k_elbow")`).
+    - `subjects` (static): subject ids, in the data's order.
+    - `value`: fitted parameters `(S, p)`, in the model's units (min⁻¹ for Ma's `k`).
+    - `stderr`: Laplace standard errors `(S, p)`: square roots of the diagonal of the inverse
+      Hessian of the negative log-likelihood at the optimum (`inf` where it is singular).
+    - `covariance`: that inverse Hessian `(S, p, p)`.
+    - `model`: the fitted model, its fitted fields batched with shape `(S,)`.
+    - `loss_history`: the loss before each step and after the last, `(S, max_steps + 1)`
+      (repeating the final value once converged).
+    - `num_steps`, `converged`: optimiser steps taken and whether the gradient tolerance was
+      met, `(S,)`.
+    - `rmse`, `r2`: fit quality on the residual scale (log endurance time, or Γcem in N·m),
+      `(S,)`; `num_points`: data points per subject.
+    """
+
+    names: tuple[str, ...] = eqx.field(static=True)
+    subjects: tuple[str, ...] = eqx.field(static=True)
+    value: Float[Array, "S p"]
+    stderr: Float[Array, "S p"]
+    covariance: Float[Array, "S p p"]
+    model: AbstractFatigueModel
+    loss_history: Float[Array, "S steps"]
+    num_steps: Int[Array, " S"]
+    converged: Bool[Array, " S"]
+    rmse: Float[Array, " S"]
+    r2: Float[Array, " S"]
+    num_points: Int[Array, " S"]
+
+    def params(self, subject: int | str = 0) -> dict[str, tuple[float, float]]:
+        """`{name: (value, stderr)}` of one subject (by index or id)."""
+        i = self.subjects.index(subject) if isinstance(subject, str) else int(subject)
+        return {
+            n: (float(self.value[i, k]), float(self.stderr[i, k]))
+            for k, n in enumerate(self.names)
+        }
+
+    def subject_model(self, subject: int | str = 0) -> AbstractFatigueModel:
+        """The fitted model of one subject (by index or id)."""
+        i = self.subjects.index(subject) if isinstance(subject, str) else int(subject)
+        return jax.tree_util.tree_map(lambda x: x[i] if jnp.ndim(x) else x, self.model)
+
+
+# --- data, stacked per subject (padded, with weights) -------------------------------------
+
+
+def _stack(data) -> tuple[dict, np.ndarray]:
+    """Per-subject arrays `(S, m)` padded to the largest subject, with weights 0/1."""
+    sidx = np.asarray(data.subject_index)
+    counts = np.bincount(sidx, minlength=len(data.subjects))
+    m = int(counts.max())
+    if isinstance(data, EnduranceData):
+        cols = {
+            "joint": (np.asarray(data.joint), 0),
+            "f": (np.asarray(data.relative_load), 0.5),
+            "obs": (np.asarray(data.endurance_time), 1.0),
+        }
+        order = np.arange(len(sidx))
+    else:
+        cols = {
+            "joint": (np.asarray(data.joint), 0),
+            "group": (np.asarray(data.group), 0),
+            "t": (np.asarray(data.t), None),  # padded with the subject's last time
+            "obs": (np.asarray(data.capacity), 1.0),
+        }
+        order = np.lexsort((np.asarray(data.t), sidx))  # times sorted within each subject
+    out = {k: [] for k in [*cols, "w"]}
+    for s in range(len(data.subjects)):
+        rows = order[sidx[order] == s]
+        pad = m - len(rows)
+        for k, (v, fill) in cols.items():
+            fill = v[rows][-1] if fill is None else fill
+            out[k].append(np.concatenate([v[rows], np.full(pad, fill, dtype=v.dtype)]))
+        out["w"].append(np.concatenate([np.ones(len(rows)), np.zeros(pad)]))
+    return {k: jnp.asarray(np.stack(v)) for k, v in out.items()}, counts
+
+
+# --- residuals ------------------------------------------------------------------------------
+
+
+class _Residuals(eqx.Module):
+    """Residuals of one subject's data for a model; `y` is the observation on the residual's
+    scale (for R²)."""
+
+    kind: str = eqx.field(static=True)
+    opts: dict
+    static: tuple = eqx.field(static=True)
+
+    def __call__(self, model, d):
+        if self.kind == "endurance":
+            horizon, rtol, atol, steps = self.static
+            pred = jax.vmap(
+                lambda j, f: _endurance_time(
+                    model, j, f, horizon, rtol, atol, steps, diffrax.ForwardMode()
+                )
+            )(d["joint"], d["f"])
+            y = jnp.log(d["obs"])
+            return jnp.log(pred) - y, y
+        mode, mvc, n, rtol, atol, steps = self.static
+        o = self.opts
+        cem = _capacity_at(
+            o["task"],
+            o["operator"],
+            model,
+            o["strength"],
+            d["t"],
+            mode,
+            mvc,
+            n,
+            rtol,
+            atol,
+            steps,
+            diffrax.ForwardMode(),
+        )
+        pred = cem[jnp.arange(cem.shape[0]), d["joint"], d["group"]]
+        return pred - d["obs"], d["obs"]
+
+
+def _rho(r, loss, delta):
+    if loss == "huber":
+        return optax.losses.huber_loss(r, delta=delta)
+    return 0.5 * r**2
+
+
+# --- the optimisation -----------------------------------------------------------------------
+
+
+class _Problem(eqx.Module):
+    base: AbstractFatigueModel
+    residuals: _Residuals
+    names: tuple[str, ...] = eqx.field(static=True)
+    loss: str = eqx.field(static=True)
+    delta: float = eqx.field(static=True)
+
+    def with_params(self, theta):
+        getters = lambda m: tuple(getattr(m, n) for n in self.names)  # noqa: E731
+        return eqx.tree_at(getters, self.base, tuple(theta[i] for i in range(len(self.names))))
+
+    def loss_theta(self, theta, d):
+        r, _ = self.residuals(self.with_params(theta), d)
+        return jnp.sum(d["w"] * _rho(r, self.loss, self.delta))
+
+    def loss_u(self, u, d):  # positive parameters, optimised as u = log θ
+        # Clipped so that a line search's trial steps stay positive and finite.
+        return self.loss_theta(jnp.exp(jnp.clip(u, -_U_MAX, _U_MAX)), d)
+
+    def value_and_grad(self, u, d):  # forward mode: a few parameters, through diffrax
+        def both(u):
+            v = self.loss_u(u, d)
+            return v, v
+
+        g, v = jax.jacfwd(both, has_aux=True)(u)
+        return v, g
+
+
+def _make_optimizer(name, learning_rate):
+    if name == "adam":
+        return optax.adam(learning_rate)
+    # The line search is ours (`_chunk`): each trial point needs the gradient anyway, which
+    # forward mode gives with the value at little extra cost.
+    return optax.lbfgs(linesearch=None)
+
+
+class _Carry(eqx.Module):
+    u: Array
+    opt_state: optax.OptState
+    value: Array
+    grad: Array
+    converged: Array  # the gradient tolerance is met
+    done: Array  # converged, or no further progress possible (kept at the best point)
+    steps: Array
+    fails: Array  # consecutive steps without progress
+
+
+@eqx.filter_jit
+def _init(pb, u0, data):
+    def one(u, d):
+        v, g = pb.value_and_grad(u, d)
+        return v, g
+
+    return jax.vmap(one)(u0, data)
+
+
+@eqx.filter_jit
+def _chunk(pb, opt_name, lr, gtol, carry, data, length):
+    opt = _make_optimizer(opt_name, lr)
+
+    def one(c: _Carry, d):
+        def step(c, _):
+            upd, s = opt.update(c.grad, c.opt_state, c.u)
+            u, v, g = c.u + upd, *pb.value_and_grad(c.u + upd, d)
+            if opt_name == "lbfgs":
+                # Backtracking: halve the step until the loss decreases (Armijo, c1 = 1e-4).
+                slope = jnp.vdot(upd, c.grad)
+
+                def bad(x):
+                    t, _, v, _ = x
+                    armijo = v <= c.value + 1e-4 * t * slope
+                    return (t > 2.0**-40) & ~(jnp.isfinite(v) & armijo)
+
+                def halve(x):
+                    t = 0.5 * x[0]
+                    return (t, c.u + t * upd, *pb.value_and_grad(c.u + t * upd, d))
+
+                _, u, v, g = jax.lax.while_loop(bad, halve, (jnp.asarray(1.0), u, v, g))
+            ok = jnp.isfinite(v) & jnp.all(jnp.isfinite(u)) & jnp.all(jnp.isfinite(g))
+            if opt_name == "lbfgs":  # the line search found no decrease: at precision's end
+                ok = ok & (v < c.value)
+            conv = _converged(v, g, gtol)
+            new = _Carry(u, s, v, g, conv, conv, c.steps + 1, jnp.zeros_like(c.fails))
+            # No progress: forget the curvature pairs (e.g. Huber's flat Hessian) and retry
+            # from the best point; a second failure in a row ends the search there.
+            retry = _Carry(
+                c.u,
+                opt.init(c.u),
+                c.value,
+                c.grad,
+                c.converged,
+                c.fails >= 1,
+                c.steps + 1,
+                c.fails + 1,
+            )
+            new = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, retry)
+            c = jax.tree_util.tree_map(lambda a, b: jnp.where(c.done, a, b), c, new)
+            return c, c.value
+
+        return jax.lax.scan(step, c, None, length=length)
+
+    return jax.vmap(one)(carry, data)
+
+
+def _converged(value, grad, gtol):
+    return jnp.max(jnp.abs(grad)) <= gtol * (1.0 + jnp.abs(value))
+
+
+@eqx.filter_jit
+def _statistics(pb, u, data):
+    def one(u, d):
+        theta = jnp.exp(u)
+        hess = jax.jacfwd(jax.jacfwd(pb.loss_theta))(theta, d)
+        value = pb.loss_theta(theta, d)
+        n = jnp.sum(d["w"])
+        dof = n - theta.shape[0]
+        sigma2 = 2.0 * value / dof  # the likelihood's scale, profiled out
+        cov = sigma2 * jnp.linalg.inv(hess)
+        ok = jnp.all(jnp.isfinite(cov)) & jnp.all(jnp.linalg.eigvalsh(hess) > 0)
+        var = jnp.where(ok, jnp.diagonal(cov), jnp.inf)
+        cov = jnp.where(ok, cov, jnp.inf)
+        r, y = pb.residuals(pb.with_params(theta), d)
+        w = d["w"]
+        ss_res = jnp.sum(w * r**2)
+        ybar = jnp.sum(w * y) / n
+        ss_tot = jnp.sum(w * (y - ybar) ** 2)
+        return cov, jnp.sqrt(var), jnp.sqrt(ss_res / n), 1.0 - ss_res / ss_tot
+
+    return jax.vmap(one)(u, data)
+
+
+def _default_params(model, data) -> tuple[str, ...]:
+    present = {int(j) for j in np.unique(np.asarray(data.joint))}
+    names = [n for n in ("k_shoulder", "k_elbow") if hasattr(model, n)]
+    return tuple(n for n in names if JOINT_SUFFIX.index("_" + n.split("_")[-1]) in present)
+
+
+def _check_params(model, names, data):
+    if len(names) == 0:
+        raise ValueError("params must name at least one parameter to fit")
+    if len(set(names)) != len(names):
+        raise ValueError(f"params must not repeat a name, got {list(names)}")
+    present = {int(j) for j in np.unique(np.asarray(data.joint))}
+    for n in names:
+        value = getattr(model, n, None)
+        if not isinstance(value, jax.Array | np.ndarray | float) or jnp.ndim(value) != 0:
+            raise ValueError(
+                f"params: {type(model).__name__} has no scalar parameter {n!r} "
+                f"(fields: {', '.join(f for f in model.__dataclass_fields__)})"
+            )
+        for j, suffix in enumerate(JOINT_SUFFIX):
+            if n.endswith(suffix) and j not in present:
+                raise ValueError(
+                    f"params: {n} cannot be identified: the data have no {suffix[1:]} rows"
+                )
+
+
+def fit(
+    model: AbstractFatigueModel,
+    data: EnduranceData | CapacityData,
+    *,
+    params: Sequence[str] | None = None,
+    loss: Loss = "least_squares",
+    huber_delta: float = 0.1,
+    optimizer: Optimizer = "lbfgs",
+    learning_rate: float = 0.05,
+    max_steps: int = 200,
+    gtol: float = 1e-8,
+    task: Task | None = None,
+    operator: Operator | None = None,
+    strength: AbstractStrength | None = None,
+    mode: Mode = "phase",
+    mvc: MvcMode = "variable",
+    rtol: float | None = None,
+    atol: float | None = None,
+    horizon: float = DEFAULT_HORIZON,
+    chunk: int = 10,
+    progress: Callable[[int, int], None] | None = None,
+) -> FitResult:
+    """Fit a fatigue model's parameters to measured data, every subject at once.
+
+    The model is evaluated by diffrax — endurance times by
+    [`jaxfatigue.endurance_time`][] (an event located on the dense solution), capacity
+    series by [`jaxfatigue.capacity_at`][] (the full task simulation) — and differentiated
+    through the solve in forward mode (`diffrax.ForwardMode`, cheapest for a few parameters).
+    The parameters, all positive rates, are optimised as `u = log θ` with optax. All subjects
+    are fitted by one `jax.vmap`-ed, jit-compiled optimisation; each stops (its state freezes)
+    once `max|∂L/∂u| ≤ gtol (1 + L)`.
+
+    Residuals: `log ET_model − log ET_measured` for endurance data (a multiplicative error
+    model, as endurance times are log-normal); `Γcem_model − Γcem_measured` (N·m) for
+    capacity series. Loss `L = Σ ρ(r)` with `ρ(r) = r²/2` (`least_squares`) or Huber's
+    `ρ` with threshold `huber_delta` in the residual's units (`huber`, robust to outliers).
+
+    Standard errors: Laplace approximation. With the negative log-likelihood `L/σ²`, the
+    scale profiled out as `σ² = 2 L(θ̂) / (n − p)` (the residual variance for least squares),
+    the covariance is `σ² H⁻¹`, `H` the Hessian of `L` in `θ` at the optimum (exact, forward
+    over forward mode through diffrax).
+
+    **Arguments:**
+
+    - `model`: the fatigue model; its values are the starting point and the fixed values of
+      parameters not fitted (e.g. [`jaxfatigue.Ma2009`][]`()`).
+    - `data`: [`jaxfatigue.EnduranceData`][] or [`jaxfatigue.CapacityData`][].
+    - `params`: names of the model's fields to fit (default: `k_shoulder`/`k_elbow` for the
+      joints present in the data).
+    - `loss`: `"least_squares"` (default) or `"huber"`; `huber_delta` its threshold.
+    - `optimizer`: `"lbfgs"` (default; with a backtracking line search) or `"adam"`
+      (`learning_rate` in log-parameter units per step).
+    - `max_steps`: optimiser steps at most; `gtol`: gradient tolerance (see above).
+    - `task`, `operator`, `strength`, `mode`, `mvc`: the task during which capacity data were
+      measured (defaults as in [`jaxfatigue.simulate`][]); unused for endurance data.
+    - `rtol`, `atol`: solver tolerances (default 1e-10 in float64, 1e-6 in float32).
+    - `horizon`: longest endurance time considered, s.
+    - `chunk`: optimiser steps per compiled call; `progress(step, max_steps)` is called after
+      each chunk (e.g. to draw a progress bar).
+
+    **Returns:** a [`jaxfatigue.FitResult`][].
+
+    **Raises:** `ValueError` for an unknown parameter or option, a parameter whose joint has
+    no data, a subject with no more points than free parameters, or a model that cannot
+    predict the data at the starting point (e.g. Ma's endurance time 0 at f = 1).
+
+    **References:** L. Ma et al., Int. J. Ind. Ergon. 39(1):211-220, 2009,
+    doi:10.1016/j.ergon.2008.04.004 (the model and its MET); L. A. Frey-Law, K. G. Avin,
+    Ergonomics 53(1):109-129, 2010, doi:10.1080/00140130903389068 (log-normal endurance).
+    """
+    check_choice("loss", loss, ("least_squares", "huber"))
+    check_choice("optimizer", optimizer, ("lbfgs", "adam"))
+    if not isinstance(data, EnduranceData | CapacityData):
+        raise TypeError(f"data must be EnduranceData or CapacityData, got {type(data).__name__}")
+    names = tuple(params) if params is not None else _default_params(model, data)
+    _check_params(model, names, data)
+    for name, v in (("huber_delta", huber_delta), ("learning_rate", learning_rate)):
+        if not v > 0:
+            raise ValueError(f"{name} must be > 0, got {v!r}")
+    learning_rate, gtol = float(learning_rate), float(gtol)
+    if int(max_steps) < 1 or int(chunk) < 1:
+        raise ValueError(f"max_steps and chunk must be >= 1, got {max_steps}, {chunk}")
+    stacked, counts = _stack(data)
+    for s, c in zip(data.subjects, counts, strict=True):
+        if c <= len(names):
+            raise ValueError(
+                f"subject {s!r} has {c} data points for {len(names)} free parameters "
+                f"({', '.join(names)}); standard errors need more points than parameters"
+            )
+    default_tol = 1e-10 if jax.config.jax_enable_x64 else 1e-6
+    rtol = default_tol if rtol is None else float(rtol)
+    atol = default_tol if atol is None else float(atol)
+    if isinstance(data, EnduranceData):
+        residuals = _Residuals("endurance", {}, (float(horizon), rtol, atol, 4096))
+    else:
+        o = _options(task, operator, model, strength, mode, mvc, None, rtol, atol, None)
+        opts = {"task": o.task, "operator": o.operator, "strength": o.strength}
+        residuals = _Residuals("capacity", opts, (mode, mvc, o.n, rtol, atol, o.max_steps))
+    pb = _Problem(model, residuals, names, loss, float(huber_delta))
+
+    S = len(data.subjects)
+    theta0 = jnp.stack([jnp.asarray(getattr(model, n), dtype=float) for n in names])
+    u0 = jnp.broadcast_to(jnp.log(theta0), (S, len(names)))
+    v0, g0 = _init(pb, u0, stacked)
+    bad = ~(jnp.isfinite(v0) & jnp.all(jnp.isfinite(g0), axis=-1))
+    if bool(jnp.any(bad)):
+        s = data.subjects[int(jnp.argmax(bad))]
+        raise ValueError(
+            f"the model cannot predict subject {s!r}'s data at the starting point "
+            f"{dict(zip(names, map(float, theta0), strict=True))} (loss {float(v0[0])!r}); "
+            "e.g. Ma2009's endurance time is 0 at relative_load = 1"
+        )
+    opt = _make_optimizer(optimizer, learning_rate)
+    conv0 = jax.vmap(lambda v, g: _converged(v, g, gtol))(v0, g0)
+    zeros = jnp.zeros(S, dtype=int)
+    carry = _Carry(u0, jax.vmap(opt.init)(u0), v0, g0, conv0, conv0, zeros, zeros)
+    history = [v0[:, None]]
+    done_steps = 0
+    while done_steps < int(max_steps) and not bool(jnp.all(carry.done)):
+        length = min(int(chunk), int(max_steps) - done_steps)
+        carry, values = _chunk(pb, optimizer, learning_rate, gtol, carry, stacked, length)
+        history.append(values)
+        done_steps += length
+        if progress is not None:
+            progress(done_steps, int(max_steps))
+    hist = jnp.concatenate(history, axis=1)
+    hist = jnp.concatenate(
+        [hist, jnp.repeat(hist[:, -1:], int(max_steps) + 1 - hist.shape[1], axis=1)], axis=1
+    )
+    cov, se, rmse, r2 = _statistics(pb, carry.u, stacked)
+    theta = jnp.exp(carry.u)
+    fitted = eqx.tree_at(
+        lambda m: tuple(getattr(m, n) for n in names),
+        model,
+        tuple(theta[:, i] for i in range(len(names))),
+    )
+    return FitResult(
+        names=names,
+        subjects=data.subjects,
+        value=theta,
+        stderr=se,
+        covariance=cov,
+        model=fitted,
+        loss_history=hist,
+        num_steps=carry.steps,
+        converged=carry.converged,
+        rmse=rmse,
+        r2=r2,
+        num_points=jnp.asarray(counts),
+    )
