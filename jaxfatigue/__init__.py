@@ -37,6 +37,9 @@ from ._plotting import figure_mvc as figure_mvc
 from ._plotting import figure_posture as figure_posture
 from ._plotting import figure_torques as figure_torques
 from ._plotting import plot_simulation as plot_simulation
+from ._plotting_fit import figure_capacity_fit as figure_capacity_fit
+from ._plotting_fit import figure_endurance_fit as figure_endurance_fit
+from ._plotting_fit import plot_fit as plot_fit
 from ._simulate import GROUPS as GROUPS
 from ._simulate import JOINTS as JOINTS
 from ._simulate import PointState as PointState

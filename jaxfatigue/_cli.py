@@ -57,6 +57,9 @@ def _parser() -> argparse.ArgumentParser:
             s.add_argument(opt, type=float, help=help_)
     s.add_argument("--json", action="store_true", help="print only a JSON summary")
     s.add_argument("--plot", metavar="DIR", help="write the figures as PNG into DIR")
+    from ._cli_fit import add_fit_parser
+
+    add_fit_parser(sub)
     return p
 
 
@@ -122,6 +125,16 @@ def _settings(args) -> dict:
         value = getattr(args, key)
         if value is not None:
             cfg[key] = list(value) if key in PAIRS else value
+    if not cfg["minutes"] > 0:
+        raise ValueError(f"minutes must be > 0 min, got {cfg['minutes']!r}")
+    return cfg
+
+
+def _settings_from_file(path: str | None) -> dict:
+    """The library's defaults updated from a TOML task file (`None`: defaults only)."""
+    cfg = _defaults()
+    if path:
+        cfg.update(_read_task_file(path))
     if not cfg["minutes"] > 0:
         raise ValueError(f"minutes must be > 0 min, got {cfg['minutes']!r}")
     return cfg
@@ -197,6 +210,10 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the `jaxfatigue` console script."""
     try:
         args = _parser().parse_args(argv)
+        if args.command == "fit":
+            from ._cli_fit import run_fit
+
+            return run_fit(args)
         cfg = _settings(args)
         import jax
 

@@ -213,7 +213,7 @@ def _init(pb, u0, data):
 
 
 @eqx.filter_jit
-def _chunk(pb, opt_name, lr, gtol, carry, data, length):
+def _chunk(pb, opt_name, lr, gtol, xtol, carry, data, length):
     opt = _make_optimizer(opt_name, lr)
 
     def one(c: _Carry, d):
@@ -238,6 +238,14 @@ def _chunk(pb, opt_name, lr, gtol, carry, data, length):
             if opt_name == "lbfgs":  # the line search found no decrease: at precision's end
                 ok = ok & (v < c.value)
             conv = _converged(v, g, gtol)
+            if opt_name == "lbfgs":
+                # The quasi-Newton step estimates the distance to the optimum: once it is below
+                # xtol the parameters are known to that precision, even where solver noise in
+                # the gradient keeps it above gtol.
+                tiny = jnp.max(jnp.abs(upd)) <= xtol
+                conv = conv | (ok & (jnp.max(jnp.abs(u - c.u)) <= xtol))
+            else:
+                tiny = jnp.asarray(False)
             new = _Carry(u, s, v, g, conv, conv, c.steps + 1, jnp.zeros_like(c.fails))
             # No progress: forget the curvature pairs (e.g. Huber's flat Hessian) and retry
             # from the best point; a second failure in a row ends the search there.
@@ -246,8 +254,8 @@ def _chunk(pb, opt_name, lr, gtol, carry, data, length):
                 opt.init(c.u),
                 c.value,
                 c.grad,
-                c.converged,
-                c.fails >= 1,
+                c.converged | tiny,
+                (c.fails >= 1) | tiny,
                 c.steps + 1,
                 c.fails + 1,
             )
@@ -324,6 +332,7 @@ def fit(
     learning_rate: float = 0.05,
     max_steps: int = 200,
     gtol: float = 1e-8,
+    xtol: float = 1e-9,
     task: Task | None = None,
     operator: Operator | None = None,
     strength: AbstractStrength | None = None,
@@ -343,7 +352,7 @@ def fit(
     through the solve in forward mode (`diffrax.ForwardMode`, cheapest for a few parameters).
     The parameters, all positive rates, are optimised as `u = log θ` with optax. All subjects
     are fitted by one `jax.vmap`-ed, jit-compiled optimisation; each stops (its state freezes)
-    once `max|∂L/∂u| ≤ gtol (1 + L)`.
+    once `max|∂L/∂u| ≤ gtol (1 + L)` or its step is below `xtol`.
 
     Residuals: `log ET_model − log ET_measured` for endurance data (a multiplicative error
     model, as endurance times are log-normal); `Γcem_model − Γcem_measured` (N·m) for
@@ -365,7 +374,10 @@ def fit(
     - `loss`: `"least_squares"` (default) or `"huber"`; `huber_delta` its threshold.
     - `optimizer`: `"lbfgs"` (default; with a backtracking line search) or `"adam"`
       (`learning_rate` in log-parameter units per step).
-    - `max_steps`: optimiser steps at most; `gtol`: gradient tolerance (see above).
+    - `max_steps`: optimiser steps at most; `gtol`: gradient tolerance (see above);
+      `xtol`: L-BFGS also stops, converged, once its quasi-Newton step in `u = log θ` is
+      below `xtol` (the parameters are then known to that relative precision, even where
+      solver noise keeps the gradient above `gtol`).
     - `task`, `operator`, `strength`, `mode`, `mvc`: the task during which capacity data were
       measured (defaults as in [`jaxfatigue.simulate`][]); unused for endurance data.
     - `rtol`, `atol`: solver tolerances (default 1e-10 in float64, 1e-6 in float32).
@@ -392,7 +404,7 @@ def fit(
     for name, v in (("huber_delta", huber_delta), ("learning_rate", learning_rate)):
         if not v > 0:
             raise ValueError(f"{name} must be > 0, got {v!r}")
-    learning_rate, gtol = float(learning_rate), float(gtol)
+    learning_rate, gtol, xtol = float(learning_rate), float(gtol), float(xtol)
     if int(max_steps) < 1 or int(chunk) < 1:
         raise ValueError(f"max_steps and chunk must be >= 1, got {max_steps}, {chunk}")
     stacked, counts = _stack(data)
@@ -433,7 +445,7 @@ def fit(
     done_steps = 0
     while done_steps < int(max_steps) and not bool(jnp.all(carry.done)):
         length = min(int(chunk), int(max_steps) - done_steps)
-        carry, values = _chunk(pb, optimizer, learning_rate, gtol, carry, stacked, length)
+        carry, values = _chunk(pb, optimizer, learning_rate, gtol, xtol, carry, stacked, length)
         history.append(values)
         done_steps += length
         if progress is not None:

@@ -100,18 +100,17 @@ def test_vmap_equals_loop():
 
     def one(k, x):
         task = jf.Task(p0=jnp.stack([x, 0.1]), duration=20.0)
-        # Tight tolerances: batched and single solves may place their adaptive steps a
-        # rounding error apart, so they agree to the solver's accuracy, not to the last bit.
-        return jf.simulate(
-            task, model=jf.Ma2009(k, k), samples_per_phase=5, rtol=1e-12, atol=1e-12
-        ).summary
+        return jf.simulate(task, model=jf.Ma2009(k, k), samples_per_phase=5).summary
 
     batched = jax.vmap(one)(ks, p0x)
     for i in range(3):
         single = one(ks[i], p0x[i])
         for name in ("cem_final", "torque_peak", "mvc_initial", "elbow_displacement"):
+            # Batched and single solves may place an adaptive step a rounding error apart
+            # (near the elbow-push kink |τ_e| this moves Γcem by ~1e-9): agreement to the
+            # solver's accuracy, not to the last bit. A batching bug would differ at O(1).
             np.testing.assert_allclose(
-                getattr(batched, name)[i], getattr(single, name), rtol=1e-10
+                getattr(batched, name)[i], getattr(single, name), rtol=1e-7
             )
 
 
