@@ -47,7 +47,10 @@ def _endurance_time(model, joint, f, horizon, rtol, atol, max_steps, adjoint):
         diffrax.Tsit5(),
         t0=0.0,
         t1=horizon,
-        dt0=None,
+        # A first step of 1 % of the horizon: accepted at once where the state moves slowly
+        # (Ma's log-capacity changes linearly under a static load), otherwise cut back by
+        # the controller; much cheaper here than diffrax's initial-step heuristic.
+        dt0=horizon / 100.0,
         y0=y0,
         saveat=diffrax.SaveAt(t1=True),
         stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),

@@ -217,59 +217,87 @@ def _chunk(pb, opt_name, lr, gtol, xtol, carry, data, length):
     opt = _make_optimizer(opt_name, lr)
 
     def one(c: _Carry, d):
-        def step(c, _):
-            upd, s = opt.update(c.grad, c.opt_state, c.u)
-            u, v, g = c.u + upd, *pb.value_and_grad(c.u + upd, d)
-            if opt_name == "lbfgs":
-                # Backtracking: halve the step until the loss decreases (Armijo, c1 = 1e-4).
-                slope = jnp.vdot(upd, c.grad)
+        upd, s = opt.update(c.grad, c.opt_state, c.u)
+        u, v, g = c.u + upd, *pb.value_and_grad(c.u + upd, d)
+        if opt_name == "lbfgs":
+            # Backtracking: halve the step until the loss decreases (Armijo, c1 = 1e-4).
+            slope = jnp.vdot(upd, c.grad)
 
-                def bad(x):
-                    t, _, v, _ = x
-                    armijo = v <= c.value + 1e-4 * t * slope
-                    return (t > 2.0**-40) & ~(jnp.isfinite(v) & armijo)
+            def bad(x):
+                t, _, v, _ = x
+                armijo = v <= c.value + 1e-4 * t * slope
+                return ~c.done & (t > 2.0**-20) & ~(jnp.isfinite(v) & armijo)
 
-                def halve(x):
-                    t = 0.5 * x[0]
-                    return (t, c.u + t * upd, *pb.value_and_grad(c.u + t * upd, d))
+            def halve(x):
+                t = 0.5 * x[0]
+                return (t, c.u + t * upd, *pb.value_and_grad(c.u + t * upd, d))
 
-                _, u, v, g = jax.lax.while_loop(bad, halve, (jnp.asarray(1.0), u, v, g))
-            ok = jnp.isfinite(v) & jnp.all(jnp.isfinite(u)) & jnp.all(jnp.isfinite(g))
-            if opt_name == "lbfgs":  # the line search found no decrease: at precision's end
-                ok = ok & (v < c.value)
-            conv = _converged(v, g, gtol)
-            if opt_name == "lbfgs":
-                # The quasi-Newton step estimates the distance to the optimum: once it is below
-                # xtol the parameters are known to that precision, even where solver noise in
-                # the gradient keeps it above gtol.
-                tiny = jnp.max(jnp.abs(upd)) <= xtol
-                conv = conv | (ok & (jnp.max(jnp.abs(u - c.u)) <= xtol))
-            else:
-                tiny = jnp.asarray(False)
-            new = _Carry(u, s, v, g, conv, conv, c.steps + 1, jnp.zeros_like(c.fails))
-            # No progress: forget the curvature pairs (e.g. Huber's flat Hessian) and retry
-            # from the best point; a second failure in a row ends the search there.
-            retry = _Carry(
-                c.u,
-                opt.init(c.u),
-                c.value,
-                c.grad,
-                c.converged | tiny,
-                (c.fails >= 1) | tiny,
-                c.steps + 1,
-                c.fails + 1,
-            )
-            new = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, retry)
-            c = jax.tree_util.tree_map(lambda a, b: jnp.where(c.done, a, b), c, new)
-            return c, c.value
+            _, u, v, g = jax.lax.while_loop(bad, halve, (jnp.asarray(1.0), u, v, g))
+        ok = jnp.isfinite(v) & jnp.all(jnp.isfinite(u)) & jnp.all(jnp.isfinite(g))
+        if opt_name == "lbfgs":  # the line search found no decrease: at precision's end
+            ok = ok & (v < c.value)
+        conv = _converged(v, g, gtol)
+        if opt_name == "lbfgs":
+            # The quasi-Newton step estimates the distance to the optimum: once it is below
+            # xtol the parameters are known to that precision, even where solver noise in
+            # the gradient keeps it above gtol.
+            tiny = jnp.max(jnp.abs(upd)) <= xtol
+            conv = conv | (ok & (jnp.max(jnp.abs(u - c.u)) <= xtol))
+        else:
+            tiny = jnp.asarray(False)
+        new = _Carry(u, s, v, g, conv, conv, c.steps + 1, jnp.zeros_like(c.fails))
+        # No progress: forget the curvature pairs (e.g. Huber's flat Hessian) and retry
+        # from the best point; a second failure in a row ends the search there.
+        retry = _Carry(
+            c.u,
+            opt.init(c.u),
+            c.value,
+            c.grad,
+            c.converged | tiny,
+            (c.fails >= 1) | tiny,
+            c.steps + 1,
+            c.fails + 1,
+        )
+        new = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, retry)
+        return jax.tree_util.tree_map(lambda a, b: jnp.where(c.done, a, b), c, new)
 
-        return jax.lax.scan(step, c, None, length=length)
+    def step(c, _):
+        # Once every subject is done the step is skipped (a real branch: outside the vmap).
+        c = jax.lax.cond(jnp.all(c.done), lambda c: c, lambda c: jax.vmap(one)(c, data), c)
+        return c, c.value
 
-    return jax.vmap(one)(carry, data)
+    carry, values = jax.lax.scan(step, carry, None, length=length)
+    return carry, values.T
 
 
 def _converged(value, grad, gtol):
     return jnp.max(jnp.abs(grad)) <= gtol * (1.0 + jnp.abs(value))
+
+
+def _spd_inverse(a):
+    """Inverse of a small symmetric matrix by an unrolled Cholesky factorisation, and whether
+    it is positive definite. Written out (no LAPACK): batched LAPACK calls in one program can
+    deadlock XLA on CPU (see MODEL.md, numerical notes)."""
+    p = a.shape[0]
+    chol = [[jnp.zeros(()) for _ in range(p)] for _ in range(p)]
+    pd = jnp.asarray(True)
+    for i in range(p):
+        for j in range(i + 1):
+            acc = a[i, j] - sum((chol[i][k] * chol[j][k] for k in range(j)), jnp.zeros(()))
+            if i == j:
+                pd = pd & (acc > 0)
+                chol[i][i] = jnp.sqrt(jnp.where(acc > 0, acc, 1.0))
+            else:
+                chol[i][j] = acc / chol[j][j]
+    # inv(L) by forward substitution, then inv(A) = inv(L)ᵀ inv(L).
+    linv = [[jnp.zeros(()) for _ in range(p)] for _ in range(p)]
+    for i in range(p):
+        linv[i][i] = 1.0 / chol[i][i]
+        for j in range(i):
+            acc = sum((chol[i][k] * linv[k][j] for k in range(j, i)), jnp.zeros(()))
+            linv[i][j] = -acc / chol[i][i]
+    li = jnp.array([[linv[i][j] for j in range(p)] for i in range(p)])
+    return li.T @ li, pd
 
 
 @eqx.filter_jit
@@ -281,8 +309,9 @@ def _statistics(pb, u, data):
         n = jnp.sum(d["w"])
         dof = n - theta.shape[0]
         sigma2 = 2.0 * value / dof  # the likelihood's scale, profiled out
-        cov = sigma2 * jnp.linalg.inv(hess)
-        ok = jnp.all(jnp.isfinite(cov)) & jnp.all(jnp.linalg.eigvalsh(hess) > 0)
+        inv, pd = _spd_inverse(hess)
+        cov = sigma2 * inv
+        ok = jnp.all(jnp.isfinite(cov)) & pd
         var = jnp.where(ok, jnp.diagonal(cov), jnp.inf)
         cov = jnp.where(ok, cov, jnp.inf)
         r, y = pb.residuals(pb.with_params(theta), d)

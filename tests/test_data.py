@@ -106,7 +106,9 @@ def test_frey_law_avin_data_file_is_the_published_power_curve():
     path = Path(__file__).parents[1] / "data" / "frey_law_avin_2010_endurance.csv"
     d = jf.load_endurance(path)
     b = {0: (14.86, -1.83), 1: (17.98, -2.21)}
-    want = [b[int(j)][0] * f ** b[int(j)][1] for j, f in zip(d.joint, d.relative_load)]
+    want = [
+        b[int(j)][0] * f ** b[int(j)][1] for j, f in zip(d.joint, d.relative_load, strict=True)
+    ]
     np.testing.assert_allclose(d.endurance_time, want, rtol=1e-5)
     with path.open() as f:
         rows = list(csv.DictReader(f))

@@ -34,9 +34,7 @@ def test_derivatives_match_the_closed_form():
     np.testing.assert_allclose(gf, 60.0 * (np.log(f) - 1) / (k * f**2), rtol=1e-7)
 
     def et_fwd(k, f):
-        return jf.endurance_time(
-            jf.Ma2009(k, 0.5), "shoulder", f, adjoint=diffrax.ForwardMode()
-        )
+        return jf.endurance_time(jf.Ma2009(k, 0.5), "shoulder", f, adjoint=diffrax.ForwardMode())
 
     np.testing.assert_allclose(jax.jacfwd(et_fwd)(k, f), -met(k, f) / k, rtol=1e-7)
     np.testing.assert_allclose(
@@ -62,7 +60,7 @@ def test_vmap_equals_loop_and_no_recompilation():
     fs = jnp.array([0.2, 0.5, 0.8])
     js = jnp.array([0, 1, 1])
     batched = jax.vmap(lambda j, f: jf.endurance_time(model, j, f))(js, fs)
-    loop = [jf.endurance_time(model, int(j), float(f)) for j, f in zip(js, fs)]
+    loop = [jf.endurance_time(model, int(j), float(f)) for j, f in zip(js, fs, strict=True)]
     np.testing.assert_allclose(batched, loop, rtol=1e-12)
     from jaxfatigue._endurance import _endurance_time
 

@@ -182,3 +182,16 @@ def test_bad_data():
         jf.fit(jf.Ma2009(), full)
     with pytest.raises(TypeError, match="data must be EnduranceData or CapacityData"):
         jf.fit(jf.Ma2009(), {"joint": [0]})
+
+
+def test_small_spd_inverse_is_exact_and_flags_indefinite_matrices():
+    from jaxfatigue._fit import _spd_inverse
+
+    rng = np.random.default_rng(0)
+    for p in (1, 2, 3):
+        m = rng.standard_normal((p, p))
+        a = m @ m.T + p * np.eye(p)
+        inv, pd = _spd_inverse(jnp.asarray(a))
+        np.testing.assert_allclose(inv, np.linalg.inv(a), rtol=1e-12, atol=1e-14)
+        assert bool(pd)
+    assert not bool(_spd_inverse(jnp.array([[1.0, 2.0], [2.0, 1.0]]))[1])

@@ -109,9 +109,7 @@ def test_vmap_equals_loop():
             # Batched and single solves may place an adaptive step a rounding error apart
             # (near the elbow-push kink |τ_e| this moves Γcem by ~1e-9): agreement to the
             # solver's accuracy, not to the last bit. A batching bug would differ at O(1).
-            np.testing.assert_allclose(
-                getattr(batched, name)[i], getattr(single, name), rtol=1e-7
-            )
+            np.testing.assert_allclose(getattr(batched, name)[i], getattr(single, name), rtol=1e-7)
 
 
 def test_no_recompilation_on_second_call(monkeypatch):
