@@ -18,6 +18,7 @@ from ._dynamics import potential_energy as potential_energy
 from ._endurance import endurance_time as endurance_time
 from ._fatigue import AbstractFatigueModel as AbstractFatigueModel
 from ._fatigue import Ma2009 as Ma2009
+from ._fatigue import MaRecovery as MaRecovery
 from ._fatigue import ma_remaining_fraction as ma_remaining_fraction
 from ._fit import FitResult as FitResult
 from ._fit import fit as fit
@@ -51,6 +52,11 @@ from ._simulate import point_state as point_state
 from ._simulate import simulate as simulate
 from ._strength import AbstractStrength as AbstractStrength
 from ._strength import ChaffinStrength as ChaffinStrength
+from ._three_compartment import CompartmentState as CompartmentState
+from ._three_compartment import ThreeCompartment as ThreeCompartment
+from ._three_compartment import (
+    three_compartment_endurance_time as three_compartment_endurance_time,
+)
 from ._trajectory import HandState as HandState
 from ._trajectory import Task as Task
 from ._trajectory import cubic_time_law as cubic_time_law

@@ -2,6 +2,7 @@
 
 import diffrax
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
@@ -20,7 +21,11 @@ def _capacity_at(task, operator, model, strength, t, mode, mvc, n, rtol, atol, s
     t = check("t", t, non_negative, ">= 0 s")
     t = eqx.error_if(t, jnp.any(t > pb.task.duration), "t must be <= the task's duration")
     t = eqx.error_if(t, jnp.any(jnp.diff(t) < 0), "t must be sorted (non-decreasing)")
-    return pb.solve(pb.phase_time(t), rtol, atol, steps, adjoint)
+    s = pb.phase_time(t)
+    ys = pb.solve(s, rtol, atol, steps, adjoint)
+    j = jnp.clip(jnp.floor(s).astype(int), 0, pb.n - 1)
+    mvc = jax.vmap(lambda j, u: pb.state_at(j, u).mvc)(j, jnp.clip(s - j, 0.0, 1.0))
+    return jax.vmap(pb.model.capacity)(ys, mvc)
 
 
 def capacity_at(

@@ -37,7 +37,7 @@ def _endurance_time(model, joint, f, horizon, rtol, atol, max_steps, adjoint):
     y0 = model.initial_state(mvc)
 
     def margin(y):  # the hold fails when the capacity falls to the load
-        return model.capacity(y)[joint, 0] - f
+        return model.capacity(y, mvc)[joint, 0] - f
 
     def vector_field(t, y, args):
         return model.vector_field(y, load, mvc, active)
@@ -81,7 +81,7 @@ def endurance_time(
     horizon: float = DEFAULT_HORIZON,
     rtol: float | None = None,
     atol: float | None = None,
-    max_steps: int = 4096,
+    max_steps: int = 100_000,
     adjoint: diffrax.AbstractAdjoint | None = None,
 ) -> Float[Array, ""]:
     """Endurance time of a sustained isometric hold at a fraction `relative_load` of the MVC:

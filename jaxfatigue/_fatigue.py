@@ -33,8 +33,9 @@ class AbstractFatigueModel(eqx.Module):
         their current Γ_MVC (N·m) and which groups are working."""
 
     @abc.abstractmethod
-    def capacity(self, state: PyTree) -> Float[Array, "2 2"]:
-        """Current capacity Γcem (N·m) of each group."""
+    def capacity(self, state: PyTree, mvc: Float[Array, "2 2"]) -> Float[Array, "2 2"]:
+        """Current capacity Γcem (N·m) of each group, given its current Γ_MVC (N·m); models
+        whose state is a fraction of the motor-unit pool scale by it."""
 
     def validated(self) -> "AbstractFatigueModel":
         """The model with its parameter checks compiled in when traced (default: itself)."""
@@ -98,7 +99,71 @@ class Ma2009(AbstractFatigueModel):
         rate = jnp.where(active, -self.k_per_second * load / mvc, 0.0)
         return jnp.broadcast_to(rate, jnp.shape(state))
 
-    def capacity(self, state: Float[Array, "2 2"]) -> Float[Array, "2 2"]:
+    def capacity(self, state: Float[Array, "2 2"], mvc=None) -> Float[Array, "2 2"]:
+        return jnp.exp(state)
+
+
+class MaRecovery(AbstractFatigueModel):
+    """Ma's model with recovery, per joint and muscle group:
+
+    `dΓcem/dt = −k (Γ_joint/Γ_MVC) Γcem` while the group works and
+    `dΓcem/dt = R (Γ_MVC − Γcem)` while it rests (with `recover_while_working=True`, the
+    recovery term is added while working too).
+
+    **Arguments:**
+
+    - `k_shoulder`, `k_elbow`: fatigue rates, **min⁻¹** (default 1.0, the order of the
+      measured rates in LITERATURE.md).
+    - `R_shoulder`, `R_elbow`: recovery rates, **min⁻¹** (default 0.3).
+    - `recover_while_working`: static; whether recovery also acts during work.
+
+    The form follows the fatigue-and-recovery extension of Ma et al. (2010); the primary text
+    was not available to us, so the exact form (recovery toward the current Γ_MVC, linear in
+    the deficit) is the one the issue specifies and is tested as such, not against the paper.
+    The default R is a placeholder of the right order, not a published value; fit it to data.
+
+    **Raises:** `ValueError` if a rate is not > 0.
+
+    **References:** L. Ma, D. Chablat, F. Bennis, W. Zhang, F. Guillaume, *A new muscle fatigue
+    and recovery model and its ergonomics application in human simulation*, Virtual and
+    Physical Prototyping 5(3):123-137, 2010. doi:10.1080/17452759.2010.504056
+    """
+
+    k_shoulder: Float[Array, ""] = eqx.field(converter=_as_float_array, default=1.0)
+    k_elbow: Float[Array, ""] = eqx.field(converter=_as_float_array, default=1.0)
+    R_shoulder: Float[Array, ""] = eqx.field(converter=_as_float_array, default=0.3)
+    R_elbow: Float[Array, ""] = eqx.field(converter=_as_float_array, default=0.3)
+    recover_while_working: bool = eqx.field(static=True, default=False)
+
+    def _checks(self):
+        return [
+            ("k_shoulder", self.k_shoulder),
+            ("k_elbow", self.k_elbow),
+            ("R_shoulder", self.R_shoulder),
+            ("R_elbow", self.R_elbow),
+        ]
+
+    def __check_init__(self):
+        for name, value in self._checks():
+            check(name, value, positive, "> 0 min⁻¹")
+
+    def validated(self) -> "MaRecovery":
+        names = [n for n, _ in self._checks()]
+        checked = [check(n, v, positive, "> 0 min⁻¹") for n, v in self._checks()]
+        return eqx.tree_at(lambda m: [getattr(m, n) for n in names], self, checked)
+
+    # State: log Γcem, as in Ma2009.
+    def initial_state(self, mvc0):
+        return jnp.log(jnp.asarray(mvc0))
+
+    def vector_field(self, state, load, mvc, active):
+        k = jnp.stack([self.k_shoulder, self.k_elbow])[:, None] / 60.0
+        r = jnp.stack([self.R_shoulder, self.R_elbow])[:, None] / 60.0
+        recovery = r * (mvc * jnp.exp(-state) - 1.0)  # d log Γcem/dt of R (Γ_MVC − Γcem)
+        recovering = (~active) | self.recover_while_working
+        return jnp.where(active, -k * load / mvc, 0.0) + jnp.where(recovering, recovery, 0.0)
+
+    def capacity(self, state, mvc=None):
         return jnp.exp(state)
 
 

@@ -207,7 +207,7 @@ class _Problem(eqx.Module):
             max_steps=max_steps,
             adjoint=diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint,
         )
-        return jax.vmap(self.model.capacity)(sol.ys)
+        return sol.ys
 
 
 def _problem(task, operator, model, strength, mode, mvc_mode, n) -> _Problem:
@@ -249,8 +249,9 @@ def _simulate(task, operator, model, strength, mode, mvc_mode, spp, n, rtol, ato
     j_eff = jnp.minimum(jnp.repeat(jnp.arange(n), spp), last_j)  # each sample's own phase
     u_eff = jnp.clip(s_grid - j_eff, 0.0, 1.0)
     t_grid = starts[j_eff] + u_eff * durations[j_eff]
-    cem = pb.solve(s_grid, rtol, atol, max_steps, None)
+    ys = pb.solve(s_grid, rtol, atol, max_steps, None)
     pts = jax.vmap(state_at)(j_eff, u_eff)
+    cem = jax.vmap(pb.model.capacity)(ys, pts.mvc)
     mvc_series = check("Γ_MVC (Chaffin capacity along the path)", pts.mvc, positive, "> 0 N·m")
 
     mask = pts.active & valid[:, None, None]
