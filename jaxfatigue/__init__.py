@@ -49,6 +49,7 @@ from ._simulate import Summary as Summary
 from ._simulate import constant_mvc as constant_mvc
 from ._simulate import group_loads as group_loads
 from ._simulate import point_state as point_state
+from ._simulate import working_groups as working_groups
 from ._simulate import simulate as simulate
 from ._strength import AbstractStrength as AbstractStrength
 from ._strength import ChaffinStrength as ChaffinStrength
@@ -63,6 +64,9 @@ from ._trajectory import cubic_time_law as cubic_time_law
 from ._trajectory import hand_state as hand_state
 from ._trajectory import num_phases as num_phases
 from ._trajectory import paper_task as paper_task
+from ._trajectory import phase_durations as phase_durations
+from ._trajectory import phase_kind as phase_kind
 from ._trajectory import phase_starts as phase_starts
+from ._trajectory import rest_schedule as rest_schedule
 
 __version__ = "0.1.0"

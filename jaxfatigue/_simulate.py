@@ -13,12 +13,22 @@ from ._dynamics import inverse_dynamics
 from ._fatigue import AbstractFatigueModel, Ma2009
 from ._kinematics import elbow_position, inverse_kinematics, joint_motion
 from ._strength import AbstractStrength, ChaffinStrength
-from ._trajectory import PUSH, Task, hand_state, num_phases, phase_starts
+from ._trajectory import (
+    PULL,
+    PUSH,
+    REST,
+    Task,
+    hand_state,
+    num_phases,
+    phase_durations,
+    phase_kind,
+    phase_starts,
+)
 from ._validation import check, check_choice, positive
 
-Mode = Literal["phase", "phase_signed"]
+Mode = Literal["phase", "phase_signed", "torque_direction"]
 MvcMode = Literal["variable", "constant"]
-MODES = ("phase", "phase_signed")
+MODES = ("phase", "phase_signed", "torque_direction")
 MVC_MODES = ("variable", "constant")
 JOINTS = ("shoulder", "elbow")
 GROUPS = ("push", "pull")
@@ -42,11 +52,28 @@ def group_loads(torque: Float[Array, "2"], *, mode: Mode = "phase") -> Float[Arr
 
     `phase_signed`: the torque in the group's own direction (push shoulder `+Γ_s`, push elbow
     `−Γ_e`, pull shoulder `−Γ_s`, pull elbow `+Γ_e`), negative where the torque opposes it.
-    `phase`: its magnitude `|Γ|`. Returns joint × group, shape `(2, 2)`.
+    `phase` and `torque_direction`: its magnitude `|Γ|`. Returns joint × group, shape
+    `(2, 2)`.
     """
     ts, te = torque[0], torque[1]
     signed = jnp.array([[ts, -ts], [-te, te]])
     return signed if mode == "phase_signed" else jnp.abs(signed)
+
+
+def working_groups(torque: Float[Array, "2"], kind, *, mode: Mode = "phase") -> Bool[Array, "2 2"]:
+    """Which groups work (joint × group, `(2, 2)`) in a phase of `kind` (0 push, 1 pull,
+    2 rest). `phase`, `phase_signed`: the phase's own group. `torque_direction`: whatever the
+    phase, the group that produces the joint's torque: shoulder flexors (push group) for
+    `Γ_s > 0`, extensors (pull) for `Γ_s < 0`; elbow flexors (pull group) for `Γ_e > 0`,
+    extensors (push) for `Γ_e < 0`. Nobody works during a rest."""
+    ts, te = torque[0], torque[1]
+    working = kind != REST
+    if mode == "torque_direction":
+        table = jnp.array([[ts > 0, ts < 0], [te < 0, te > 0]])
+    else:
+        is_push, is_pull = kind == PUSH, kind == PULL
+        table = jnp.array([[is_push, is_pull], [is_push, is_pull]])
+    return table & working
 
 
 def point_state(
@@ -59,15 +86,15 @@ def point_state(
     mode: Mode = "phase",
     mvc_constant: Float[Array, "2 2"] | None = None,
 ) -> PointState:
-    """The model at normalised time `u` in [0, 1] of a push (`phase=0`) or pull (`1`) phase."""
+    """The model at normalised time `u` in [0, 1] of a push (`phase=0`), pull (`1`) or rest
+    (`2`) phase."""
     hand = hand_state(task, phase, u)
     js = joint_motion(hand.p, hand.v, hand.a, operator.arm, name="hand position")
     torque = inverse_dynamics(
         js.q, js.qd, js.qdd, operator.arm, tool_mass=task.tool_mass, hand_force=hand.force
     )
     mvc = strength(js.q) if mvc_constant is None else mvc_constant
-    is_push = phase == PUSH
-    active = jnp.array([[is_push, ~is_push], [is_push, ~is_push]])
+    active = working_groups(torque, phase, mode=mode)
     return PointState(
         hand.p, js.q, js.qd, js.qdd, torque, mvc, group_loads(torque, mode=mode), active
     )
@@ -78,7 +105,7 @@ class Summary(eqx.Module):
 
     - `mvc_initial`: Γcem(0), N·m.
     - `cem_final`: Γcem at the end of the work, N·m.
-    - `torque_peak`: the largest load Γ_joint in the group's own phase, N·m (signed in
+    - `torque_peak`: the largest load Γ_joint while the group works, N·m (signed in
       `phase_signed` mode).
     - `risk_time`: first time (s) the working group's Γcem falls to its Γ_joint;
       `inf` when not reached within the work time.
@@ -99,7 +126,7 @@ class Simulation(eqx.Module):
     Shapes: `N = max_phases × samples_per_phase` samples; joint × group arrays `(N, 2, 2)`.
     Samples past the end of work repeat the final time and are marked `valid = False`.
 
-    - `t` (s), `phase` (0 push, 1 pull), `valid`;
+    - `t` (s), `phase` (0 push, 1 pull, 2 rest), `valid`;
     - `hand` (m), `q` (rad), `qd` (rad/s), `qdd` (rad/s²), `torque` (N·m), all `(N, 2)`;
     - `mvc` (Γ_MVC used, N·m), `load` (Γ_joint, N·m), `active`, `cem` (Γcem, N·m) and
       `remaining` (`Γcem/Γcem(0) = exp(−k ∫ Γ_joint/Γ_MVC du)` for Ma's model).
@@ -173,7 +200,7 @@ class _Problem(eqx.Module):
             self.task,
             self.operator,
             self.strength,
-            j % 2,
+            phase_kind(self.task, j),
             u,
             mode=self.mode,
             mvc_constant=self.mvc_c,
@@ -215,7 +242,7 @@ def _problem(task, operator, model, strength, mode, mvc_mode, n) -> _Problem:
     model = model.validated()
     arm = operator.arm
     starts = phase_starts(task, n)
-    durations = jnp.where(jnp.arange(n) % 2 == PUSH, task.t_push, task.t_pull)
+    durations = phase_durations(task, n)
     q0 = inverse_kinematics(task.p0, arm, name="p0")
     qf = inverse_kinematics(task.pf, arm, name="pf")
     if mvc_mode == "constant":
@@ -268,7 +295,7 @@ def _simulate(task, operator, model, strength, mode, mvc_mode, spp, n, rtol, ato
     )
     return Simulation(
         t=t_grid,
-        phase=j_eff % 2,
+        phase=phase_kind(task, j_eff),
         valid=valid,
         hand=pts.hand,
         q=pts.q,
@@ -312,8 +339,11 @@ def simulate(
     - `operator`: the [`jaxfatigue.Operator`][] (default: Winter male, 1.88 m, 90 kg).
     - `model`: the fatigue model (default [`jaxfatigue.Ma2009`][] with k = 0.17 / 0.24 min⁻¹).
     - `strength`: the strength model (default `ChaffinStrength(operator.sex)`).
-    - `mode`: `"phase"` (group by phase, load `|Γ|`; default) or `"phase_signed"` (the paper
-      read literally: the signed torque in the group's direction).
+    - `mode`: how muscle groups are assigned: `"phase"` (group by phase, load `|Γ|`;
+      default), `"phase_signed"` (the paper read literally: the signed torque in the group's
+      direction) or `"torque_direction"` (at each instant the group that produces the
+      joint's torque works with `|Γ|`, whatever the phase; see
+      [`jaxfatigue.working_groups`][]). Every group rests during the task's rests.
     - `mvc`: `"variable"` (Chaffin at the current posture; default) or `"constant"` (per
       joint, the minimum over the cycle, both groups).
     - `samples_per_phase`: time-series samples per phase, ≥ 2 (static).

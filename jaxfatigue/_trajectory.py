@@ -10,7 +10,7 @@ from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._validation import check, finite, is_traced, non_negative, positive
 
-PUSH, PULL = 0, 1
+PUSH, PULL, REST = 0, 1, 2
 
 
 def _as_float_array(x):
@@ -34,6 +34,10 @@ class Task(eqx.Module):
     - `t_push`, `t_pull`: phase durations, s (default 5 each).
     - `duration`: total work time, s (default 37 min = 2220 s).
     - `tool_mass`: tool mass at the hand point, kg (default 2).
+    - `rest_duration`, `rest_every`: a work/rest schedule: a rest of `rest_duration` s after
+      every `rest_every` cycles (static int; default 0: no rest). During a rest the hand is
+      at `p0`, no force acts and every muscle group rests. [`jaxfatigue.rest_schedule`][]
+      builds these from "10 min every 50 min" or "30 s every 6 cycles".
 
     **Raises:** `ValueError` for non-finite positions, negative forces or tool mass, or
     non-positive durations.
@@ -47,6 +51,8 @@ class Task(eqx.Module):
     t_pull: Float[Array, ""] = eqx.field(converter=_as_float_array, default=5.0)
     duration: Float[Array, ""] = eqx.field(converter=_as_float_array, default=37 * 60.0)
     tool_mass: Float[Array, ""] = eqx.field(converter=_as_float_array, default=2.0)
+    rest_duration: Float[Array, ""] = eqx.field(converter=_as_float_array, default=0.0)
+    rest_every: int = eqx.field(static=True, default=0)
 
     def __check_init__(self):
         if self.p0.shape != (2,) or self.pf.shape != (2,):
@@ -55,6 +61,16 @@ class Task(eqx.Module):
                 f"{self.pf.shape}"
             )
         self._checked_fields()
+        if not isinstance(self.rest_every, int) or self.rest_every < 0:
+            raise ValueError(f"rest_every must be an int >= 0 (cycles), got {self.rest_every!r}")
+        if not is_traced(self.rest_duration):
+            rest = float(self.rest_duration)
+            if (self.rest_every > 0) != (rest > 0):
+                raise ValueError(
+                    "rest_duration and rest_every go together: a rest of rest_duration > 0 s "
+                    f"after every rest_every >= 1 cycles, got rest_duration={rest!r}, "
+                    f"rest_every={self.rest_every!r}"
+                )
 
     def _checked_fields(self) -> list:
         return [
@@ -66,6 +82,7 @@ class Task(eqx.Module):
             check("t_pull", self.t_pull, positive, "> 0 s"),
             check("duration", self.duration, positive, "> 0 s"),
             check("tool_mass", self.tool_mass, non_negative, ">= 0 kg"),
+            check("rest_duration", self.rest_duration, non_negative, ">= 0 s"),
         ]
 
     def validated(self) -> "Task":
@@ -82,7 +99,17 @@ class Task(eqx.Module):
 
 
 def _task_fields(t: Task) -> list:
-    return [t.p0, t.pf, t.push_force, t.pull_force, t.t_push, t.t_pull, t.duration, t.tool_mass]
+    return [
+        t.p0,
+        t.pf,
+        t.push_force,
+        t.pull_force,
+        t.t_push,
+        t.t_pull,
+        t.duration,
+        t.tool_mass,
+        t.rest_duration,
+    ]
 
 
 def paper_task(which: Literal["20cm", "10cm"] = "20cm") -> Task:
@@ -107,25 +134,99 @@ def cubic_time_law(u: Float[ArrayLike, "*shape"]) -> tuple[Array, Array, Array]:
 
 
 def num_phases(task: Task) -> int:
-    """Number of phases (push or pull) that start before the end of the work (a Python int).
+    """Number of phases (push, pull or rest) that start before the end of the work (a Python
+    int).
 
     Needs concrete durations; under a transformation pass `max_phases` to the simulation.
     """
-    if is_traced((task.t_push, task.t_pull, task.duration)):
+    if is_traced((task.t_push, task.t_pull, task.duration, task.rest_duration)):
         raise ValueError(
             "the number of phases must be static: the task's durations are traced, so pass "
-            "max_phases= (an upper bound on the number of push and pull phases)"
+            "max_phases= (an upper bound on the number of push, pull and rest phases)"
         )
     tp, tl, d = float(task.t_push), float(task.t_pull), float(task.duration)
-    n_cycles = math.floor(d / (tp + tl))
-    rest = d - n_cycles * (tp + tl)
-    return 2 * n_cycles + int(rest > 0) + int(rest > tp)
+    m = task.rest_every
+    if m == 0:
+        n_cycles = math.floor(d / (tp + tl))
+        rest = d - n_cycles * (tp + tl)
+        return 2 * n_cycles + int(rest > 0) + int(rest > tp)
+    block = m * (tp + tl) + float(task.rest_duration)
+    n_blocks = math.floor(d / block)
+    rem = d - n_blocks * block
+    starts = np.asarray(phase_starts(task, 2 * m + 1))[: 2 * m + 1]
+    return n_blocks * (2 * m + 1) + int(np.sum(starts < rem))
+
+
+def phase_kind(task: Task, j: Int[ArrayLike, "*shape"]) -> Int[Array, "*shape"]:
+    """Kind of phase `j`: `PUSH` (0), `PULL` (1) or `REST` (2)."""
+    j = jnp.asarray(j)
+    m = task.rest_every
+    if m == 0:
+        return j % 2
+    i = j % (2 * m + 1)
+    return jnp.where(i == 2 * m, REST, i % 2)
+
+
+def phase_durations(task: Task, n: int) -> Float[Array, " n"]:
+    """Durations (s) of phases `0 … n−1`."""
+    kind = phase_kind(task, jnp.arange(n))
+    return jnp.where(
+        kind == PUSH, task.t_push, jnp.where(kind == PULL, task.t_pull, task.rest_duration)
+    )
 
 
 def phase_starts(task: Task, n: int) -> Float[Array, " n+1"]:
-    """Start times (s) of phases `0 … n` (phase `j` is a push for even `j`, a pull for odd)."""
+    """Start times (s) of phases `0 … n` (without rests: phase `j` is a push for even `j`, a
+    pull for odd; with rests, every `2 rest_every + 1`-th phase is a rest)."""
     j = np.arange(n + 1)
-    return (j // 2) * task.period + (j % 2) * task.t_push
+    m = task.rest_every
+    if m == 0:
+        return (j // 2) * task.period + (j % 2) * task.t_push
+    b, i = j // (2 * m + 1), j % (2 * m + 1)
+    block = m * task.period + task.rest_duration
+    return b * block + (i // 2) * task.period + (i % 2) * task.t_push
+
+
+def rest_schedule(spec: str, task: Task | None = None) -> dict:
+    """Parse a work/rest schedule into `Task` keywords `{"rest_duration", "rest_every"}`.
+
+    **Arguments:**
+
+    - `spec`: `"<rest> every <work>"` with `<rest>` a time (`30s`, `10min`, `1h`) and `<work>`
+      a time or a number of cycles (`6 cycles`), e.g. `"10min every 50min"`; `"none"` for none.
+    - `task`: the task whose cycle period converts a work time into cycles (a whole number of
+      cycles, rounded down; default: the paper's 10 s cycle).
+
+    **Returns:** the keywords, e.g. `{"rest_duration": 600.0, "rest_every": 300}`.
+
+    **Raises:** `ValueError` for a malformed spec or a work time shorter than one cycle.
+    """
+    import re
+
+    units = {"s": 1.0, "sec": 1.0, "min": 60.0, "m": 60.0, "h": 3600.0}
+    text = spec.strip().lower()
+    if text in ("", "none", "0"):
+        return {"rest_duration": 0.0, "rest_every": 0}
+    num = r"(\d+(?:\.\d+)?)\s*"
+    match = re.fullmatch(
+        num + r"(s|sec|min|m|h)\s+every\s+" + num + r"(s|sec|min|m|h|cycles?)", text
+    )
+    if not match:
+        raise ValueError(
+            f"rest must look like '10min every 50min' or '30s every 6 cycles', got {spec!r}"
+        )
+    rest = float(match.group(1)) * units[match.group(2)]
+    if match.group(4).startswith("cycle"):
+        every = float(match.group(3))
+        if every != int(every):
+            raise ValueError(f"rest: a whole number of cycles is needed, got {spec!r}")
+        every = int(every)
+    else:
+        period = float((task or Task()).period)
+        every = math.floor(float(match.group(3)) * units[match.group(4)] / period + 1e-9)
+    if rest <= 0 or every < 1:
+        raise ValueError(f"rest: needs a rest > 0 s after at least one whole cycle, got {spec!r}")
+    return {"rest_duration": rest, "rest_every": every}
 
 
 class HandState(eqx.Module):
@@ -139,7 +240,8 @@ class HandState(eqx.Module):
 
 
 def hand_state(task: Task, phase: Int[ArrayLike, ""], u: Float[ArrayLike, ""]) -> HandState:
-    """Hand state at normalised time `u` in [0, 1] of a phase (`0` push, `1` pull).
+    """Hand state at normalised time `u` in [0, 1] of a phase (`0` push, `1` pull, `2` rest:
+    the hand still at `p0`, no force).
 
     **Arguments:**
 
@@ -155,9 +257,10 @@ def hand_state(task: Task, phase: Int[ArrayLike, ""], u: Float[ArrayLike, ""]) -
     duration = jnp.where(is_push, task.t_push, task.t_pull)
     s, ds, dds = cubic_time_law(u)
     fx = jnp.where(is_push, task.push_force, -task.pull_force)
+    moving = jnp.asarray(phase) != REST
     return HandState(
-        p=start + s * delta,
-        v=ds * delta / duration,
-        a=dds * delta / duration**2,
-        force=jnp.stack([fx, jnp.zeros_like(fx)]),
+        p=jnp.where(moving, start + s * delta, task.p0),
+        v=jnp.where(moving, ds * delta / duration, 0.0),
+        a=jnp.where(moving, dds * delta / duration**2, 0.0),
+        force=jnp.where(moving, jnp.stack([fx, jnp.zeros_like(fx)]), 0.0),
     )

@@ -2,6 +2,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import reference as ref
 from jax.test_util import check_grads
 
 import jaxfatigue as jf
@@ -154,3 +155,57 @@ def test_unreachable_under_jit_raises():
     )
     with pytest.raises(Exception, match="p0 is out of the arm's reach"):
         jax.block_until_ready(f(1.5))
+
+
+def _static_ratios(force_push=20.0, force_pull=10.0):
+    """Independent torques and Chaffin capacities at the fixed posture (0.4, 0.1)."""
+    a = ref.winter()
+    q = ref.ik_newton(np.array([0.4, 0.1]), a)
+    mvc = ref.chaffin(q)
+    taus = [
+        ref.torques(q, np.zeros(2), np.zeros(2), a, 2.0, np.array(f))
+        for f in ([force_push, 0.0], [-force_pull, 0.0])
+    ]
+    return mvc, taus
+
+
+def test_rest_breaks_stop_fatigue_closed_form():
+    """Fixed posture, 2 cycles then 13 s of rest: Ma's Γcem = Γ_MVC exp(−k f t_work), where
+    t_work counts only the group's own working time (none during rests)."""
+    task = jf.Task(p0=(0.4, 0.1), pf=(0.4, 0.1), duration=71.0, rest_duration=13.0, rest_every=2)
+    k = np.array([2.0, 3.0])
+    sim = jf.simulate(task, model=jf.Ma2009(*k), samples_per_phase=5)
+    mvc, taus = _static_ratios()
+    f = np.stack([np.abs(taus[0]) / mvc[:, 0], np.abs(taus[1]) / mvc[:, 1]], axis=1)
+    t = np.asarray(sim.t)
+    work = np.zeros((len(t), 2))  # push, pull working time: walk the schedule
+    for i, ti in enumerate(t):
+        clock, acc = 0.0, [0.0, 0.0]
+        for kind in [0, 1, 0, 1, 2] * 10:
+            d = 13.0 if kind == 2 else 5.0
+            if kind < 2:
+                acc[kind] += max(0.0, min(ti - clock, d))
+            clock += d
+            if clock >= ti:
+                break
+        work[i] = acc
+    want = mvc[None] * np.exp(-(k[:, None] / 60.0)[None] * f[None] * work[:, None, :])
+    np.testing.assert_allclose(sim.cem, want, rtol=1e-8)
+    assert set(np.asarray(sim.phase).tolist()) == {0, 1, 2}
+
+
+def test_torque_direction_assigns_groups_by_torque_sign():
+    """Fixed posture: in each phase the group producing each joint's torque works, with |Γ|."""
+    task = jf.Task(p0=(0.4, 0.1), pf=(0.4, 0.1), duration=20.0)
+    k = np.array([2.0, 3.0])
+    sim = jf.simulate(task, model=jf.Ma2009(*k), mode="torque_direction", samples_per_phase=5)
+    mvc, taus = _static_ratios()
+    rate = np.zeros((2, 2))  # accumulated k f per second of each phase kind → per cycle
+    for tau in taus:  # 5 s of push, then 5 s of pull
+        for j, (flexor_col, extensor_col) in enumerate(((0, 1), (1, 0))):
+            col = flexor_col if tau[j] > 0 else extensor_col
+            rate[j, col] += 5.0 * abs(tau[j]) / mvc[j, col]
+    # 2 full cycles: Γcem/Γ_MVC = exp(−k/60 × accumulated f t)
+    np.testing.assert_allclose(
+        sim.summary.cem_final, mvc * np.exp(-(k[:, None] / 60.0) * 2 * rate), rtol=1e-8
+    )

@@ -64,3 +64,36 @@ def test_paper_tasks():
 def test_bad_task(kwargs, match):
     with pytest.raises(ValueError, match=match):
         jf.Task(**kwargs)
+
+
+def test_rest_schedule_parses_and_rejects():
+    assert jf.rest_schedule("10min every 50min") == {"rest_duration": 600.0, "rest_every": 300}
+    assert jf.rest_schedule("30 s every 6 cycles") == {"rest_duration": 30.0, "rest_every": 6}
+    assert jf.rest_schedule("none") == {"rest_duration": 0.0, "rest_every": 0}
+    task = jf.Task(t_push=4.0, t_pull=3.0)
+    assert jf.rest_schedule("1h every 1h", task)["rest_every"] == 514  # floor(3600 / 7)
+    for bad in ("10 minutes", "every 5 cycles", "10s every 2.5 cycles", "5s every 3s"):
+        with pytest.raises(ValueError, match="rest"):
+            jf.rest_schedule(bad)
+
+
+def test_phases_with_rests():
+    task = jf.Task(duration=100.0, rest_duration=30.0, rest_every=2)
+    kinds = np.asarray(jf.phase_kind(task, np.arange(8)))
+    np.testing.assert_array_equal(kinds, [0, 1, 0, 1, 2, 0, 1, 0])
+    starts = np.asarray(jf.phase_starts(task, 8))
+    np.testing.assert_allclose(starts, [0, 5, 10, 15, 20, 50, 55, 60, 65])
+    np.testing.assert_allclose(jf.phase_durations(task, 6), [5, 5, 5, 5, 30, 5])
+    assert jf.num_phases(task) == 10  # 4 work phases + a 30 s rest per 50 s block, twice
+    rest = jf.hand_state(task, 2, 0.3)
+    np.testing.assert_allclose(rest.p, task.p0)
+    np.testing.assert_allclose(np.concatenate([rest.v, rest.a, rest.force]), 0.0)
+
+
+def test_rest_arguments_are_checked():
+    with pytest.raises(ValueError, match="rest_duration and rest_every go together"):
+        jf.Task(rest_duration=30.0)
+    with pytest.raises(ValueError, match="rest_duration and rest_every go together"):
+        jf.Task(rest_every=3)
+    with pytest.raises(ValueError, match="rest_every must be an int >= 0"):
+        jf.Task(rest_every=-1, rest_duration=3.0)
