@@ -32,6 +32,9 @@ from ._kinematics import jacobian as jacobian
 from ._kinematics import joint_motion as joint_motion
 from ._kinematics import modified_dh_transform as modified_dh_transform
 from ._kinematics import reach_bounds as reach_bounds
+from ._models import MODELS as MODELS
+from ._models import ModelInfo as ModelInfo
+from ._models import get_model as get_model
 from ._plotting import figure_capacity as figure_capacity
 from ._plotting import figure_joint_motion as figure_joint_motion
 from ._plotting import figure_mvc as figure_mvc
@@ -49,8 +52,8 @@ from ._simulate import Summary as Summary
 from ._simulate import constant_mvc as constant_mvc
 from ._simulate import group_loads as group_loads
 from ._simulate import point_state as point_state
-from ._simulate import working_groups as working_groups
 from ._simulate import simulate as simulate
+from ._simulate import working_groups as working_groups
 from ._strength import AbstractStrength as AbstractStrength
 from ._strength import ChaffinStrength as ChaffinStrength
 from ._three_compartment import CompartmentState as CompartmentState

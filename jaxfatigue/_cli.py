@@ -26,10 +26,13 @@ FIELDS = {
     "tool_mass": "tool mass at the hand, kg",
     "k_shoulder": "shoulder fatigue rate, 1/min",
     "k_elbow": "elbow fatigue rate, 1/min",
-    "mode": "phase or phase_signed",
+    "mode": "phase, phase_signed or torque_direction (same as --assign)",
     "mvc": "variable or constant",
+    "model": "ma2009, ma-recovery, 3cc or 3cc-r (k applies to the Ma models)",
+    "assign": "muscle-group assignment: phase, phase_signed or torque_direction",
+    "rest": "work/rest schedule, e.g. '10min every 50min' or '30s every 6 cycles'",
 }
-STRINGS = {"sex", "mode", "mvc"}
+STRINGS = {"sex", "mode", "mvc", "model", "assign", "rest"}
 PAIRS = {"p0", "pf"}
 
 
@@ -58,8 +61,10 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print only a JSON summary")
     s.add_argument("--plot", metavar="DIR", help="write the figures as PNG into DIR")
     from ._cli_fit import add_fit_parser
+    from ._cli_models import add_model_parsers
 
     add_fit_parser(sub)
+    add_model_parsers(sub)
     return p
 
 
@@ -93,9 +98,12 @@ def _defaults() -> dict:
     """The library's own defaults (the paper's task, operator and rates), in CLI units."""
     import inspect
 
+    import jax
+
     import jaxfatigue as jf
 
-    task, model = jf.Task(), jf.Ma2009()
+    with jax.enable_x64(True):  # the defaults exactly as written (float64)
+        task, model = jf.Task(), jf.Ma2009()
     op = {k: p.default for k, p in inspect.signature(jf.winter_operator).parameters.items()}
     sim = {k: p.default for k, p in inspect.signature(jf.simulate).parameters.items()}
     cfg = {
@@ -113,6 +121,9 @@ def _defaults() -> dict:
         sex=op["sex"],
         mode=sim["mode"],
         mvc=sim["mvc"],
+        model="ma2009",
+        assign=None,
+        rest="none",
     )
     return cfg
 
@@ -125,8 +136,18 @@ def _settings(args) -> dict:
         value = getattr(args, key)
         if value is not None:
             cfg[key] = list(value) if key in PAIRS else value
+    return _finish(cfg)
+
+
+def _finish(cfg: dict) -> dict:
     if not cfg["minutes"] > 0:
         raise ValueError(f"minutes must be > 0 min, got {cfg['minutes']!r}")
+    if cfg["assign"] is not None:
+        cfg["mode"] = cfg["assign"]
+    cfg["assign"] = cfg["mode"]
+    from ._models import get_model
+
+    get_model(cfg["model"])  # a clear error for an unknown name, before any work
     return cfg
 
 
@@ -135,14 +156,14 @@ def _settings_from_file(path: str | None) -> dict:
     cfg = _defaults()
     if path:
         cfg.update(_read_task_file(path))
-    if not cfg["minutes"] > 0:
-        raise ValueError(f"minutes must be > 0 min, got {cfg['minutes']!r}")
-    return cfg
+    return _finish(cfg)
 
 
-def _run_simulation(cfg: dict):
+def cli_task(cfg: dict):
+    """The task and operator of the settings (durations in s, the rest schedule parsed)."""
     import jaxfatigue as jf
 
+    cycle = jf.Task(t_push=cfg["t_push"], t_pull=cfg["t_pull"])
     task = jf.Task(
         p0=cfg["p0"],
         pf=cfg["pf"],
@@ -152,11 +173,27 @@ def _run_simulation(cfg: dict):
         t_pull=cfg["t_pull"],
         duration=60.0 * cfg["minutes"],
         tool_mass=cfg["tool_mass"],
+        **jf.rest_schedule(cfg["rest"], cycle),
     )
-    operator = jf.winter_operator(cfg["stature"], cfg["mass"], sex=cfg["sex"])
-    model = jf.Ma2009(cfg["k_shoulder"], cfg["k_elbow"])
-    sim = jf.simulate(task, operator, model, mode=cfg["mode"], mvc=cfg["mvc"])
+    return task, jf.winter_operator(cfg["stature"], cfg["mass"], sex=cfg["sex"])
+
+
+def _run_simulation(cfg: dict):
+    import jaxfatigue as jf
+
+    task, operator = cli_task(cfg)
+    sim = jf.simulate(task, operator, cli_model(cfg), mode=cfg["mode"], mvc=cfg["mvc"])
     return task, operator, sim
+
+
+def cli_model(cfg: dict):
+    """The fatigue model named by `cfg["model"]`, with `k` from the settings for Ma's models."""
+    import jaxfatigue as jf
+
+    info = jf.get_model(cfg["model"])
+    if cfg["model"].startswith("ma"):
+        return info.preset(k_shoulder=cfg["k_shoulder"], k_elbow=cfg["k_elbow"])
+    return info.preset()
 
 
 def summary_dict(sim) -> dict:
@@ -184,8 +221,13 @@ def _table(cfg: dict, out: dict) -> str:
         f"{cfg['push_force']:g} N push / {cfg['pull_force']:g} N pull, "
         f"{cfg['t_push']:g} s + {cfg['t_pull']:g} s, {cfg['minutes']:g} min",
         f"operator: {cfg['sex']}, {cfg['stature']:g} m, {cfg['mass']:g} kg, tool "
-        f"{cfg['tool_mass']:g} kg; Ma model k_shoulder={cfg['k_shoulder']:g}, "
-        f"k_elbow={cfg['k_elbow']:g} 1/min; mode={cfg['mode']}, mvc={cfg['mvc']}",
+        f"{cfg['tool_mass']:g} kg; model {cfg['model']}"
+        + (
+            f" k_shoulder={cfg['k_shoulder']:g}, k_elbow={cfg['k_elbow']:g} 1/min"
+            if cfg["model"].startswith("ma")
+            else ""
+        )
+        + f"; assign={cfg['mode']}, mvc={cfg['mvc']}, rest={cfg['rest']}",
         "",
         f"{'joint':<9}{'group':<6}{'Γcem(0) N·m':>13}{'Γcem end N·m':>14}{'peak load N·m':>15}"
         f"{'risk time':>12}",
@@ -206,6 +248,22 @@ def _table(cfg: dict, out: dict) -> str:
     return "\n".join(lines)
 
 
+def _one_line(e: Exception) -> str:
+    """The message of an error in one line; for an error raised inside a compiled function
+    (Equinox prints its stacks first), the message itself."""
+    text = str(e).strip()
+    if not text:
+        return type(e).__name__
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    for ln in lines:
+        if ln.startswith("equinox.EquinoxRuntimeError:"):
+            return ln.split(":", 1)[1].strip()
+    if lines[0].startswith("Above is the stack"):
+        body = [ln for ln in lines if not ln.startswith(("File ", "Above", "^", "-"))]
+        return body[-1] if body else lines[0]
+    return lines[0]
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `jaxfatigue` console script."""
     try:
@@ -214,6 +272,10 @@ def main(argv: list[str] | None = None) -> int:
             from ._cli_fit import run_fit
 
             return run_fit(args)
+        if args.command in ("models", "endurance"):
+            from ._cli_models import run_models_command
+
+            return run_models_command(args)
         cfg = _settings(args)
         import jax
 
@@ -228,7 +290,7 @@ def main(argv: list[str] | None = None) -> int:
                 if not args.json:
                     print(f"wrote {len(paths)} figures to {args.plot}")
         return 0
-    except (CliError, ValueError, TypeError) as e:
-        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+    except (CliError, ValueError, TypeError, RuntimeError) as e:
+        msg = _one_line(e)
         print(f"jaxfatigue: error: {msg}", file=sys.stderr)
         return 2

@@ -86,7 +86,7 @@ def _table(path, data, res, kind) -> str:
 
 
 def run_fit(args) -> int:
-    from ._cli import _settings_from_file
+    from ._cli import _settings_from_file, cli_task
 
     cfg = _settings_from_file(args.task)
     import jax
@@ -105,7 +105,7 @@ def run_fit(args) -> int:
                     f"(known: {', '.join(FITTABLE)})"
                 )
         kind = "endurance" if isinstance(data, jf.EnduranceData) else "capacity"
-        task, operator = _task_operator(jf, cfg)
+        task, operator = cli_task(cfg)
         model = jf.Ma2009(cfg["k_shoulder"], cfg["k_elbow"])
         res = jf.fit(
             model,
@@ -144,17 +144,3 @@ def run_fit(args) -> int:
             if not args.json:
                 print(f"wrote {len(paths)} figures to {args.plot}")
     return 0
-
-
-def _task_operator(jf, cfg):
-    task = jf.Task(
-        p0=cfg["p0"],
-        pf=cfg["pf"],
-        push_force=cfg["push_force"],
-        pull_force=cfg["pull_force"],
-        t_push=cfg["t_push"],
-        t_pull=cfg["t_pull"],
-        duration=60.0 * cfg["minutes"],
-        tool_mass=cfg["tool_mass"],
-    )
-    return task, jf.winter_operator(cfg["stature"], cfg["mass"], sex=cfg["sex"])

@@ -14,6 +14,9 @@ JOINT_INDEX = {"shoulder": 0, "elbow": 1}
 
 #: Default horizon of an endurance solve: 24 h, in s.
 DEFAULT_HORIZON = 24 * 3600.0
+#: A hold whose state changes slower than this (per s, every component) with capacity to spare
+#: is at a stable equilibrium: it lasts indefinitely.
+STEADY_RATE = 1e-7
 
 
 def joint_index(joint: "str | int | Int[ArrayLike, '']") -> "int | Int[Array, '']":
@@ -42,6 +45,11 @@ def _endurance_time(model, joint, f, horizon, rtol, atol, max_steps, adjoint):
     def vector_field(t, y, args):
         return model.vector_field(y, load, mvc, active)
 
+    def at_equilibrium(t, y, args, **kw):  # a stable hold: the state no longer moves
+        rates = jax.tree_util.tree_leaves(vector_field(t, y, args))
+        still = jnp.max(jnp.stack([jnp.max(jnp.abs(r[joint])) for r in rates])) <= STEADY_RATE
+        return still & (margin(y) > 0)
+
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(vector_field),
         diffrax.Tsit5(),
@@ -55,20 +63,21 @@ def _endurance_time(model, joint, f, horizon, rtol, atol, max_steps, adjoint):
         saveat=diffrax.SaveAt(t1=True),
         stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
         event=diffrax.Event(
-            lambda t, y, args, **kw: margin(y),
+            (lambda t, y, args, **kw: margin(y), at_equilibrium),
             root_finder=optx.Newton(rtol=rtol, atol=atol * horizon),
         ),
         max_steps=max_steps,
         adjoint=adjoint,
         throw=False,
     )
+    failed, steady = sol.event_mask
     sol = eqx.error_if(
         sol,
-        (sol.result != diffrax.RESULTS.successful) & ~sol.event_mask,
+        (sol.result != diffrax.RESULTS.successful) & ~failed & ~steady,
         "endurance_time: the solve failed (raise max_steps?)",
     )
     failed_at_start = margin(y0) <= 0  # load at or above the fresh capacity: no hold at all
-    reached = sol.event_mask | failed_at_start
+    reached = failed | failed_at_start
     et = jnp.where(failed_at_start, 0.0, sol.ts[-1])
     return jnp.where(reached, et, jnp.inf)
 
@@ -104,7 +113,9 @@ def endurance_time(
       `diffrax.ForwardMode()` for `jax.jvp`, `jax.jacfwd` and Hessians.
 
     **Returns:** the endurance time, s (scalar); `0` for `f = 1` where the model fails at once,
-    `inf` when the hold outlasts `horizon` (a load that can be held indefinitely).
+    `inf` when the hold outlasts `horizon` or reaches a stable equilibrium with capacity to
+    spare (every state rate below 1e-7 s⁻¹: a load held indefinitely, e.g. 3CC below
+    `TL = R / (F + R)`).
 
     **Raises:** `ValueError` if `relative_load` is not in (0, 1] or `joint` is unknown, and for
     the model's own invalid parameters.

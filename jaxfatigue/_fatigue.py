@@ -1,6 +1,7 @@
 """Muscle fatigue models: the interface and Ma's model (Ma et al. 2009)."""
 
 import abc
+from typing import ClassVar
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -40,6 +41,10 @@ class AbstractFatigueModel(eqx.Module):
     def validated(self) -> "AbstractFatigueModel":
         """The model with its parameter checks compiled in when traced (default: itself)."""
         return self
+
+    #: Solver steps per simulated second to budget for (a stiff model needs small explicit
+    #: steps); `simulate` adds `steps_per_second × duration` to its default `max_steps`.
+    steps_per_second: ClassVar[float] = 0.0
 
 
 def _as_float_array(x):

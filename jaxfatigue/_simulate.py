@@ -1,5 +1,6 @@
 """`simulate`: kinematics → dynamics → strength → fatigue ODE (diffrax) over the whole work."""
 
+import math
 from typing import Literal
 
 import diffrax
@@ -24,7 +25,7 @@ from ._trajectory import (
     phase_kind,
     phase_starts,
 )
-from ._validation import check, check_choice, positive
+from ._validation import check, check_choice, is_traced, positive
 
 Mode = Literal["phase", "phase_signed", "torque_direction"]
 MvcMode = Literal["variable", "constant"]
@@ -106,7 +107,7 @@ class Summary(eqx.Module):
     - `mvc_initial`: Γcem(0), N·m.
     - `cem_final`: Γcem at the end of the work, N·m.
     - `torque_peak`: the largest load Γ_joint while the group works, N·m (signed in
-      `phase_signed` mode).
+      `phase_signed` mode; 0 for a group that never works).
     - `risk_time`: first time (s) the working group's Γcem falls to its Γ_joint;
       `inf` when not reached within the work time.
     - `elbow_displacement`: elbow motion `[dx, dz]` (m) when the hand goes from P0 to Pf.
@@ -283,6 +284,7 @@ def _simulate(task, operator, model, strength, mode, mvc_mode, spp, n, rtol, ato
 
     mask = pts.active & valid[:, None, None]
     peak = jnp.max(jnp.where(mask, pts.load, -jnp.inf), axis=0)
+    peak = jnp.where(jnp.any(mask, axis=0), peak, 0.0)  # a group that never works: 0
     risk = jax.vmap(jax.vmap(lambda m, a: _risk_time(t_grid, m, a, spp), in_axes=1), in_axes=1)(
         cem - pts.load, mask
     )
@@ -351,7 +353,8 @@ def simulate(
       (needs concrete durations — pass it when durations are traced or vmapped).
     - `rtol`, `atol`: diffrax step-size tolerances (default 1e-10 with float64 enabled,
       1e-6 in float32).
-    - `max_steps`: solver step budget (default `32 × max_phases + 1024`).
+    - `max_steps`: solver step budget (default `32 × max_phases + 1024`, plus
+      `model.steps_per_second × duration` for stiff models such as the 3CC).
 
     **Returns:** a [`jaxfatigue.Simulation`][] with the time series and its `summary`.
 
@@ -406,7 +409,12 @@ def _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol,
     # Reachability of the path is checked eagerly where values are concrete.
     for name, p in (("p0", task.p0), ("pf", task.pf)):
         inverse_kinematics(p, operator.arm, name=name)
-    steps = 32 * n + 1024 if max_steps is None else int(max_steps)
+    if max_steps is None:
+        stiff = float(model.steps_per_second)
+        seconds = 0.0 if stiff == 0 or is_traced(task.duration) else float(task.duration)
+        steps = 32 * n + 1024 + math.ceil(stiff * seconds)
+    else:
+        steps = int(max_steps)
     default_tol = 1e-10 if jax.config.jax_enable_x64 else 1e-6
     rtol = default_tol if rtol is None else float(rtol)
     atol = default_tol if atol is None else float(atol)

@@ -1,7 +1,7 @@
 """The three-compartment fatigue model (Xia & Frey-Law 2008) and its rest-recovery variant
 3CC-r (Looft et al. 2018), with per-joint parameter presets from the literature."""
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -87,6 +87,9 @@ class ThreeCompartment(AbstractFatigueModel):
     LD: Float[Array, ""] = eqx.field(converter=_as_float_array, default=10.0)
     LR: Float[Array, ""] = eqx.field(converter=_as_float_array, default=10.0)
     r_rule: RRule = eqx.field(static=True, default="rest")
+    # Explicit steps are limited to ~0.35 s by the controller (LD = LR = 10 s⁻¹), and each
+    # start or stop of work sets off a 0.1 s transient: ~40 steps per second at rtol 1e-10.
+    steps_per_second: ClassVar[float] = 64.0
     citation: str = eqx.field(static=True, default=FREY_LAW_2012)
 
     def __check_init__(self):

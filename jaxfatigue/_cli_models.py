@@ -1,0 +1,54 @@
+"""`jaxfatigue models` and `jaxfatigue endurance`: the named models and their endurance times."""
+
+import json
+import math
+
+
+def add_model_parsers(sub) -> None:
+    sub.add_parser("models", help="list the fatigue models: parameters, units, defaults, sources")
+    e = sub.add_parser("endurance", help="endurance time of a sustained isometric hold")
+    e.add_argument("--model", default="ma2009", help="ma2009, ma-recovery, 3cc or 3cc-r")
+    e.add_argument("--joint", required=True, help="shoulder or elbow")
+    e.add_argument("--load", required=True, type=float, help="relative load f in (0, 1]")
+    e.add_argument("--json", action="store_true", help='print {"endurance_time_s": ...}')
+
+
+def models_text() -> str:
+    import numpy as np
+
+    from ._models import MODELS
+
+    lines = []
+    for name, info in MODELS.items():
+        model = info.preset()
+        lines += [f"{name}: {info.description}", "  parameters (preset):"]
+        for field, unit in info.units.items():
+            lines.append(
+                f"    {field:<12} = {float(np.asarray(getattr(model, field))):<10g} {unit}"
+            )
+        for field in ("r_rule", "recover_while_working"):
+            if hasattr(model, field):
+                lines.append(f"    {field:<12} = {getattr(model, field)}")
+        lines += [f"  source: {getattr(model, 'citation', info.citation)}", ""]
+    return "\n".join(lines).rstrip()
+
+
+def run_models_command(args) -> int:
+    if args.command == "models":
+        print(models_text())
+        return 0
+    import jax
+
+    with jax.enable_x64(True):
+        import jaxfatigue as jf
+
+        model = jf.get_model(args.model).preset()
+        et = float(jf.endurance_time(model, args.joint, args.load))
+    value = et if math.isfinite(et) else None
+    if args.json:
+        print(json.dumps({"endurance_time_s": value}))
+    elif value is None:
+        print(f"{args.model}, {args.joint} at {args.load:g} MVC: held indefinitely (> 24 h)")
+    else:
+        print(f"{args.model}, {args.joint} at {args.load:g} MVC: {et:.4g} s ({et / 60:.3g} min)")
+    return 0

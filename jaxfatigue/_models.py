@@ -1,0 +1,92 @@
+"""The named fatigue models (for the CLI and for comparisons): presets, units, citations."""
+
+import equinox as eqx
+import jax.numpy as jnp
+
+from ._fatigue import AbstractFatigueModel, Ma2009, MaRecovery
+from ._three_compartment import FREY_LAW_2012, LOOFT_2018, XIA_2008, ThreeCompartment
+
+MA_2009 = (
+    "L. Ma, D. Chablat, F. Bennis, W. Zhang, A new simple dynamic muscle fatigue model and its "
+    "validation, Int. J. Ind. Ergon. 39(1):211-220, 2009, doi:10.1016/j.ergon.2008.04.004; "
+    "k = 0.17 / 0.24 min⁻¹ from Sakka et al. 2015, doi:10.1504/IJHFMS.2015.068117"
+)
+MA_2010 = (
+    "L. Ma, D. Chablat, F. Bennis, W. Zhang, F. Guillaume, Virtual and Physical Prototyping "
+    "5(3):123-137, 2010, doi:10.1080/17452759.2010.504056 (form not confirmed against the "
+    "primary text; default R a placeholder)"
+)
+
+
+class ModelInfo(eqx.Module):
+    """A named model: how to build its preset, what its parameters mean, where it is from."""
+
+    name: str = eqx.field(static=True)
+    description: str = eqx.field(static=True)
+    factory: object = eqx.field(static=True)
+    units: dict = eqx.field(static=True)
+    citation: str = eqx.field(static=True)
+
+    def preset(self, **overrides) -> AbstractFatigueModel:
+        """The preset model, with the given fields replaced (e.g. `k_shoulder=1.0`)."""
+        model = self.factory()
+        if overrides:
+            model = eqx.tree_at(
+                lambda m: [getattr(m, k) for k in overrides],
+                model,
+                [jnp.asarray(float(v)) for v in overrides.values()],
+            )
+            type(model).__check_init__(model)
+        return model
+
+
+_MA_UNITS = {"k_shoulder": "1/min", "k_elbow": "1/min"}
+_3CC_UNITS = {
+    "F_shoulder": "1/s",
+    "F_elbow": "1/s",
+    "R_shoulder": "1/s",
+    "R_elbow": "1/s",
+    "r_shoulder": "-",
+    "r_elbow": "-",
+    "LD": "1/s",
+    "LR": "1/s",
+}
+
+MODELS: dict[str, ModelInfo] = {
+    "ma2009": ModelInfo(
+        "ma2009",
+        "Ma et al. 2009, no recovery (the paper's model and rates)",
+        Ma2009,
+        _MA_UNITS,
+        MA_2009,
+    ),
+    "ma-recovery": ModelInfo(
+        "ma-recovery",
+        "Ma-type model with recovery R (Γ_MVC − Γcem) while resting",
+        MaRecovery,
+        {**_MA_UNITS, "R_shoulder": "1/min", "R_elbow": "1/min"},
+        MA_2010,
+    ),
+    "3cc": ModelInfo(
+        "3cc",
+        "three-compartment model (Xia & Frey-Law 2008), Frey-Law 2012 F and R",
+        ThreeCompartment.frey_law_2012,
+        _3CC_UNITS,
+        XIA_2008 + "; " + FREY_LAW_2012,
+    ),
+    "3cc-r": ModelInfo(
+        "3cc-r",
+        "3CC with rest-recovery multiplier r = 15 while resting (Looft et al. 2018)",
+        ThreeCompartment.looft_2018,
+        _3CC_UNITS,
+        LOOFT_2018,
+    ),
+}
+
+
+def get_model(name: str) -> ModelInfo:
+    """The [`jaxfatigue.ModelInfo`][] of a named model (`ma2009`, `ma-recovery`, `3cc`,
+    `3cc-r`). **Raises:** `ValueError` for an unknown name."""
+    if name not in MODELS:
+        raise ValueError(f"model must be one of {', '.join(MODELS)}, got {name!r}")
+    return MODELS[name]
