@@ -29,7 +29,7 @@ def joint_index(joint: "str | int | Int[ArrayLike, '']") -> "int | Int[Array, ''
 
 
 @eqx.filter_jit
-def _endurance_time(model, joint, f, horizon, rtol, atol, max_steps, adjoint):
+def _endurance_time(model, joint, f, horizon, rtol, atol, max_steps, adjoint, throw=True):
     model = model.validated()
     f = check("relative_load", f, lambda v: (v > 0) & (v <= 1), "in (0, 1]")
     # One group per joint (the models broadcast over the group axis), capacities relative to
@@ -71,15 +71,15 @@ def _endurance_time(model, joint, f, horizon, rtol, atol, max_steps, adjoint):
         throw=False,
     )
     failed, steady = sol.event_mask
-    sol = eqx.error_if(
-        sol,
-        (sol.result != diffrax.RESULTS.successful) & ~failed & ~steady,
-        "endurance_time: the solve failed (raise max_steps?)",
-    )
+    broken = (sol.result != diffrax.RESULTS.successful) & ~failed & ~steady
+    if throw:
+        sol = eqx.error_if(sol, broken, "endurance_time: the solve failed (raise max_steps?)")
     failed_at_start = margin(y0) <= 0  # load at or above the fresh capacity: no hold at all
     reached = failed | failed_at_start
     et = jnp.where(failed_at_start, 0.0, sol.ts[-1])
-    return jnp.where(reached, et, jnp.inf)
+    # Without `throw` (inside a fit) a failed solve is an infinite time, which a line search
+    # rejects, rather than an error that would end the whole optimisation.
+    return jnp.where(reached & ~broken, et, jnp.inf)
 
 
 def endurance_time(

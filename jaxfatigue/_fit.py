@@ -122,7 +122,7 @@ class _Residuals(eqx.Module):
             horizon, rtol, atol, steps = self.static
             pred = jax.vmap(
                 lambda j, f: _endurance_time(
-                    model, j, f, horizon, rtol, atol, steps, diffrax.ForwardMode()
+                    model, j, f, horizon, rtol, atol, steps, diffrax.ForwardMode(), False
                 )
             )(d["joint"], d["f"])
             y = jnp.log(d["obs"])
@@ -447,7 +447,7 @@ def fit(
     rtol = default_tol if rtol is None else float(rtol)
     atol = default_tol if atol is None else float(atol)
     if isinstance(data, EnduranceData):
-        residuals = _Residuals("endurance", {}, (float(horizon), rtol, atol, 4096))
+        residuals = _Residuals("endurance", {}, (float(horizon), rtol, atol, 100_000))
     else:
         o = _options(task, operator, model, strength, mode, mvc, None, rtol, atol, None)
         opts = {"task": o.task, "operator": o.operator, "strength": o.strength}
