@@ -135,7 +135,10 @@ def test_no_recompilation_on_second_call(monkeypatch):
     [
         (dict(task=jf.Task(p0=(1.5, 0.1))), r"p0 \[1.5, 0.1\] m is out of reach"),
         (dict(task=jf.Task(pf=(0.0, 0.9))), r"pf \[0.0, 0.9\] m is out of reach"),
-        (dict(mode="torque"), "mode must be one of 'phase', 'phase_signed', got 'torque'"),
+        (
+            dict(mode="torque"),
+            "mode must be one of 'phase', 'phase_signed', 'torque_direction', got",
+        ),
         (dict(mvc="fixed"), "mvc must be one of 'variable', 'constant', got 'fixed'"),
         (dict(samples_per_phase=1), "samples_per_phase must be >= 2"),
     ],
