@@ -63,14 +63,16 @@ def _endurance_time(model, joint, f, horizon, rtol, atol, max_steps, adjoint, th
         saveat=diffrax.SaveAt(t1=True),
         stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
         event=diffrax.Event(
-            (lambda t, y, args, **kw: margin(y), at_equilibrium),
+            (lambda t, y, args, **kw: margin(y), at_equilibrium)
+            if model.recovers
+            else (lambda t, y, args, **kw: margin(y),),
             root_finder=optx.Newton(rtol=rtol, atol=atol * horizon),
         ),
         max_steps=max_steps,
         adjoint=adjoint,
         throw=False,
     )
-    failed, steady = sol.event_mask
+    failed, steady = (*sol.event_mask, False)[:2]
     broken = (sol.result != diffrax.RESULTS.successful) & ~failed & ~steady
     if throw:
         sol = eqx.error_if(sol, broken, "endurance_time: the solve failed (raise max_steps?)")

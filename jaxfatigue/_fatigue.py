@@ -46,6 +46,10 @@ class AbstractFatigueModel(eqx.Module):
     #: steps); `simulate` adds `steps_per_second × duration` to its default `max_steps`.
     steps_per_second: ClassVar[float] = 0.0
 
+    #: Whether the model recovers, so that a sustained load can reach a stable equilibrium
+    #: (held indefinitely); `endurance_time` watches for one only then.
+    recovers: ClassVar[bool] = True
+
 
 def _as_float_array(x):
     return jnp.asarray(x, dtype=float)
@@ -73,6 +77,7 @@ class Ma2009(AbstractFatigueModel):
 
     k_shoulder: Float[Array, ""] = eqx.field(converter=_as_float_array, default=0.17)
     k_elbow: Float[Array, ""] = eqx.field(converter=_as_float_array, default=0.24)
+    recovers: ClassVar[bool] = False  # any load f > 0 is eventually failed
 
     def __check_init__(self):
         check("k_shoulder", self.k_shoulder, positive, "> 0 min⁻¹")
