@@ -72,7 +72,8 @@ def _endurance_time(model, joint, f, horizon, rtol, atol, max_steps, adjoint, th
         adjoint=adjoint,
         throw=False,
     )
-    failed, steady = (*sol.event_mask, False)[:2]
+    failed = sol.event_mask[0]
+    steady = sol.event_mask[1] if model.recovers else False
     broken = (sol.result != diffrax.RESULTS.successful) & ~failed & ~steady
     if throw:
         sol = eqx.error_if(sol, broken, "endurance_time: the solve failed (raise max_steps?)")

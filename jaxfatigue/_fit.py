@@ -205,11 +205,7 @@ class _Carry(eqx.Module):
 
 @eqx.filter_jit
 def _init(pb, u0, data):
-    def one(u, d):
-        v, g = pb.value_and_grad(u, d)
-        return v, g
-
-    return jax.vmap(one)(u0, data)
+    return jax.vmap(pb.value_and_grad)(u0, data)
 
 
 @eqx.filter_jit
