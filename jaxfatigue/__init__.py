@@ -11,6 +11,7 @@ from ._data import EnduranceData as EnduranceData
 from ._data import load_capacity as load_capacity
 from ._data import load_data as load_data
 from ._data import load_endurance as load_endurance
+from ._dynamics import closed_form_dynamics as closed_form_dynamics
 from ._dynamics import inverse_dynamics as inverse_dynamics
 from ._dynamics import kinetic_energy as kinetic_energy
 from ._dynamics import lagrangian as lagrangian
@@ -35,6 +36,8 @@ from ._kinematics import reach_bounds as reach_bounds
 from ._models import MODELS as MODELS
 from ._models import ModelInfo as ModelInfo
 from ._models import get_model as get_model
+from ._periodic import PeriodicSummary as PeriodicSummary
+from ._periodic import periodic_summary as periodic_summary
 from ._plotting import figure_capacity as figure_capacity
 from ._plotting import figure_joint_motion as figure_joint_motion
 from ._plotting import figure_mvc as figure_mvc
@@ -56,6 +59,8 @@ from ._simulate import simulate as simulate
 from ._simulate import working_groups as working_groups
 from ._strength import AbstractStrength as AbstractStrength
 from ._strength import ChaffinStrength as ChaffinStrength
+from ._sweep import SweepResult as SweepResult
+from ._sweep import sweep as sweep
 from ._three_compartment import CompartmentState as CompartmentState
 from ._three_compartment import ThreeCompartment as ThreeCompartment
 from ._three_compartment import (

@@ -32,7 +32,7 @@ def _progress_bar(step: int, total: int) -> None:
     width = 30
     filled = int(width * step / total)
     print(
-        f"\\rfitting [{'#' * filled}{'.' * (width - filled)}] step {step}/{total}",
+        f"\rfitting [{'#' * filled}{'.' * (width - filled)}] step {step}/{total}",
         end="",
         file=sys.stderr,
         flush=True,

@@ -86,3 +86,46 @@ def inverse_dynamics(
     if hand_force is not None:
         tau = tau + jacobian(q, arm).T @ jnp.asarray(hand_force)
     return tau
+
+
+def closed_form_dynamics(
+    q: Float[ArrayLike, "2"],
+    qd: Float[ArrayLike, "2"],
+    qdd: Float[ArrayLike, "2"],
+    arm: Arm,
+    *,
+    tool_mass: Float[ArrayLike, ""] = 0.0,
+    hand_force: Float[ArrayLike, "2"] | None = None,
+) -> Float[Array, "2"]:
+    """The same torques as [`jaxfatigue.inverse_dynamics`][], `Γ = M(q) q̈ + C(q, q̇) + G(q)
+    + Jᵀ F`, from the textbook two-link terms written out (about half the floating-point work
+    of the autodiff form; the sweeps' fast path uses it, and the tests check that both agree).
+
+    Arguments, returns and units as [`jaxfatigue.inverse_dynamics`][].
+
+    **References:** W. Khalil, E. Dombre, *Modeling, Identification and Control of Robots*,
+    Butterworth-Heinemann 2002, ch. 9. doi:10.1016/B978-190399666-9/50009-9
+    """
+    q, qd, qdd = (jnp.asarray(x, dtype=float) for x in (q, qd, qdd))
+    lu, lf, mt = arm.upper_length, arm.fore_length, tool_mass
+    mf, cf = arm.fore_mass, arm.fore_com
+    c2, s2 = jnp.cos(q[1]), jnp.sin(q[1])
+    s1, c1 = jnp.sin(q[0]), jnp.cos(q[0])
+    s12, c12 = jnp.sin(q[0] + q[1]), jnp.cos(q[0] + q[1])
+    w = mf * cf + mt * lf  # first moment of forearm + tool about the elbow
+    m22 = arm.fore_inertia + mf * cf**2 + mt * lf**2
+    m12 = m22 + lu * w * c2
+    m11 = arm.upper_inertia + arm.upper_mass * arm.upper_com**2 + (mf + mt) * lu**2
+    m11 = m11 + m22 + 2 * lu * w * c2
+    h = lu * w * s2
+    tau_s = m11 * qdd[0] + m12 * qdd[1] - h * (2 * qd[0] * qd[1] + qd[1] ** 2)
+    tau_e = m12 * qdd[0] + m22 * qdd[1] + h * qd[0] ** 2
+    w1 = arm.upper_mass * arm.upper_com + (mf + mt) * lu
+    tau_s = tau_s + GRAVITY * (w1 * s1 + w * s12)
+    tau_e = tau_e + GRAVITY * w * s12
+    if hand_force is not None:
+        fx, fz = hand_force[0], hand_force[1]
+        # Jᵀ F with J = ∂[x, z]/∂q (see jacobian).
+        tau_s = tau_s + (lu * c1 + lf * c12) * fx + (lu * s1 + lf * s12) * fz
+        tau_e = tau_e + lf * c12 * fx + lf * s12 * fz
+    return jnp.stack([tau_s, tau_e])

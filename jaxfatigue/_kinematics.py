@@ -99,7 +99,7 @@ def is_reachable(p: Float[ArrayLike, "2"], arm: Arm) -> Array:
 
 
 def inverse_kinematics(
-    p: Float[ArrayLike, "2"], arm: Arm, *, name: str = "hand position"
+    p: Float[ArrayLike, "2"], arm: Arm, *, name: str = "hand position", check: bool = True
 ) -> Float[Array, "2"]:
     """Closed-form inverse kinematics, natural branch (elbow below the shoulder–hand line,
     `theta_e > 0`). `theta_s` is returned in (−π/2 − β, 3π/2 − β], β the elbow's offset angle.
@@ -109,6 +109,9 @@ def inverse_kinematics(
     - `p`: hand-point position `[x, z]`, m.
     - `arm`: the [`jaxfatigue.Arm`][].
     - `name`: how the position is named in error messages (keyword-only).
+    - `check`: whether to check the reach (keyword-only, default `True`). `False` is for
+      callers that have checked it already and mask unreachable cases themselves (a sweep);
+      an unreachable `p` then gives the nearest boundary posture, not an error.
 
     **Returns:** `q = [theta_s, theta_e]`, rad, shape `(2,)`.
 
@@ -118,7 +121,9 @@ def inverse_kinematics(
     p = jnp.asarray(p, dtype=float)
     c = _cos_elbow(p, arm)
     bad = ~(jnp.abs(c) < 1.0)
-    if is_traced((p, arm)):
+    if not check:
+        pass
+    elif is_traced((p, arm)):
         c = eqx.error_if(c, bad, f"{name} is out of the arm's reach")
     elif bool(bad):
         rmin, rmax = (float(v) for v in reach_bounds(arm))
@@ -128,7 +133,7 @@ def inverse_kinematics(
             f"between {rmin:.4f} and {rmax:.4f} m"
         )
     c = jnp.clip(c, -1.0 + 1e-15, 1.0 - 1e-15)  # keeps a NaN-free graph if errors are off
-    theta_e = jnp.arccos(c)
+    theta_e = jnp.arctan2(jnp.sqrt(1.0 - c * c), c)  # arccos(c), at half the cost
     lu, lf = arm.upper_length, arm.fore_length
     # Direction of the hand from the downward vertical, in (−π/2, 3π/2]: continuous over the
     # whole front and overhead workspace (the branch cut lies horizontally behind the back).
@@ -154,6 +159,7 @@ def joint_motion(
     arm: Arm,
     *,
     name: str = "hand position",
+    check: bool = True,
 ) -> JointState:
     """Joint angles, velocities and accelerations along a task-space path.
 
@@ -163,12 +169,13 @@ def joint_motion(
 
     - `p`, `v`, `a`: hand-point position (m), velocity (m/s), acceleration (m/s²), `(2,)` each.
     - `arm`: the [`jaxfatigue.Arm`][].
+    - `name`, `check`: as in [`jaxfatigue.inverse_kinematics`][] (keyword-only).
 
     **Returns:** a [`jaxfatigue.JointState`][].
 
     **Raises:** as [`jaxfatigue.inverse_kinematics`][] for an unreachable `p`.
     """
-    q = inverse_kinematics(p, arm, name=name)
+    q = inverse_kinematics(p, arm, name=name, check=check)
     jac = jacobian(q, arm)
     qd = _solve2(jac, jnp.asarray(v))
     lu, lf = arm.upper_length, arm.fore_length

@@ -86,11 +86,13 @@ def point_state(
     *,
     mode: Mode = "phase",
     mvc_constant: Float[Array, "2 2"] | None = None,
+    check: bool = True,
 ) -> PointState:
     """The model at normalised time `u` in [0, 1] of a push (`phase=0`), pull (`1`) or rest
-    (`2`) phase."""
+    (`2`) phase. `check=False` skips the reach check (for callers that mask unreachable
+    cases themselves)."""
     hand = hand_state(task, phase, u)
-    js = joint_motion(hand.p, hand.v, hand.a, operator.arm, name="hand position")
+    js = joint_motion(hand.p, hand.v, hand.a, operator.arm, name="hand position", check=check)
     torque = inverse_dynamics(
         js.q, js.qd, js.qdd, operator.arm, tool_mass=task.tool_mass, hand_force=hand.force
     )
@@ -150,14 +152,20 @@ class Simulation(eqx.Module):
 
 
 def constant_mvc(
-    task: Task, operator: Operator, strength: AbstractStrength, *, samples: int = 1025
+    task: Task,
+    operator: Operator,
+    strength: AbstractStrength,
+    *,
+    samples: int = 1025,
+    check: bool = True,
 ) -> Float[Array, "2"]:
     """Per joint, the minimum Γ_MVC (N·m) over the configurations of one cycle, both groups
     (the paper's constant-capacity variant), evaluated on `samples` points of the hand path."""
     u = jnp.linspace(0.0, 1.0, samples)
 
     def one(ui):
-        q = inverse_kinematics(hand_state(task, PUSH, ui).p, operator.arm, name="hand position")
+        p = hand_state(task, PUSH, ui).p
+        q = inverse_kinematics(p, operator.arm, name="hand position", check=check)
         return strength(q)
 
     return jnp.min(jax.vmap(one)(u), axis=(0, 2))

@@ -1,0 +1,393 @@
+"""The exact periodic fast path for Ma's model: a whole shift from one cycle's integrals.
+
+Ma's ODE `dΓcem/dt = −k (Γ_joint/Γ_MVC) Γcem` is linear in Γcem, so
+`log Γcem(t) = log Γcem(0) − k ∫₀ᵗ g` with `g = Γ_joint/Γ_MVC` while the group works (0
+otherwise), and `g` repeats every cycle (rests add nothing). One cycle's integrals then give
+Γcem at any time, and the cost of a case does not depend on the shift length.
+
+Per phase (push, pull) the integrand is analytic except where a joint torque changes sign
+(`|Γ|` has a kink there, and in `torque_direction` mode the working group switches). The
+phase is cut at those zeros (found by bracketed secant steps from a coarse sign scan), at
+`pieces` uniform breakpoints and at the end of the shift, and each piece is integrated by
+`nodes`-point Gauss–Legendre. The same nodes carry a polynomial interpolant per piece, on
+which the first risk crossing is located by bisection, to well below a microsecond.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Bool, Float, Int
+
+from ._anthropometry import Operator
+from ._dynamics import closed_form_dynamics
+from ._fatigue import Ma2009
+from ._kinematics import is_reachable, joint_motion
+from ._simulate import constant_mvc, group_loads, working_groups
+from ._strength import AbstractStrength
+from ._trajectory import PULL, PUSH, REST, Task, hand_state
+
+#: Default quadrature: uniform pieces per phase and Gauss–Legendre nodes per piece. With these,
+#: the per-cycle integrals agree with a 64-piece, 16-node rule to ~1e-13 relative on the
+#: paper's tasks (see tests/test_periodic.py and experiments/benchmarks/sweep.py).
+PIECES, NODES, MAX_ROOTS = 8, 4, 2
+_COARSE = 17  # sign-scan points per phase for the torque zeros
+_SECANT = 4  # bracketed secant steps per torque zero
+_BISECT = 30
+
+
+def _gauss_tables(n: int):
+    """Gauss–Legendre nodes ξ and weights on [−1, 1], the Vandermonde inverse of the nodes
+    (node values → monomial coefficients), as NumPy float64."""
+    xi, w = np.polynomial.legendre.leggauss(n)
+    vinv = np.linalg.inv(np.vander(xi, n, increasing=True))
+    return xi, w, vinv
+
+
+class PeriodicSummary(eqx.Module):
+    """The shift's outcome per joint × group (`(2, 2)`: rows shoulder/elbow, columns
+    push/pull), from [`jaxfatigue.periodic_summary`][].
+
+    - `mvc_initial`: Γcem(0), N·m.
+    - `cem_final`: Γcem at the end of the shift, N·m.
+    - `risk_time`: first time (s) Γcem falls to the working group's Γ_joint; `inf` if not
+      within the shift.
+    - `peak_load`: largest relative load Γ_joint/Γ_MVC while the group works (0 if never).
+    - `torque_peak`: largest Γ_joint (N·m) while the group works (0 if never).
+    - `cycle_integral`: `∫ g dt` over one cycle (s), the per-cycle decay of `log Γcem` is
+      `k` times it.
+    - `risk_cycles`: the (real-valued) number of cycles at which the risk would first be
+      reached, ignoring the shift's end (`inf` if never); smooth in the task, for
+      optimisation.
+    - `flags`: int bit mask of problems found (see `jaxfatigue.sweep` reasons): `256` if a
+      torque changes sign more often in a phase than the quadrature resolves, `128` if
+      Γ_MVC ≤ 0 somewhere on the path.
+    """
+
+    mvc_initial: Float[Array, "2 2"]
+    cem_final: Float[Array, "2 2"]
+    risk_time: Float[Array, "2 2"]
+    peak_load: Float[Array, "2 2"]
+    torque_peak: Float[Array, "2 2"]
+    cycle_integral: Float[Array, "2 2"]
+    risk_cycles: Float[Array, "2 2"]
+    flags: Int[Array, ""]
+
+
+FLAG_MVC = 128
+FLAG_ROOTS = 256
+
+
+def _torque(task, operator, kind, u):
+    hand = hand_state(task, kind, u)
+    js = joint_motion(hand.p, hand.v, hand.a, operator.arm, check=False)
+    tau = closed_form_dynamics(
+        js.q, js.qd, js.qdd, operator.arm, tool_mass=task.tool_mass, hand_force=hand.force
+    )
+    return tau, js.q
+
+
+def _torque_zeros(task, operator, kind, max_roots):
+    """Up to `max_roots` zeros in (0, 1) of each joint torque in a phase (padded with 1), and
+    whether there were more sign changes than that."""
+    u = jnp.linspace(0.0, 1.0, _COARSE)
+    tau = jax.vmap(lambda ui: _torque(task, operator, kind, ui)[0])(u)  # (G, 2)
+    change = tau[:-1] * tau[1:] < 0  # (G-1, 2)
+    too_many = jnp.any(jnp.sum(change, axis=0) > max_roots)
+
+    def refine(j):
+        order = jnp.argsort(~change[:, j], stable=True)[:max_roots]
+        lo, hi = u[order], u[order + 1]
+        flo, fhi = tau[order, j], tau[order + 1, j]
+
+        def illinois(c, _):  # bracketed secant (Illinois variant), one torque per step
+            lo, hi, flo, fhi, side = c
+            x = (lo * fhi - hi * flo) / jnp.where(fhi != flo, fhi - flo, 1.0)
+            x = jnp.clip(x, jnp.minimum(lo, hi), jnp.maximum(lo, hi))
+            fx = jax.vmap(lambda v: _torque(task, operator, kind, v)[0][j])(x)
+            left = fx * flo > 0  # root in [x, hi]
+            lo2, flo2 = jnp.where(left, x, lo), jnp.where(left, fx, flo)
+            hi2, fhi2 = jnp.where(left, hi, x), jnp.where(left, fhi, fx)
+            # Illinois: halve the kept end's value when the same end is kept twice.
+            fhi2 = jnp.where(left & (side == 1), fhi2 / 2, fhi2)
+            flo2 = jnp.where(~left & (side == -1), flo2 / 2, flo2)
+            return (lo2, hi2, flo2, fhi2, jnp.where(left, 1, -1)), None
+
+        init = (lo, hi, flo, fhi, jnp.zeros_like(order))
+        (lo, hi, flo, fhi, _), _ = jax.lax.scan(illinois, init, None, length=_SECANT)
+        x = (lo * fhi - hi * flo) / jnp.where(fhi != flo, fhi - flo, 1.0)
+        x = jnp.clip(x, jnp.minimum(lo, hi), jnp.maximum(lo, hi))
+        return jnp.where(change[order, j], x, 1.0)
+
+    roots = jnp.concatenate([refine(0), refine(1)]) if max_roots else jnp.zeros((0,))
+    return roots, too_many
+
+
+class _Phase(eqx.Module):
+    """One phase kind's samples: breakpoints `b` (P+1), nodes `x` (P, N), and at the samples
+    `[b_i, x_i0 … x_iN−1]` then `b_P` (S = P (N+1) + 1) the loads, Γ_MVC and working mask."""
+
+    b: Float[Array, " P+1"]
+    u: Float[Array, " S"]
+    load: Float[Array, "S 2 2"]
+    mvc: Float[Array, "S 2 2"]
+    active: Bool[Array, "S 2 2"]
+    g_nodes: Float[Array, "P N 2 2"]
+    load_nodes: Float[Array, "P N 2 2"]
+    cum: Float[Array, "S 2 2"]  # ∫₀^u g du at every sample
+    total: Float[Array, "2 2"]  # ∫₀¹ g du
+    at_end: Float[Array, "2 2"]  # ∫₀^u_end g du
+    flags: Int[Array, ""]
+
+
+def _phase(task, operator, strength, kind, u_end, mode, mvc_c, pieces, nodes, max_roots):
+    xi, w, vinv = _gauss_tables(nodes)
+    # Integration matrix: ∫_{-1}^{ξ_m} of the interpolant through the nodes.
+    powers = np.arange(nodes)
+    prim = (xi[:, None] ** (powers + 1) - (-1.0) ** (powers + 1)) / (powers + 1)
+    qmat = prim @ vinv  # (N, N)
+
+    roots, too_many = _torque_zeros(task, operator, kind, max_roots)
+    b = jnp.sort(jnp.concatenate([jnp.linspace(0.0, 1.0, pieces + 1), roots, u_end[None]]))
+    a_, b_ = b[:-1], b[1:]
+    half = (b_ - a_) / 2
+    x = a_[:, None] + half[:, None] * (jnp.asarray(xi)[None, :] + 1.0)  # (P, N)
+    n_p = b.shape[0] - 1
+    u = jnp.concatenate([jnp.concatenate([a_[:, None], x], axis=1).reshape(-1), b[-1:]])
+
+    def at(ui):
+        tau, q = _torque(task, operator, kind, ui)
+        mvc = strength(q) if mvc_c is None else mvc_c
+        return group_loads(tau, mode=mode), mvc, working_groups(tau, kind, mode=mode)
+
+    load, mvc, active = jax.vmap(at)(u)
+    g = jnp.where(active, load / mvc, 0.0)
+    node_idx = (np.arange(n_p)[:, None] * (nodes + 1) + 1 + np.arange(nodes)[None, :]).reshape(-1)
+    g_nodes = g[node_idx].reshape(n_p, nodes, 2, 2)
+    load_nodes = load[node_idx].reshape(n_p, nodes, 2, 2)
+    piece_int = half[:, None, None] * jnp.einsum("n,pnjg->pjg", jnp.asarray(w), g_nodes)
+    cum_b = jnp.concatenate([jnp.zeros((1, 2, 2)), jnp.cumsum(piece_int, axis=0)])  # (P+1,2,2)
+    cum_x = cum_b[:-1, None] + half[:, None, None, None] * jnp.einsum(
+        "mn,pnjg->pmjg", jnp.asarray(qmat), g_nodes
+    )
+    cum = jnp.concatenate(
+        [jnp.concatenate([cum_b[:-1, None], cum_x], axis=1).reshape(-1, 2, 2), cum_b[-1:]]
+    )
+    end_idx = jnp.clip(jnp.searchsorted(b, u_end, side="left"), 0, n_p)
+    flags = jnp.where(too_many, FLAG_ROOTS, 0) | jnp.where(jnp.any(mvc <= 0), FLAG_MVC, 0)
+    return _Phase(
+        b, u, load, mvc, active, g_nodes, load_nodes, cum, cum_b[-1], cum_b[end_idx], flags
+    )
+
+
+def _horner(c, s):
+    """Σ c_k s^k for coefficients on the first axis of `c`."""
+    out = jnp.zeros_like(c[0])
+    for k in range(c.shape[0] - 1, -1, -1):
+        out = out * s + c[k]
+    return out
+
+
+def _locate(task: Task, t):
+    """Completed cycles before time `t` (s), the phase kind at `t` and its normalised time."""
+    period = task.period
+    m = task.rest_every
+    if m == 0:
+        c = jnp.floor(t / period)
+        r = t - c * period
+        in_rest = jnp.asarray(False)
+    else:
+        block = m * period + task.rest_duration
+        nb = jnp.floor(t / block)
+        r_b = t - nb * block
+        in_rest = r_b >= m * period
+        cb = jnp.where(in_rest, m, jnp.floor(r_b / period))
+        c = nb * m + cb
+        r = jnp.where(in_rest, 0.0, r_b - cb * period)
+    push = r < task.t_push
+    kind = jnp.where(in_rest, REST, jnp.where(push, PUSH, PULL))
+    u = jnp.where(push, r / task.t_push, (r - task.t_push) / task.t_pull)
+    return c, kind, jnp.clip(jnp.where(in_rest, 0.0, u), 0.0, 1.0)
+
+
+def _cycle_start(task: Task, c):
+    m = task.rest_every
+    rests = jnp.floor(c / m) * task.rest_duration if m else 0.0
+    return c * task.period + rests
+
+
+def _crossing(ph: _Phase, first, level, jg, k, duration, vinv: np.ndarray):
+    """Normalised time of the first risk crossing of group `jg` (0…3, joint-major) in a
+    phase: bisection on the margin between sample `first − 1` and the first sample past the
+    level, with the load and `g` interpolated by the piece's polynomial through its nodes."""
+    nodes = vinv.shape[0]
+    powers = np.arange(nodes)
+    j, gi = jg // 2, jg % 2
+    piece = jnp.clip((first - 1) // (nodes + 1), 0, ph.b.shape[0] - 2)
+    lo, hi = ph.u[jnp.maximum(first - 1, 0)], ph.u[first]
+    a_p, b_p = ph.b[piece], ph.b[piece + 1]
+    half = jnp.maximum((b_p - a_p) / 2, 1e-300)
+    cg = jnp.asarray(vinv) @ ph.g_nodes[piece, :, j, gi]
+    cl = jnp.asarray(vinv) @ ph.load_nodes[piece, :, j, gi]
+    cum_a = ph.cum[piece * (nodes + 1), j, gi]
+    prim_c = cg / (powers + 1)  # ∫_{-1}^{s} Σ c_k x^k dx = Σ c_k (s^{k+1} − (−1)^{k+1})/(k+1)
+    prim_0 = jnp.sum(prim_c * (-1.0) ** (powers + 1))
+
+    def margin(uu):
+        s = jnp.clip((uu - a_p) / half - 1.0, -1.0, 1.0)
+        integral = cum_a + half * (_horner(prim_c, s) * s - prim_0)
+        load = jnp.maximum(_horner(cl, s), 1e-300)
+        return level - jnp.log(load) - k[j, 0] * duration * integral
+
+    def bisect(bracket, _):
+        lo_, hi_ = bracket
+        mid = 0.5 * (lo_ + hi_)
+        above = margin(mid) > 0
+        return (jnp.where(above, mid, lo_), jnp.where(above, hi_, mid)), None
+
+    (_, hi), _ = jax.lax.scan(bisect, (lo, hi), None, length=_BISECT)
+    return jnp.where(first == 0, 0.0, hi)
+
+
+def periodic_summary(
+    task: Task,
+    operator: Operator,
+    model: Ma2009,
+    strength: AbstractStrength,
+    *,
+    mode: str = "phase",
+    mvc: str = "variable",
+    pieces: int = PIECES,
+    nodes: int = NODES,
+    max_roots: int = MAX_ROOTS,
+) -> PeriodicSummary:
+    """The outcome of a whole shift of Ma's model from one cycle, exactly (no time stepping).
+
+    Differentiable, and cheap to `vmap`: the cost of a case does not grow with
+    `task.duration`. Performs no input checks (a sweep masks invalid cases itself): pass a
+    reachable path, or use [`jaxfatigue.sweep`][], which checks and flags.
+
+    **Arguments:**
+
+    - `task`, `operator`: the [`jaxfatigue.Task`][] (rest schedules included) and
+      [`jaxfatigue.Operator`][].
+    - `model`: a [`jaxfatigue.Ma2009`][] (the fast path needs an ODE linear in Γcem with no
+      recovery; other models go through [`jaxfatigue.simulate`][]).
+    - `strength`: the strength model (e.g. [`jaxfatigue.ChaffinStrength`][]).
+    - `mode`, `mvc`: as in [`jaxfatigue.simulate`][] (keyword-only, static).
+    - `pieces`, `nodes`: uniform pieces per phase and Gauss–Legendre nodes per piece; the
+      phase is also cut at every torque zero (up to `max_roots` per joint and phase) and at
+      the shift's end (static).
+
+    **Returns:** a [`jaxfatigue.PeriodicSummary`][].
+
+    **References:** Ma et al. 2009, doi:10.1016/j.ergon.2008.04.004; G. H. Golub,
+    J. H. Welsch, *Calculation of Gauss quadrature rules*, Math. Comp. 23:221-230, 1969,
+    doi:10.1090/S0025-5718-69-99647-1
+    """
+    if not isinstance(model, Ma2009):
+        raise TypeError(
+            f"the periodic fast path needs a Ma2009 model (linear in Γcem, no recovery), got "
+            f"{type(model).__name__}; use method='ode'"
+        )
+    mvc_c = None
+    if mvc == "constant":
+        mvc_c = jnp.broadcast_to(
+            constant_mvc(task, operator, strength, check=False)[:, None], (2, 2)
+        )
+    k = model.k_per_second  # (2, 1)
+    c_end, kind_end, u_end = _locate(task, task.duration)
+    phases = [
+        _phase(
+            task,
+            operator,
+            strength,
+            kind,
+            jnp.where(kind_end == kind, u_end, 1.0),
+            mode,
+            mvc_c,
+            pieces,
+            nodes,
+            max_roots,
+        )
+        for kind in (PUSH, PULL)
+    ]
+    push, pull = phases
+    durations = (task.t_push, task.t_pull)
+    per_cycle = task.t_push * push.total + task.t_pull * pull.total  # s
+    offsets = (jnp.zeros((2, 2)), task.t_push * push.total)
+    partial = jnp.where(
+        kind_end == PUSH,
+        task.t_push * push.at_end,
+        jnp.where(kind_end == PULL, offsets[1] + task.t_pull * pull.at_end, per_cycle),
+    )
+    total = c_end * per_cycle + jnp.where(kind_end == REST, 0.0, partial)
+    if mvc_c is None:
+        mvc0 = jnp.stack([push.mvc[0][:, 0], pull.mvc[0][:, 1]], axis=1)
+    else:
+        mvc0 = mvc_c
+    log_mvc0 = jnp.log(jnp.maximum(mvc0, 1e-300))
+    cem_final = jnp.exp(log_mvc0 - k * total)
+
+    kinds_before = {PUSH: 0, PULL: 1}
+    risk = jnp.full((2, 2), jnp.inf)
+    risk_cycles = jnp.full((2, 2), jnp.inf)
+    peak = jnp.full((2, 2), -jnp.inf)
+    peak_torque = jnp.full((2, 2), -jnp.inf)
+    vinv = _gauss_tables(nodes)[2]
+    for kind, ph, dur, off in zip((PUSH, PULL), phases, durations, offsets, strict=True):
+        # Samples inside the shift (matters only for a shift shorter than a cycle).
+        in_shift = (c_end >= 1) | (kinds_before[kind] < jnp.where(kind_end == REST, 2, kind_end))
+        in_shift = in_shift | ((kind_end == kind) & (ph.u <= u_end))  # (S,)
+        works = ph.active & (ph.load > 0)
+        seen = ph.active & in_shift[:, None, None]
+        peak = jnp.maximum(peak, jnp.max(jnp.where(seen, ph.load / ph.mvc, -jnp.inf), axis=0))
+        peak_torque = jnp.maximum(peak_torque, jnp.max(jnp.where(seen, ph.load, -jnp.inf), axis=0))
+
+        # Margin in cycle c at sample s: h = A − k c I − φ(s), φ = log Γ_joint + k T ∫₀^u g.
+        a_level = log_mvc0 - k * off
+        phi = jnp.where(
+            works, jnp.log(jnp.where(works, ph.load, 1.0)) + k * dur * ph.cum, -jnp.inf
+        )
+        psi = jnp.max(phi, axis=0)
+        decay = k * per_cycle
+        gap = a_level - psi
+        c_real = jnp.where(gap <= 0, 0.0, jnp.where(decay > 0, gap / decay, jnp.inf))
+        c_star = jnp.ceil(c_real)
+        level = a_level - jnp.where(jnp.isfinite(c_star), c_star, 0.0) * decay  # (2, 2)
+        hit = phi >= level
+        hit = jnp.where(jnp.any(hit, axis=0), hit, phi == psi)  # rounding at the maximum
+        first = jnp.argmax(hit, axis=0)  # (2, 2)
+
+        u_star = jax.vmap(_crossing, in_axes=(None, 0, 0, 0, None, None, None))(
+            ph, first.reshape(-1), level.reshape(-1), jnp.arange(4), k, dur, vinv
+        ).reshape(2, 2)
+        t_star = (
+            _cycle_start(task, c_star) + jnp.where(kind == PULL, task.t_push, 0.0) + (u_star * dur)
+        )
+        reached = jnp.isfinite(c_star) & (t_star <= task.duration) & jnp.any(works, axis=0)
+        risk = jnp.minimum(risk, jnp.where(reached, t_star, jnp.inf))
+        cyc = jnp.where(jnp.any(works, axis=0), c_real, jnp.inf)
+        risk_cycles = jnp.minimum(risk_cycles, cyc)
+    return PeriodicSummary(
+        mvc_initial=mvc0,
+        cem_final=cem_final,
+        risk_time=risk,
+        peak_load=jnp.where(jnp.isfinite(peak), peak, 0.0),  # a group that never works: 0
+        torque_peak=jnp.where(jnp.isfinite(peak_torque), peak_torque, 0.0),
+        cycle_integral=per_cycle,
+        risk_cycles=risk_cycles,
+        flags=push.flags | pull.flags,
+    )
+
+
+def path_reachable(task: Task, operator: Operator) -> tuple[Array, Array, Array]:
+    """Whether `p0`, `pf` and the whole straight path between them are strictly inside the
+    arm's reach (the outer circle is convex, so the path leaves the inner disc only if its
+    closest point to the shoulder does)."""
+    arm = operator.arm
+    r_in = jnp.abs(arm.upper_length - arm.fore_length)
+    d = task.pf - task.p0
+    lam = jnp.clip(-jnp.dot(task.p0, d) / jnp.maximum(jnp.dot(d, d), 1e-300), 0.0, 1.0)
+    closest = jnp.linalg.norm(task.p0 + lam * d)
+    return is_reachable(task.p0, arm), is_reachable(task.pf, arm), closest > r_in

@@ -1,0 +1,369 @@
+"""`sweep`: thousands of task geometries, operators and loads at once, chunked and sharded."""
+
+import csv
+import math
+from collections.abc import Callable, Mapping
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+from ._models import get_model
+from ._periodic import FLAG_MVC, FLAG_ROOTS, MAX_ROOTS
+from ._simulate import GROUPS, JOINTS
+from ._sweep_cases import CHOICES, NUMERIC, build_cases, derived, model_parameters
+from ._sweep_engine import (
+    FLAG_BODY,
+    FLAG_DURATION,
+    FLAG_FINITE,
+    FLAG_FORCE,
+    FLAG_MODEL,
+    FLAG_P0,
+    FLAG_PATH,
+    FLAG_PF,
+    OUTPUTS,
+    TASK_KEYS,
+    Static,
+    evaluate_batch,
+)
+from ._validation import check_choice
+
+METHODS = ("auto", "periodic", "ode")
+
+
+class SweepResult(eqx.Module):
+    """The outcome of a [`jaxfatigue.sweep`][], one row per case (NumPy arrays).
+
+    - `names`: the swept parameters, in axis order; `values[name]`: each case's value.
+    - `shape`: the grid shape (one entry per axis), or `None` for a list of cases.
+    - `valid` `(N,)`, `reason` (N strings, `""` where valid), `flags` `(N,)` (bit mask).
+    - Per case, joint × group `(N, 2, 2)` (rows shoulder/elbow, columns push/pull), NaN
+      where the case is invalid: `risk_time` (s; `inf` where the risk is not reached within
+      the shift), `cem_final` and `mvc_initial` (N·m), `peak_load` (largest
+      Γ_joint/Γ_MVC while working) and `torque_peak` (N·m).
+    - `method`: `"periodic"` or `"ode"`; `model`: the model's name.
+    """
+
+    names: tuple[str, ...]
+    values: dict
+    shape: tuple[int, ...] | None
+    valid: np.ndarray
+    reason: tuple[str, ...]
+    flags: np.ndarray
+    mvc_initial: np.ndarray
+    cem_final: np.ndarray
+    risk_time: np.ndarray
+    peak_load: np.ndarray
+    torque_peak: np.ndarray
+    method: str
+    model: str
+
+    def __len__(self) -> int:
+        return len(self.valid)
+
+    @property
+    def earliest_risk_time(self) -> np.ndarray:
+        """Per case, the first time (s) any group reaches risk (`inf`: none within the
+        shift; NaN: invalid case)."""
+        return np.where(self.valid, np.min(self.risk_time, axis=(1, 2)), np.nan)
+
+    def grid(self, field: str) -> np.ndarray:
+        """A per-case array (a field name, or `"earliest_risk_time"`) reshaped to the grid,
+        with the joint × group axes last."""
+        if self.shape is None:
+            raise ValueError("grid(): this sweep is a list of cases, not a grid")
+        arr = np.asarray(getattr(self, field))
+        return arr.reshape(self.shape + arr.shape[1:])
+
+    def best(self) -> int:
+        """Index of the valid case with the latest earliest risk time."""
+        t = np.where(self.valid, self.earliest_risk_time, -np.inf)
+        if not np.any(self.valid):
+            raise ValueError("best(): no valid case in the sweep")
+        return int(np.argmax(t))
+
+    def rows(self) -> list[dict]:
+        """One dict per case in the CSV layout (risk times in min; `None` where empty)."""
+        out = []
+        for i in range(len(self)):
+            row = {n: _py(self.values[n][i]) for n in self.names}
+            row["valid"] = bool(self.valid[i])
+            row["reason"] = self.reason[i]
+            for kind, arr, scale in (
+                ("risk_time_min", self.risk_time, 60.0),
+                ("cem_final", self.cem_final, 1.0),
+                ("peak_load", self.peak_load, 1.0),
+            ):
+                for j, joint in enumerate(JOINTS):
+                    for g, group in enumerate(GROUPS):
+                        v = float(arr[i, j, g])
+                        row[f"{joint}_{group}_{kind}"] = v / scale if math.isfinite(v) else None
+            out.append(row)
+        return out
+
+    def to_csv(self, path) -> None:
+        """Write one row per case: the swept parameters, `valid`, `reason`, then
+        `<joint>_<group>_risk_time_min`, `<joint>_<group>_cem_final` (N·m) and
+        `<joint>_<group>_peak_load`, empty where not reached or invalid."""
+        rows = self.rows()
+        fields = list(rows[0]) if rows else list(self.names)
+        with open(path, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=fields)
+            w.writeheader()
+            for row in rows:
+                w.writerow({k: "" if v is None else v for k, v in row.items()})
+
+    def to_xarray(self):
+        """An `xarray.Dataset` over the grid axes (needs the optional `xarray` extra:
+        `pip install jaxfatigue[xarray]`); write it with `.to_netcdf(path)`."""
+        try:
+            import xarray as xr
+        except ImportError as e:
+            raise ImportError("to_xarray needs xarray: pip install 'jaxfatigue[xarray]'") from e
+        if self.shape is None:
+            raise ValueError("to_xarray(): only a grid sweep has coordinates")
+        coords = {}
+        for n, size in zip(self.names, self.shape, strict=True):
+            col = self.grid_values(n)
+            coords[n] = col
+            assert len(col) == size
+        dims = [*self.names, "joint", "group"]
+        data = {f: (dims, self.grid(f)) for f in OUTPUTS}
+        data["valid"] = (list(self.names), self.grid("valid"))
+        data["earliest_risk_time"] = (list(self.names), self.grid("earliest_risk_time"))
+        return xr.Dataset(data, coords={**coords, "joint": list(JOINTS), "group": list(GROUPS)})
+
+    def grid_values(self, name: str) -> np.ndarray:
+        """The values of one grid axis (length `shape[i]`)."""
+        i = self.names.index(name)
+        stride = int(np.prod(self.shape[i + 1 :]))
+        return self.values[name][::stride][: self.shape[i]]
+
+
+def _py(v):
+    return v.item() if isinstance(v, np.generic) else v
+
+
+def _reason(flags: int, case: dict, rmin: float, rmax: float, model_keys) -> str:
+    if flags == 0:
+        return ""
+    parts = []
+
+    def point(name):
+        x, z = case[f"{name}_x"], case[f"{name}_z"]
+        return (
+            f"{name} = [{x:.4g}, {z:.4g}] m is out of reach ({math.hypot(x, z):.4f} m from "
+            f"the shoulder; the arm reaches {rmin:.4f} to {rmax:.4f} m)"
+        )
+
+    if flags & FLAG_FINITE:
+        bad = [k for k, v in case.items() if not math.isfinite(v)]
+        parts.append("non-finite " + ", ".join(f"{k}={case[k]!r}" for k in bad))
+    if flags & FLAG_P0:
+        parts.append(point("p0"))
+    if flags & FLAG_PF:
+        parts.append(point("pf"))
+    if flags & FLAG_PATH:
+        parts.append(
+            f"the path from p0 to pf passes within {rmin:.4f} m of the shoulder "
+            "(the arm's unreachable inner disc)"
+        )
+    if flags & FLAG_DURATION:
+        bad = {k: case[k] for k in ("t_push", "t_pull", "duration") if not case[k] > 0}
+        if not case["rest_duration"] >= 0:
+            bad["rest_duration"] = case["rest_duration"]
+        parts.append("durations must be > 0 s: " + ", ".join(f"{k}={v!r}" for k, v in bad.items()))
+    if flags & FLAG_FORCE:
+        bad = {k: case[k] for k in ("push_force", "pull_force", "tool_mass") if not case[k] >= 0}
+        parts.append("must be >= 0: " + ", ".join(f"{k}={v!r}" for k, v in bad.items()))
+    if flags & FLAG_MODEL:
+        bad = {k: case[k] for k in model_keys if not case[k] > 0}
+        parts.append(
+            "model parameters must be > 0: " + ", ".join(f"{k}={v!r}" for k, v in bad.items())
+        )
+    if flags & FLAG_BODY:
+        bad = {k: case[k] for k in ("stature", "mass") if not case[k] > 0}
+        parts.append("must be > 0: " + ", ".join(f"{k}={v!r}" for k, v in bad.items()))
+    if flags & FLAG_MVC:
+        parts.append("capacity model out of range: Chaffin's Γ_MVC <= 0 on the path")
+    if flags & FLAG_ROOTS:
+        parts.append(
+            f"a joint torque changes sign more than {MAX_ROOTS} times in a phase "
+            "(beyond the periodic quadrature; use method='ode')"
+        )
+    return "; ".join(parts)
+
+
+def _max_phases(p: dict) -> int:
+    """An upper bound on the number of phases of every case (for the ODE engine)."""
+    ok = (p["t_push"] > 0) & (p["t_pull"] > 0) & (p["duration"] > 0)
+    period = np.where(ok, p["t_push"] + p["t_pull"], 10.0)
+    d = np.where(ok & np.isfinite(p["duration"]), p["duration"], 2220.0)
+    every = np.maximum(p["rest_every"], 1)
+    n = (
+        2 * np.ceil(d / period)
+        + np.where(p["rest_every"] > 0, np.ceil(d / (every * period)), 0)
+        + 2
+    )
+    return int(np.max(n))
+
+
+def sweep(
+    axes: Mapping[str, object] | None = None,
+    *,
+    fixed: Mapping[str, object] | None = None,
+    grid: bool = True,
+    model: str = "ma2009",
+    method: str = "auto",
+    chunk: int | None = None,
+    samples_per_phase: int = 65,
+    rtol: float = 1e-10,
+    atol: float = 1e-10,
+    part: tuple[int, int] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> SweepResult:
+    """Evaluate many cases of the task at once: per case, joint and muscle group, the risk
+    time, Γcem at the end of the shift and the peak relative load.
+
+    Each group of cases with the same options (`sex`, `mode`, `mvc`, rest schedule) is one
+    jit-compiled, vmapped computation, run in chunks of `chunk` cases so that memory stays
+    bounded, with the chunks sharded across all JAX devices (`jax.devices()`). Computed in
+    float64 (scoped; the global JAX config is left alone).
+
+    **Arguments:**
+
+    - `axes`: parameter → values: a list, or `{"start", "stop", "num"}` (a linspace). The
+      parameters are `simulate`'s, in snake case: `minutes`, `push_force`, `pull_force`
+      (N), `t_push`, `t_pull` (s), `stature` (m), `mass`, `tool_mass` (kg), `sex`, `mode`,
+      `mvc`, `rest` (e.g. `"10min every 50min"`), the hand positions `p0_x`, `p0_z`, `pf_x`,
+      `pf_z` (m) or `amplitude` (m) and `direction` (degrees from +x, up positive) instead of
+      `pf`, and the model's parameters (`k_shoulder`, `k_elbow` in min⁻¹ for Ma's model).
+    - `fixed`: parameter → one value, for those not swept (default: the paper's task).
+    - `grid`: `True`: the product of the axes (C order, last axis fastest); `False`: the
+      axes are columns of a list of cases (equal lengths).
+    - `model`: a name from [`jaxfatigue.MODELS`][] (default `"ma2009"`).
+    - `method`: `"periodic"` (the exact fast path, [`jaxfatigue.periodic_summary`][]; Ma2009
+      only, cost independent of the shift length), `"ode"` (diffrax through
+      [`jaxfatigue.simulate`][]; any model) or `"auto"` (periodic where it applies).
+    - `chunk`: cases per compiled batch (default 4096 periodic, 16 ode).
+    - `samples_per_phase`, `rtol`, `atol`: the ODE engine's resolution and tolerances.
+    - `part`: `(i, n)`: evaluate only the i-th of n contiguous slices of the cases (for one
+      host of a multi-host run; see the README).
+    - `progress`: called as `progress(done, total)` after every chunk.
+
+    **Returns:** a [`jaxfatigue.SweepResult`][]. Invalid cases (unreachable positions,
+    non-positive durations or rates, negative forces, Γ_MVC ≤ 0 on the path, NaN) are
+    flagged `valid=False` with a `reason` and hold NaN; they never affect the other cases.
+
+    **Raises:** `ValueError` before any work for an unknown parameter, an empty axis, a
+    value of the wrong type, or an unknown `model`/`method`.
+
+    **References:** Sakka et al. 2015, doi:10.1504/IJHFMS.2015.068117; Ma et al. 2009,
+    doi:10.1016/j.ergon.2008.04.004
+    """
+    get_model(model)
+    check_choice("method", method, METHODS)
+    if method == "auto":
+        method = "periodic" if model == "ma2009" else "ode"
+    if method == "periodic" and model != "ma2009":
+        raise ValueError(
+            f"method='periodic' needs model='ma2009' (linear in Γcem), got "
+            f"{model!r}; use method='ode'"
+        )
+    axes, fixed = dict(axes or {}), dict(fixed or {})
+    table, shape = build_cases(axes, fixed, grid=grid, model=model)
+    n_total = len(next(iter(table.values())))
+    lo, hi = 0, n_total
+    if part is not None:
+        i, n_parts = part
+        if not (isinstance(i, int) and isinstance(n_parts, int) and 0 <= i < n_parts):
+            raise ValueError(f"part must be (i, n) with 0 <= i < n, got {part!r}")
+        lo, hi = n_total * i // n_parts, n_total * (i + 1) // n_parts
+        table = {k: v[lo:hi] for k, v in table.items()}
+        shape = None
+    n = hi - lo
+    chunk = int(chunk or (4096 if method == "periodic" else 16))
+    if chunk < 1:
+        raise ValueError(f"chunk must be >= 1, got {chunk}")
+    num = derived(table)
+    model_keys = tuple(model_parameters(model))
+    for k in model_keys:
+        num[k] = np.asarray(table[k], dtype=float)
+    param_keys = (*TASK_KEYS, "stature", "mass", *model_keys)
+
+    devices = jax.devices()
+    n_dev = len(devices)
+    chunk = -(-chunk // n_dev) * n_dev
+    sharding = NamedSharding(Mesh(np.array(devices), ("cases",)), PartitionSpec("cases"))
+
+    out = {k: np.full((n, 2, 2), np.nan) for k in OUTPUTS}
+    flags = np.zeros(n, dtype=np.int64)
+    rmin, rmax = np.zeros(n), np.zeros(n)
+    keys = np.array(
+        [
+            f"{a}|{b}|{c}|{d}"
+            for a, b, c, d in zip(
+                table["sex"], table["mode"], table["mvc"], num["rest_every"], strict=True
+            )
+        ]
+    )
+    groups = {k: np.flatnonzero(keys == k) for k in dict.fromkeys(keys.tolist())}
+    n_phases = _max_phases(num) if method == "ode" else 0
+    stiff = float(get_model(model).preset().steps_per_second)
+    max_steps = 32 * n_phases + 1024 + math.ceil(stiff * float(np.max(num["duration"])))
+    done = 0
+    with jax.enable_x64(True):
+        for key, idx in groups.items():
+            sex, mode, mvc, every = key.split("|")
+            st = Static(
+                model,
+                method,
+                sex,
+                mode,
+                mvc,
+                int(every),
+                n_phases,
+                int(samples_per_phase),
+                float(rtol),
+                float(atol),
+                max_steps,
+            )
+            for start in range(0, len(idx), chunk):
+                sel = idx[start : start + chunk]
+                pad = np.concatenate([sel, np.full(chunk - len(sel), sel[0])])
+                batch = {k: jax.device_put(jnp.asarray(num[k][pad]), sharding) for k in param_keys}
+                res = jax.device_get(evaluate_batch(batch, st, model_keys))
+                m = len(sel)
+                for k in OUTPUTS:
+                    out[k][sel] = res[k][:m]
+                flags[sel] = res["flags"][:m]
+                rmin[sel], rmax[sel] = res["r_min"][:m], res["r_max"][:m]
+                done += m
+                if progress is not None:
+                    progress(done, n)
+    reasons = []
+    case_keys = (*TASK_KEYS, "stature", "mass", *model_keys)
+    for i in range(n):
+        if flags[i]:
+            case = {k: float(num[k][i]) for k in case_keys}
+            reasons.append(_reason(int(flags[i]), case, rmin[i], rmax[i], model_keys))
+        else:
+            reasons.append("")
+    names = tuple(axes)
+    values = {k: table[k] for k in names}
+    return SweepResult(
+        names=names,
+        values=values,
+        shape=shape,
+        valid=flags == 0,
+        reason=tuple(reasons),
+        flags=flags,
+        method=method,
+        model=model,
+        **out,
+    )
+
+
+__all__ = ["CHOICES", "NUMERIC", "SweepResult", "sweep"]

@@ -1,0 +1,175 @@
+"""The parameters a sweep can vary, and the table of cases built from axes (grid or list)."""
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from ._anthropometry import SEXES
+from ._models import get_model
+from ._simulate import MODES, MVC_MODES
+from ._trajectory import Task, rest_schedule
+
+#: Numeric parameters (the `simulate` names in snake case) with their defaults and units.
+NUMERIC: dict[str, tuple[float, str]] = {
+    "minutes": (37.0, "work time, min"),
+    "push_force": (20.0, "push force, N"),
+    "pull_force": (10.0, "pull force, N"),
+    "t_push": (5.0, "push phase duration, s"),
+    "t_pull": (5.0, "pull phase duration, s"),
+    "stature": (1.88, "operator stature, m"),
+    "mass": (90.0, "operator body mass, kg"),
+    "tool_mass": (2.0, "tool mass at the hand, kg"),
+    "p0_x": (0.4, "hand start x, m"),
+    "p0_z": (0.1, "hand start z, m"),
+    "pf_x": (0.6, "hand end x, m"),
+    "pf_z": (0.1, "hand end z, m"),
+    "amplitude": (float("nan"), "push amplitude |pf − p0|, m (instead of pf_x, pf_z)"),
+    "direction": (0.0, "push direction from +x, degrees, up positive (with amplitude)"),
+}
+#: Options with a fixed set of values; each combination is compiled once.
+CHOICES: dict[str, tuple[str, ...]] = {
+    "sex": SEXES,
+    "mode": MODES,
+    "mvc": MVC_MODES,
+}
+#: `rest`: a work/rest schedule string per case, e.g. "10min every 50min" (see rest_schedule).
+STRING = ("rest",)
+
+
+def model_parameters(model: str) -> dict[str, str]:
+    """The sweepable parameters of a named model with their units (e.g. `k_shoulder`)."""
+    return dict(get_model(model).units)
+
+
+def known_parameters(model: str) -> list[str]:
+    return [*NUMERIC, *CHOICES, *STRING, *model_parameters(model)]
+
+
+def _axis_values(name: str, values, model: str) -> np.ndarray:
+    """One axis as a 1-D array, checked: a non-empty list of values of the right type."""
+    if isinstance(values, Mapping):
+        missing = {"start", "stop", "num"} - set(values)
+        extra = set(values) - {"start", "stop", "num"}
+        if missing or extra:
+            raise ValueError(
+                f"axis {name!r}: a range needs exactly start, stop and num, got {sorted(values)}"
+            )
+        num = values["num"]
+        if not isinstance(num, int) or isinstance(num, bool) or num < 1:
+            raise ValueError(f"axis {name!r}: num must be an int >= 1, got {num!r}")
+        for key in ("start", "stop"):
+            v = values[key]
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise ValueError(f"axis {name!r}: {key} must be a number, got {v!r}")
+        values = np.linspace(float(values["start"]), float(values["stop"]), num)
+    elif isinstance(values, str) or not isinstance(values, Sequence | np.ndarray):
+        values = [values]
+    values = list(np.asarray(values).tolist()) if isinstance(values, np.ndarray) else values
+    if len(values) == 0:
+        raise ValueError(f"axis {name!r} is empty: give at least one value")
+    if name in CHOICES or name in STRING:
+        for v in values:
+            if not isinstance(v, str):
+                raise ValueError(f"{name} values must be strings, got {v!r}")
+            if name in CHOICES and v not in CHOICES[name]:
+                allowed = ", ".join(map(repr, CHOICES[name]))
+                raise ValueError(f"{name} must be one of {allowed}, got {v!r}")
+        return np.asarray(values, dtype=object)
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise ValueError(f"{name} values must be numbers, got {v!r}")
+    return np.asarray(values, dtype=float)
+
+
+def build_cases(
+    axes: Mapping[str, object], fixed: Mapping[str, object], *, grid: bool, model: str
+) -> tuple[dict[str, np.ndarray], tuple[int, ...] | None]:
+    """The case table: every known parameter as an array of length N (fixed values and
+    defaults broadcast), and the grid shape (`None` for a list of cases).
+
+    **Raises:** `ValueError` for an unknown parameter, an empty axis, a value of the wrong
+    type, a parameter both fixed and swept, list axes of unequal lengths, or `amplitude`
+    together with `pf_x`/`pf_z`.
+    """
+    known = known_parameters(model)
+    for source, table in (("axes", axes), ("fixed", fixed)):
+        for key in table:
+            if key not in known:
+                raise ValueError(
+                    f"unknown {source} parameter {key!r} for model {model!r}; known: "
+                    f"{', '.join(known)}"
+                )
+    both = set(axes) & set(fixed)
+    if both:
+        raise ValueError(f"parameters both fixed and swept: {', '.join(sorted(both))}")
+    given = set(axes) | set(fixed)
+    if "amplitude" in given and given & {"pf_x", "pf_z"}:
+        raise ValueError("give either amplitude (and direction) or pf_x/pf_z, not both")
+    values = {k: _axis_values(k, v, model) for k, v in axes.items()}
+    fixed_values = {}
+    for k, v in fixed.items():
+        arr = _axis_values(k, v, model)
+        if arr.shape != (1,):
+            raise ValueError(f"fixed {k!r} must be a single value, got {v!r}")
+        fixed_values[k] = arr[0]
+
+    if grid:
+        shape = tuple(len(v) for v in values.values())
+        n = int(np.prod(shape)) if shape else 1
+        columns = {}
+        if values:
+            mesh = np.meshgrid(*[np.arange(len(v)) for v in values.values()], indexing="ij")
+            for (k, v), idx in zip(values.items(), mesh, strict=True):
+                columns[k] = v[idx.reshape(-1)]
+    else:
+        lengths = {k: len(v) for k, v in values.items()}
+        if len(set(lengths.values())) > 1:
+            raise ValueError(f"a list of cases needs axes of equal length, got {lengths}")
+        n = next(iter(lengths.values()), 1)
+        shape = None
+        columns = dict(values)
+
+    preset = get_model(model).preset()
+    defaults: dict[str, object] = {k: d for k, (d, _) in NUMERIC.items()}
+    defaults.update({"sex": "male", "mode": "phase", "mvc": "variable", "rest": "none"})
+    defaults.update({k: float(getattr(preset, k)) for k in model_parameters(model)})
+    table = {}
+    for k in known:
+        if k in columns:
+            table[k] = columns[k]
+        else:
+            v = fixed_values.get(k, defaults[k])
+            table[k] = np.full(n, v, dtype=object if isinstance(v, str) else float)
+    return table, shape
+
+
+def derived(table: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Numeric arrays the engines need: `pf_x`/`pf_z` from amplitude and direction where
+    given, `duration` in s, and the rest schedule as `rest_duration` (s) and `rest_every`
+    (cycles, int)."""
+    out = {k: np.asarray(v, dtype=float) for k, v in table.items() if k in NUMERIC}
+    amp = out.pop("amplitude")
+    direction = np.deg2rad(out.pop("direction"))
+    has_amp = ~np.isnan(amp)
+    out["pf_x"] = np.where(has_amp, out["p0_x"] + amp * np.cos(direction), out["pf_x"])
+    out["pf_z"] = np.where(has_amp, out["p0_z"] + amp * np.sin(direction), out["pf_z"])
+    out["duration"] = out.pop("minutes") * 60.0
+    rest_d = np.zeros(len(amp))
+    rest_m = np.zeros(len(amp), dtype=int)
+    cache: dict[tuple, dict] = {}
+    for i, (spec, tp, tl) in enumerate(
+        zip(table["rest"], out["t_push"], out["t_pull"], strict=True)
+    ):
+        key = (spec, tp, tl)
+        if key not in cache:
+            period_ok = tp > 0 and tl > 0
+            task = Task(t_push=tp, t_pull=tl) if period_ok else None
+            try:
+                cache[key] = rest_schedule(spec, task)
+            except ValueError as e:
+                raise ValueError(f"rest: {e}") from None
+        rest_d[i] = cache[key]["rest_duration"]
+        rest_m[i] = cache[key]["rest_every"]
+    out["rest_duration"] = rest_d
+    out["rest_every"] = rest_m
+    return out

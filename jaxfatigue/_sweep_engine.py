@@ -1,0 +1,183 @@
+"""One sweep case, checked and evaluated inside `jit`: invalid inputs are flagged and replaced
+by a safe case, so that they can never abort the batch or put NaN into the other cases."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from ._anthropometry import winter_operator
+from ._kinematics import reach_bounds
+from ._models import get_model
+from ._periodic import FLAG_MVC, path_reachable, periodic_summary
+from ._simulate import _simulate, constant_mvc
+from ._strength import ChaffinStrength
+from ._trajectory import Task
+
+FLAG_P0, FLAG_PF, FLAG_PATH = 1, 2, 4
+FLAG_DURATION, FLAG_FORCE, FLAG_MODEL, FLAG_BODY, FLAG_FINITE = 8, 16, 32, 64, 512
+TASK_KEYS = (
+    "p0_x",
+    "p0_z",
+    "pf_x",
+    "pf_z",
+    "push_force",
+    "pull_force",
+    "t_push",
+    "t_pull",
+    "duration",
+    "tool_mass",
+    "rest_duration",
+)
+BODY_KEYS = ("stature", "mass")
+_SAFE = {
+    "p0_x": 0.4,
+    "p0_z": 0.1,
+    "pf_x": 0.6,
+    "pf_z": 0.1,
+    "push_force": 20.0,
+    "pull_force": 10.0,
+    "t_push": 5.0,
+    "t_pull": 5.0,
+    "duration": 2220.0,
+    "tool_mass": 2.0,
+    "rest_duration": 0.0,
+    "stature": 1.88,
+    "mass": 90.0,
+}
+OUTPUTS = ("mvc_initial", "cem_final", "risk_time", "peak_load", "torque_peak")
+
+
+class Static(eqx.Module):
+    """The compile-time options of one group of cases."""
+
+    model: str = eqx.field(static=True)
+    method: str = eqx.field(static=True)
+    sex: str = eqx.field(static=True)
+    mode: str = eqx.field(static=True)
+    mvc: str = eqx.field(static=True)
+    rest_every: int = eqx.field(static=True)
+    n_phases: int = eqx.field(static=True)
+    samples_per_phase: int = eqx.field(static=True)
+    rtol: float = eqx.field(static=True)
+    atol: float = eqx.field(static=True)
+    max_steps: int = eqx.field(static=True)
+
+
+def _build(p, st: Static, model_keys):
+    task = Task(
+        p0=jnp.stack([p["p0_x"], p["p0_z"]]),
+        pf=jnp.stack([p["pf_x"], p["pf_z"]]),
+        push_force=p["push_force"],
+        pull_force=p["pull_force"],
+        t_push=p["t_push"],
+        t_pull=p["t_pull"],
+        duration=p["duration"],
+        tool_mass=p["tool_mass"],
+        rest_duration=jnp.where(st.rest_every > 0, p["rest_duration"], 0.0),
+        rest_every=st.rest_every,
+    )
+    operator = winter_operator(p["stature"], p["mass"], sex=st.sex)
+    preset = get_model(st.model).preset()
+    model = eqx.tree_at(
+        lambda m: [getattr(m, k) for k in model_keys], preset, [p[k] for k in model_keys]
+    )
+    return task, operator, model
+
+
+def _input_flags(p, st: Static, model_keys):
+    """Bit mask of bad inputs, and the reach bounds (m) of the case's arm."""
+    flags = jnp.asarray(0)
+    finite = jnp.all(jnp.stack([jnp.isfinite(v) for v in p.values()]))
+    flags |= jnp.where(finite, 0, FLAG_FINITE)
+    durations = jnp.stack([p["t_push"], p["t_pull"], p["duration"]])
+    flags |= jnp.where(jnp.all(durations > 0) & (p["rest_duration"] >= 0), 0, FLAG_DURATION)
+    forces = jnp.stack([p["push_force"], p["pull_force"], p["tool_mass"]])
+    flags |= jnp.where(jnp.all(forces >= 0), 0, FLAG_FORCE)
+    if model_keys:
+        flags |= jnp.where(jnp.all(jnp.stack([p[k] > 0 for k in model_keys])), 0, FLAG_MODEL)
+    body_ok = (p["stature"] > 0) & (p["mass"] > 0)
+    flags |= jnp.where(body_ok, 0, FLAG_BODY)
+    # Reach, with a safe body where the body itself is bad (flagged above).
+    safe = {k: jnp.where(body_ok, p[k], _SAFE[k]) for k in BODY_KEYS}
+    pos = {
+        k: jnp.where(jnp.isfinite(p[k]), p[k], _SAFE[k]) for k in ("p0_x", "p0_z", "pf_x", "pf_z")
+    }
+    operator = winter_operator(safe["stature"], safe["mass"], sex=st.sex)
+    task = Task(p0=jnp.stack([pos["p0_x"], pos["p0_z"]]), pf=jnp.stack([pos["pf_x"], pos["pf_z"]]))
+    ok0, okf, ok_path = path_reachable(task, operator)
+    flags |= jnp.where(ok0, 0, FLAG_P0) | jnp.where(okf, 0, FLAG_PF)
+    flags |= jnp.where(ok0 & okf & ~ok_path, FLAG_PATH, 0)
+    rmin, rmax = reach_bounds(operator.arm)
+    return flags, rmin, rmax
+
+
+def _mvc_flag(task, operator):
+    """Whether Chaffin's capacity stays > 0 along the path (checked on 1025 points, as the
+    constant-Γ_MVC variant samples it)."""
+    low = constant_mvc(task, operator, ChaffinStrength(operator.sex), check=False)
+    return jnp.where(jnp.all(low > 0), 0, FLAG_MVC)
+
+
+def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
+    """Outputs of one case (joint × group `(2, 2)` each, NaN where invalid), its flags and
+    the arm's reach bounds."""
+    flags, rmin, rmax = _input_flags(p, st, model_keys)
+    ok = flags == 0
+    safe_p = {k: jnp.where(ok, v, _SAFE[k] if k in _SAFE else 1.0) for k, v in p.items()}
+    if model_keys:  # a safe model: the preset's own values
+        preset = get_model(st.model).preset()
+        for k in model_keys:
+            safe_p[k] = jnp.where(ok, p[k], getattr(preset, k))
+    task, operator, model = _build(safe_p, st, model_keys)
+    strength = ChaffinStrength(st.sex)
+    if st.method == "periodic":
+        s = periodic_summary(task, operator, model, strength, mode=st.mode, mvc=st.mvc)
+        out = {k: getattr(s, k) for k in OUTPUTS}
+        flags |= jnp.where(ok, s.flags, 0)
+    else:
+        flags |= jnp.where(ok, _mvc_flag(task, operator), 0)
+        good = flags == 0
+        # A case with Γ_MVC ≤ 0 somewhere would trip the solver's checks: solve a safe one.
+        task, operator, model = _build(
+            {k: jnp.where(good, v, safe_p_default(k, st, v)) for k, v in safe_p.items()},
+            st,
+            model_keys,
+        )
+        sim = _simulate(
+            task,
+            operator,
+            model,
+            strength,
+            st.mode,
+            st.mvc,
+            st.samples_per_phase,
+            st.n_phases,
+            st.rtol,
+            st.atol,
+            st.max_steps,
+        )
+        mask = sim.active & sim.valid[:, None, None]
+        rel = jnp.where(mask, sim.load / sim.mvc, -jnp.inf)
+        peak = jnp.max(rel, axis=0)
+        out = {
+            "mvc_initial": sim.summary.mvc_initial,
+            "cem_final": sim.summary.cem_final,
+            "risk_time": sim.summary.risk_time,
+            "peak_load": jnp.where(jnp.any(mask, axis=0), peak, 0.0),
+            "torque_peak": sim.summary.torque_peak,
+        }
+    valid = flags == 0
+    out = {k: jnp.where(valid, v, jnp.nan) for k, v in out.items()}
+    return {**out, "flags": flags, "r_min": rmin, "r_max": rmax}
+
+
+def safe_p_default(key: str, st: Static, value):
+    if key in _SAFE:
+        return _SAFE[key]
+    return getattr(get_model(st.model).preset(), key)
+
+
+@eqx.filter_jit
+def evaluate_batch(params: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
+    """`evaluate_case` vmapped over the leading axis of every parameter array."""
+    return jax.vmap(lambda p: evaluate_case(p, st, model_keys))(params)
