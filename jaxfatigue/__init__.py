@@ -33,6 +33,8 @@ from ._kinematics import jacobian as jacobian
 from ._kinematics import joint_motion as joint_motion
 from ._kinematics import modified_dh_transform as modified_dh_transform
 from ._kinematics import reach_bounds as reach_bounds
+from ._layout import LayoutResult as LayoutResult
+from ._layout import optimize_layout as optimize_layout
 from ._models import MODELS as MODELS
 from ._models import ModelInfo as ModelInfo
 from ._models import get_model as get_model
@@ -47,6 +49,7 @@ from ._plotting import plot_simulation as plot_simulation
 from ._plotting_fit import figure_capacity_fit as figure_capacity_fit
 from ._plotting_fit import figure_endurance_fit as figure_endurance_fit
 from ._plotting_fit import plot_fit as plot_fit
+from ._plotting_sweep import figure_sweep_heatmap as figure_sweep_heatmap
 from ._simulate import GROUPS as GROUPS
 from ._simulate import JOINTS as JOINTS
 from ._simulate import PointState as PointState

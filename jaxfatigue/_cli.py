@@ -62,9 +62,11 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", metavar="DIR", help="write the figures as PNG into DIR")
     from ._cli_fit import add_fit_parser
     from ._cli_models import add_model_parsers
+    from ._cli_sweep import add_sweep_parser
 
     add_fit_parser(sub)
     add_model_parsers(sub)
+    add_sweep_parser(sub)
     return p
 
 
@@ -272,6 +274,10 @@ def main(argv: list[str] | None = None) -> int:
             from ._cli_fit import run_fit
 
             return run_fit(args)
+        if args.command == "sweep":
+            from ._cli_sweep import run_sweep
+
+            return run_sweep(args)
         if args.command in ("models", "endurance"):
             from ._cli_models import run_models_command
 
@@ -290,7 +296,7 @@ def main(argv: list[str] | None = None) -> int:
                 if not args.json:
                     print(f"wrote {len(paths)} figures to {args.plot}")
         return 0
-    except (CliError, ValueError, TypeError, RuntimeError) as e:
+    except (CliError, ValueError, TypeError, RuntimeError, OSError) as e:
         msg = _one_line(e)
         print(f"jaxfatigue: error: {msg}", file=sys.stderr)
         return 2

@@ -351,8 +351,12 @@ def periodic_summary(
         )
         psi = jnp.max(phi, axis=0)
         decay = k * per_cycle
-        gap = a_level - psi
-        c_real = jnp.where(gap <= 0, 0.0, jnp.where(decay > 0, gap / decay, jnp.inf))
+        # (Guarded so that a group that never works, ψ = −inf, gives no NaN gradient.)
+        works_here = jnp.isfinite(psi)
+        gap = jnp.where(works_here, a_level - jnp.where(works_here, psi, 0.0), 1.0)
+        safe_decay = jnp.where(decay > 0, decay, 1.0)
+        c_real = jnp.where(gap <= 0, 0.0, jnp.where(decay > 0, gap / safe_decay, jnp.inf))
+        c_real = jnp.where(works_here, c_real, jnp.inf)
         c_star = jnp.ceil(c_real)
         level = a_level - jnp.where(jnp.isfinite(c_star), c_star, 0.0) * decay  # (2, 2)
         hit = phi >= level

@@ -1,0 +1,136 @@
+"""`jaxfatigue sweep --config SWEEP.toml --out results.csv`: a thin layer over `sweep`."""
+
+import json
+import math
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+TOP_LEVEL = {"model", "method", "grid", "chunk", "fixed", "axes", "plot"}
+
+
+def add_sweep_parser(sub) -> None:
+    s = sub.add_parser("sweep", help="evaluate a grid or list of cases (workstation design)")
+    s.add_argument(
+        "--config",
+        required=True,
+        metavar="SWEEP.toml",
+        help="[fixed] and [axes] tables of simulate parameters (snake case)",
+    )
+    s.add_argument("--out", required=True, metavar="results.csv", help="CSV, one row per case")
+    s.add_argument("--plot", metavar="DIR", help="write the risk-time heatmap PNG into DIR")
+    s.add_argument("--json", action="store_true", help="print a JSON summary")
+
+
+def read_config(path: str) -> dict:
+    """The config file as keyword arguments of `sweep`, checked for structure."""
+    from ._cli import CliError
+
+    try:
+        with open(path, "rb") as f:
+            cfg = tomllib.load(f)
+    except OSError as e:
+        raise CliError(f"--config: cannot read {path}: {e.strerror}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise CliError(f"--config: {path} is not valid TOML: {e}") from None
+    unknown = set(cfg) - TOP_LEVEL
+    if unknown:
+        raise CliError(
+            f"--config: {path}: unknown key(s) {', '.join(sorted(unknown))} "
+            f"(known: {', '.join(sorted(TOP_LEVEL))})"
+        )
+    for table in ("fixed", "axes", "plot"):
+        if table in cfg and not isinstance(cfg[table], dict):
+            raise CliError(f"--config: {path}: [{table}] must be a table")
+    if not cfg.get("axes"):
+        raise CliError(f"--config: {path}: an [axes] table with at least one axis is needed")
+    kwargs = {"axes": cfg["axes"], "fixed": cfg.get("fixed", {})}
+    for key, kind in (("model", str), ("method", str), ("grid", bool), ("chunk", int)):
+        if key in cfg:
+            if not isinstance(cfg[key], kind) or (kind is int and isinstance(cfg[key], bool)):
+                raise CliError(
+                    f"--config: {path}: {key} must be a {kind.__name__}, got {cfg[key]!r}"
+                )
+            kwargs[key] = cfg[key]
+    plot = cfg.get("plot", {})
+    extra = set(plot) - {"x", "y"}
+    if extra:
+        raise CliError(f"--config: {path}: [plot] takes x and y, got {sorted(extra)}")
+    return {"sweep": kwargs, "plot": plot}
+
+
+def _bar(done: int, total: int) -> None:
+    width = 30
+    filled = int(width * done / max(total, 1))
+    print(
+        f"\rsweep [{'#' * filled}{'.' * (width - filled)}] {done}/{total} cases",
+        end="",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+def summary_dict(res, seconds: float) -> dict:
+    def num(v):
+        v = float(v)
+        return v if math.isfinite(v) else None
+
+    out = {
+        "cases": len(res),
+        "valid": int(res.valid.sum()),
+        "method": res.method,
+        "model": res.model,
+        "seconds": round(seconds, 3),
+        "best": None,
+    }
+    if res.valid.any():
+        i = res.best()
+        best = {n: res.values[n][i] for n in res.names}
+        best = {k: v.item() if hasattr(v, "item") else v for k, v in best.items()}
+        best["earliest_risk_time_min"] = num(res.earliest_risk_time[i] / 60.0)
+        out["best"] = best
+    return out
+
+
+def run_sweep(args) -> int:
+    import jaxfatigue as jf
+
+    cfg = read_config(args.config)
+    t0 = time.perf_counter()
+    res = jf.sweep(**cfg["sweep"], progress=_bar)
+    print(file=sys.stderr)
+    seconds = time.perf_counter() - t0
+    res.to_csv(args.out)
+    out = summary_dict(res, seconds)
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from ._plotting_sweep import figure_sweep_heatmap
+
+        p = cfg["plot"]
+        fig = figure_sweep_heatmap(res, p.get("x"), p.get("y"))
+        Path(args.plot).mkdir(parents=True, exist_ok=True)
+        path = Path(args.plot) / "sweep_heatmap.png"
+        fig.savefig(path, dpi=120)
+        out["plot"] = str(path)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(
+            f"{out['cases']} cases ({out['valid']} valid) in {seconds:.2f} s "
+            f"[{res.method}] -> {args.out}"
+        )
+        if out["best"]:
+            b = dict(out["best"])
+            t = b.pop("earliest_risk_time_min")
+            when = "not reached within the shift" if t is None else f"{t:.2f} min"
+            print(
+                "latest earliest risk: "
+                + ", ".join(f"{k}={v}" for k, v in b.items())
+                + f" ({when})"
+            )
+        if args.plot:
+            print(f"wrote {out['plot']}")
+    return 0

@@ -1,0 +1,63 @@
+"""Figure of a grid sweep: a heatmap of the earliest risk time over two axes."""
+
+import numpy as np
+
+from ._sweep import SweepResult
+
+
+def figure_sweep_heatmap(result: SweepResult, x: str | None = None, y: str | None = None):
+    """Heatmap of the earliest risk time (min) over grid axes `x` and `y` (default: the
+    first two axes). Over any other axes the worst case (earliest time) is shown. Cases
+    that never reach risk within the shift are green, invalid cases grey.
+
+    **Returns:** a matplotlib `Figure`.
+
+    **Raises:** `ValueError` for a list sweep, an unknown axis, or fewer than two axes.
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+
+    if result.shape is None:
+        raise ValueError("a heatmap needs a grid sweep (grid=True)")
+    if len(result.names) < 2:
+        raise ValueError(f"a heatmap needs two axes, the sweep has {list(result.names)}")
+    x = x or result.names[0]
+    y = y or next(n for n in result.names if n != x)
+    for name in (x, y):
+        if name not in result.names:
+            raise ValueError(f"heatmap axis {name!r} is not swept; axes: {list(result.names)}")
+    if x == y:
+        raise ValueError(f"heatmap axes must differ, got {x!r} twice")
+    t = result.grid("earliest_risk_time") / 60.0
+    valid = result.grid("valid")
+    ix, iy = result.names.index(x), result.names.index(y)
+    others = tuple(i for i in range(len(result.names)) if i not in (ix, iy))
+    t = np.moveaxis(t, (iy, ix), (0, 1))
+    valid = np.moveaxis(valid, (iy, ix), (0, 1))
+    if others:
+        axes = tuple(range(2, t.ndim))
+        t = np.min(np.where(valid, t, np.inf), axis=axes)
+        valid = np.any(valid, axis=axes)
+    xs = np.asarray(result.grid_values(x), dtype=float)
+    ys = np.asarray(result.grid_values(y), dtype=float)
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    reached = valid & np.isfinite(t)
+    finite = np.where(reached, t, np.nan)
+    mesh = ax.pcolormesh(xs, ys, finite, shading="nearest", cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label="earliest risk time (min)")
+    never = np.where(valid & ~np.isfinite(t), 1.0, np.nan)
+    ax.pcolormesh(xs, ys, never, shading="nearest", cmap=ListedColormap(["#9be29b"]))
+    bad = np.where(~valid, 1.0, np.nan)
+    ax.pcolormesh(xs, ys, bad, shading="nearest", cmap=ListedColormap(["#bbbbbb"]))
+    if np.any(reached):
+        i = np.unravel_index(np.nanargmax(np.where(reached, t, np.nan)), t.shape)
+        ax.plot(xs[i[1]], ys[i[0]], "r*", ms=12, label="latest risk (reached)")
+        ax.legend(loc="best", fontsize=8)
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    title = "earliest risk time; green: not reached, grey: invalid"
+    if others:
+        title += "\n(worst case over " + ", ".join(result.names[i] for i in others) + ")"
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    return fig
