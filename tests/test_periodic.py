@@ -1,0 +1,144 @@
+"""The exact periodic fast path against diffrax (`simulate` at tight tolerance), its own
+quadrature refined, finite differences, and short shifts."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from jax.test_util import check_grads
+
+import jaxfatigue as jf
+
+STRENGTH = jf.ChaffinStrength()
+
+
+def _random_cases(seed, n):
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        x, z = rng.uniform(0.25, 0.45), rng.uniform(-0.15, 0.2)
+        amp = rng.uniform(0.08, 0.2)
+        task = jf.Task(
+            p0=(x, z),
+            pf=(x + amp, z + rng.uniform(-0.05, 0.05)),
+            push_force=rng.uniform(5, 40),
+            pull_force=rng.uniform(5, 30),
+            t_push=rng.uniform(2, 6),
+            t_pull=rng.uniform(2, 6),
+            duration=300.0 + rng.uniform(0, 60),
+            tool_mass=rng.uniform(0, 3),
+        )
+        model = jf.Ma2009(rng.uniform(2, 6), rng.uniform(2, 6))  # risk reached within 6 min
+        out.append((task, model))
+    return out
+
+
+@pytest.mark.parametrize("mode", ["phase", "torque_direction"])
+def test_fast_path_equals_diffrax_on_random_cases(operator, mode):
+    """Γcem at the end, the risk times and Γcem(0) agree with diffrax to 1e-6 relative."""
+    fast = jax.jit(lambda t, m: jf.periodic_summary(t, operator, m, STRENGTH, mode=mode))
+    reached = 0
+    for task, model in _random_cases(1, 3):
+        ps = fast(task, model)
+        sim = jf.simulate(
+            task,
+            operator,
+            model,
+            mode=mode,
+            samples_per_phase=257,
+            max_phases=150,
+            rtol=1e-12,
+            atol=1e-12,
+        ).summary
+        np.testing.assert_allclose(ps.mvc_initial, sim.mvc_initial, rtol=1e-12)
+        np.testing.assert_allclose(ps.cem_final, sim.cem_final, rtol=1e-6)
+        assert np.array_equal(np.isfinite(ps.risk_time), np.isfinite(sim.risk_time))
+        finite = np.isfinite(sim.risk_time)
+        reached += finite.sum()
+        np.testing.assert_allclose(ps.risk_time[finite], sim.risk_time[finite], rtol=1e-6)
+        # Peaks are sampled (66 vs 257 points per phase): second-order close.
+        np.testing.assert_allclose(ps.torque_peak, sim.torque_peak, rtol=1e-3, atol=1e-9)
+        assert int(ps.flags) == 0
+    assert reached >= 3  # the comparison covered actual crossings
+
+
+def test_fast_path_with_rests_and_a_partial_last_cycle(operator):
+    task = jf.Task(duration=437.3, rest_duration=20.0, rest_every=4, t_push=4.0, t_pull=3.0)
+    model = jf.Ma2009(4.0, 5.0)
+    ps = jf.periodic_summary(task, operator, model, STRENGTH)
+    sim = jf.simulate(task, operator, model, samples_per_phase=257, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(ps.cem_final, sim.summary.cem_final, rtol=1e-6)
+    finite = np.isfinite(sim.summary.risk_time)
+    assert finite.any()
+    np.testing.assert_allclose(ps.risk_time[finite], sim.summary.risk_time[finite], rtol=1e-6)
+
+
+def test_shift_shorter_than_one_cycle(operator):
+    task = jf.Task(duration=7.5)  # push, then half the pull
+    ps = jf.periodic_summary(task, operator, jf.Ma2009(), STRENGTH)
+    sim = jf.simulate(task, operator, samples_per_phase=257, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(ps.cem_final, sim.summary.cem_final, rtol=1e-9)
+
+
+def test_quadrature_converged_at_defaults(operator):
+    """The default rule (8 pieces + torque zeros, 4 nodes) against 64 pieces × 16 nodes: the
+    per-cycle integrals agree to 1e-8 relative on random layouts and both modes."""
+
+    def integrals(x, z, a, pieces, nodes, mode):
+        task = jf.Task(p0=jnp.stack([x, z]), pf=jnp.stack([x + a, z]))
+        s = jf.periodic_summary(
+            task, operator, jf.Ma2009(), STRENGTH, mode=mode, pieces=pieces, nodes=nodes
+        )
+        return s.cycle_integral
+
+    rng = np.random.default_rng(3)
+    x, z, a = rng.uniform(0.2, 0.45, 40), rng.uniform(-0.3, 0.3, 40), rng.uniform(0.05, 0.2, 40)
+    for mode in ("phase", "torque_direction"):
+        coarse = jax.jit(jax.vmap(lambda *v: integrals(*v, 8, 4, mode)))(x, z, a)
+        fine = jax.jit(jax.vmap(lambda *v: integrals(*v, 64, 16, mode)))(x, z, a)
+        pos = fine > 0
+        assert np.max(np.abs(coarse[pos] / fine[pos] - 1)) < 1e-8
+
+
+def test_vmap_equals_loop(operator):
+    cases = _random_cases(5, 3)
+    tasks = jax.tree_util.tree_map(lambda *v: jnp.stack(v), *[t for t, _ in cases])
+    models = jax.tree_util.tree_map(lambda *v: jnp.stack(v), *[m for _, m in cases])
+    f = jax.jit(jax.vmap(lambda t, m: jf.periodic_summary(t, operator, m, STRENGTH)))
+    batched = f(tasks, models)
+    for i, (t, m) in enumerate(cases):
+        one = jf.periodic_summary(t, operator, m, STRENGTH)
+        np.testing.assert_allclose(batched.cem_final[i], one.cem_final, rtol=1e-12)
+        np.testing.assert_allclose(batched.risk_time[i], one.risk_time, rtol=1e-12)
+
+
+def test_gradients_match_finite_differences(operator):
+    """Γcem at the end and the objective of `optimize_layout` (risk cycles) are
+    differentiable in the layout; checked against central differences."""
+
+    def cem(p):
+        task = jf.Task(p0=p, pf=p + jnp.array([0.2, 0.0]))
+        return jnp.sum(jf.periodic_summary(task, operator, jf.Ma2009(), STRENGTH).cem_final)
+
+    def cycles(p):
+        task = jf.Task(p0=p, pf=p + jnp.array([0.2, 0.0]))
+        s = jf.periodic_summary(task, operator, jf.Ma2009(1.2, 0.7), STRENGTH)
+        return jnp.min(s.risk_cycles)
+
+    p = jnp.array([0.38, 0.05])
+    check_grads(cem, (p,), order=1, modes=["rev"], eps=1e-6, rtol=1e-5)
+    check_grads(cycles, (p,), order=1, modes=["rev"], eps=1e-6, rtol=1e-5)
+
+
+def test_needs_ma2009(operator):
+    with pytest.raises(TypeError, match="Ma2009"):
+        jf.periodic_summary(jf.Task(), operator, jf.MaRecovery(), STRENGTH)
+
+
+def test_closed_form_dynamics_equals_lagrangian(operator):
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q, qd, qdd, force = rng.normal(size=(4, 2))
+        a = jf.inverse_dynamics(q, qd, qdd, operator.arm, tool_mass=1.5, hand_force=force)
+        b = jf.closed_form_dynamics(q, qd, qdd, operator.arm, tool_mass=1.5, hand_force=force)
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
