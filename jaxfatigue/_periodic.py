@@ -369,7 +369,9 @@ def periodic_summary(
         t_star = (
             _cycle_start(task, c_star) + jnp.where(kind == PULL, task.t_push, 0.0) + (u_star * dur)
         )
-        reached = jnp.isfinite(c_star) & (t_star <= task.duration) & jnp.any(works, axis=0)
+        # A phase that would start exactly at the end of the shift does not happen.
+        in_time = (t_star < task.duration) | ((t_star <= task.duration) & (u_star > 0))
+        reached = jnp.isfinite(c_star) & in_time & jnp.any(works, axis=0)
         risk = jnp.minimum(risk, jnp.where(reached, t_star, jnp.inf))
         cyc = jnp.where(jnp.any(works, axis=0), c_real, jnp.inf)
         risk_cycles = jnp.minimum(risk_cycles, cyc)

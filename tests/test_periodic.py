@@ -1,6 +1,7 @@
 """The exact periodic fast path against diffrax (`simulate` at tight tolerance), its own
 quadrature refined, finite differences, and short shifts."""
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -10,6 +11,7 @@ from jax.test_util import check_grads
 import jaxfatigue as jf
 
 STRENGTH = jf.ChaffinStrength()
+FAST = eqx.filter_jit(jf.periodic_summary)
 
 
 def _random_cases(seed, n):
@@ -65,7 +67,7 @@ def test_fast_path_equals_diffrax_on_random_cases(operator, mode):
 def test_fast_path_with_rests_and_a_partial_last_cycle(operator):
     task = jf.Task(duration=437.3, rest_duration=20.0, rest_every=4, t_push=4.0, t_pull=3.0)
     model = jf.Ma2009(4.0, 5.0)
-    ps = jf.periodic_summary(task, operator, model, STRENGTH)
+    ps = FAST(task, operator, model, STRENGTH)
     sim = jf.simulate(task, operator, model, samples_per_phase=257, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(ps.cem_final, sim.summary.cem_final, rtol=1e-6)
     finite = np.isfinite(sim.summary.risk_time)
@@ -75,7 +77,7 @@ def test_fast_path_with_rests_and_a_partial_last_cycle(operator):
 
 def test_shift_shorter_than_one_cycle(operator):
     task = jf.Task(duration=7.5)  # push, then half the pull
-    ps = jf.periodic_summary(task, operator, jf.Ma2009(), STRENGTH)
+    ps = FAST(task, operator, jf.Ma2009(), STRENGTH)
     sim = jf.simulate(task, operator, samples_per_phase=257, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(ps.cem_final, sim.summary.cem_final, rtol=1e-9)
 
@@ -107,7 +109,7 @@ def test_vmap_equals_loop(operator):
     f = jax.jit(jax.vmap(lambda t, m: jf.periodic_summary(t, operator, m, STRENGTH)))
     batched = f(tasks, models)
     for i, (t, m) in enumerate(cases):
-        one = jf.periodic_summary(t, operator, m, STRENGTH)
+        one = FAST(t, operator, m, STRENGTH)
         np.testing.assert_allclose(batched.cem_final[i], one.cem_final, rtol=1e-12)
         np.testing.assert_allclose(batched.risk_time[i], one.risk_time, rtol=1e-12)
 
@@ -116,18 +118,14 @@ def test_gradients_match_finite_differences(operator):
     """Γcem at the end and the objective of `optimize_layout` (risk cycles) are
     differentiable in the layout; checked against central differences."""
 
-    def cem(p):
-        task = jf.Task(p0=p, pf=p + jnp.array([0.2, 0.0]))
-        return jnp.sum(jf.periodic_summary(task, operator, jf.Ma2009(), STRENGTH).cem_final)
-
-    def cycles(p):
+    def f(p):
         task = jf.Task(p0=p, pf=p + jnp.array([0.2, 0.0]))
         s = jf.periodic_summary(task, operator, jf.Ma2009(1.2, 0.7), STRENGTH)
-        return jnp.min(s.risk_cycles)
+        return jnp.min(s.risk_cycles) + jnp.sum(s.cem_final)
 
-    p = jnp.array([0.38, 0.05])
-    check_grads(cem, (p,), order=1, modes=["rev"], eps=1e-6, rtol=1e-5)
-    check_grads(cycles, (p,), order=1, modes=["rev"], eps=1e-6, rtol=1e-5)
+    check_grads(
+        jax.jit(f), (jnp.array([0.38, 0.05]),), order=1, modes=["rev"], eps=1e-6, rtol=1e-5
+    )
 
 
 def test_needs_ma2009(operator):

@@ -1,0 +1,207 @@
+"""`sweep`: against a loop of `simulate`, invalid cases, chunking, sharding, export, errors."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import jaxfatigue as jf
+from jaxfatigue import _sweep_engine
+
+CASES = {  # a list of cases (grid=False): random-ish but reachable, 2-minute shifts
+    "p0_x": [0.35, 0.42, 0.3],
+    "p0_z": [0.1, -0.05, 0.2],
+    "amplitude": [0.15, 0.2, 0.1],
+    "push_force": [25.0, 15.0, 30.0],
+    "k_shoulder": [8.0, 10.0, 7.0],
+    "k_elbow": [9.0, 6.0, 12.0],
+    "mode": ["phase", "torque_direction", "phase"],
+}
+FIXED = {"minutes": 2.0}
+
+
+def _simulate_loop(cases, operator, **kw):
+    out = []
+    for i in range(len(cases["p0_x"])):
+        p0 = np.array([cases["p0_x"][i], cases["p0_z"][i]])
+        task = jf.Task(
+            p0=p0,
+            pf=p0 + [cases["amplitude"][i], 0.0],
+            push_force=cases["push_force"][i],
+            duration=120.0,
+        )
+        model = jf.Ma2009(cases["k_shoulder"][i], cases["k_elbow"][i])
+        out.append(jf.simulate(task, operator, model, mode=cases["mode"][i], **kw).summary)
+    return out
+
+
+def test_sweep_equals_a_loop_of_simulate(operator):
+    ode = jf.sweep(CASES, fixed=FIXED, grid=False, method="ode")
+    fast = jf.sweep(CASES, fixed=FIXED, grid=False)
+    assert fast.method == "periodic" and ode.method == "ode"
+    loop = _simulate_loop(CASES, operator)
+    for i, s in enumerate(loop):
+        # The ODE engine is simulate itself, batched (with more phases allocated, so the
+        # solver's steps differ near the |Γ| kinks: 1e-7, as in test_simulate's vmap test).
+        np.testing.assert_allclose(ode.cem_final[i], s.cem_final, rtol=1e-7)
+        np.testing.assert_allclose(ode.risk_time[i], s.risk_time, rtol=1e-7)
+        np.testing.assert_allclose(ode.torque_peak[i], s.torque_peak, rtol=1e-9)
+        # The fast path: exact, so within simulate's own error (rtol 1e-10 per step; the
+        # risk crossing interpolated linearly on 65 samples per phase).
+        np.testing.assert_allclose(fast.cem_final[i], s.cem_final, rtol=1e-5)
+        np.testing.assert_allclose(fast.risk_time[i], s.risk_time, rtol=1e-5)
+        np.testing.assert_allclose(fast.mvc_initial[i], s.mvc_initial, rtol=1e-12)
+    assert np.isfinite(fast.risk_time).sum() >= 2  # the comparison covers crossings
+    assert fast.valid.all() and fast.reason == ("", "", "")
+
+
+def test_invalid_cases_are_flagged_and_leave_the_others_intact():
+    good = {"p0_x": [0.4, 0.35], "p0_z": [0.1, 0.0], "k_shoulder": [1.0, 1.5]}
+    mixed = {
+        "p0_x": [0.4, 0.9, 0.35, 0.4, 0.0, float("nan")],
+        "p0_z": [0.1, 0.1, 0.0, 0.1, 0.0, 0.1],
+        "k_shoulder": [1.0, 1.0, 1.5, -2.0, 1.0, 1.0],
+    }
+    a = jf.sweep(good, grid=False)
+    b = jf.sweep(mixed, grid=False)
+    np.testing.assert_array_equal(b.valid, [True, False, True, False, False, False])
+    np.testing.assert_array_equal(b.cem_final[[0, 2]], a.cem_final)
+    np.testing.assert_array_equal(b.risk_time[[0, 2]], a.risk_time)
+    assert np.isnan(b.cem_final[~b.valid]).all()
+    assert "p0 = [0.9, 0.1] m is out of reach" in b.reason[1]
+    assert "k_shoulder=-2.0" in b.reason[3]
+    assert "p0 = [0, 0] m is out of reach" in b.reason[4]
+    assert "non-finite p0_x=nan" in b.reason[5]
+    assert b.reason[0] == b.reason[2] == ""
+
+
+def test_path_through_the_inner_disc_is_flagged():
+    r = jf.sweep({"p0_x": [-0.3], "p0_z": [0.0], "pf_x": [0.3], "pf_z": [0.0]}, grid=False)
+    assert not r.valid[0] and "inner disc" in r.reason[0]
+
+
+def test_chunked_equals_unchunked_and_no_recompilation(monkeypatch):
+    axes = {"p0_x": {"start": 0.3, "stop": 0.45, "num": 4}, "p0_z": [0.0, 0.1, 0.2]}
+    whole = jf.sweep(axes)
+    traces = []
+    inner = _sweep_engine.evaluate_case
+
+    def counting(*a, **k):
+        traces.append(1)
+        return inner(*a, **k)
+
+    monkeypatch.setattr(_sweep_engine, "evaluate_case", counting)
+    seen = []
+    parts = jf.sweep(axes, chunk=5, progress=lambda d, n: seen.append((d, n)))
+    assert seen == [(5, 12), (10, 12), (12, 12)]
+    np.testing.assert_array_equal(parts.cem_final, whole.cem_final)
+    np.testing.assert_array_equal(parts.risk_time, whole.risk_time)
+    n_traces = len(traces)
+    jf.sweep({"p0_x": {"start": 0.31, "stop": 0.44, "num": 4}, "p0_z": [0.05, 0.1, 0.15]}, chunk=5)
+    assert len(traces) == n_traces  # same shapes, new values: no new trace
+
+
+def test_grid_layout_csv_and_xarray(tmp_path):
+    r = jf.sweep({"p0_x": [0.3, 0.4, 0.9], "push_force": [10.0, 20.0]})
+    assert r.shape == (3, 2) and len(r) == 6
+    np.testing.assert_array_equal(r.values["p0_x"], [0.3, 0.3, 0.4, 0.4, 0.9, 0.9])
+    np.testing.assert_array_equal(r.values["push_force"], [10, 20, 10, 20, 10, 20])
+    assert r.grid("earliest_risk_time").shape == (3, 2)
+    assert not r.valid[4:].any()
+    path = tmp_path / "out.csv"
+    r.to_csv(path)
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    assert header[:4] == ["p0_x", "push_force", "valid", "reason"]
+    assert header[4:8] == [f"{j}_{g}_risk_time_min" for j in jf.JOINTS for g in jf.GROUPS]
+    assert header[8:12] == [f"{j}_{g}_cem_final" for j in jf.JOINTS for g in jf.GROUPS]
+    assert len(lines) == 7
+    row = lines[1].split(",")
+    assert row[2] == "True" and row[4] == ""  # paper's k: no risk within 37 min
+    assert float(row[8]) == pytest.approx(r.cem_final[0, 0, 0])
+    ds = r.to_xarray()
+    assert ds["cem_final"].shape == (3, 2, 2, 2)
+    np.testing.assert_array_equal(ds["p0_x"].values, [0.3, 0.4, 0.9])
+    ds.to_netcdf(tmp_path / "out.nc")
+    assert r.best() in (0, 1, 2, 3)
+
+
+@pytest.mark.parametrize(
+    ("axes", "fixed", "match"),
+    [
+        ({"p0_y": [0.1]}, {}, "unknown axes parameter 'p0_y'"),
+        ({"p0_x": []}, {}, "axis 'p0_x' is empty"),
+        ({"p0_x": ["a"]}, {}, "p0_x values must be numbers"),
+        ({"mode": ["sideways"]}, {}, "mode must be one of"),
+        ({"p0_x": {"start": 0.1, "stop": 0.2}}, {}, "start, stop and num"),
+        ({"p0_x": [0.3]}, {"p0_x": 0.4}, "both fixed and swept"),
+        ({"amplitude": [0.1]}, {"pf_x": 0.5}, "either amplitude"),
+        ({"F_shoulder": [0.1]}, {}, "unknown axes parameter 'F_shoulder'"),
+    ],
+)
+def test_bad_axes(axes, fixed, match):
+    with pytest.raises(ValueError, match=match):
+        jf.sweep(axes, fixed=fixed)
+
+
+def test_bad_options():
+    with pytest.raises(ValueError, match="method must be one of"):
+        jf.sweep({"p0_x": [0.3]}, method="fast")
+    with pytest.raises(ValueError, match="needs model='ma2009'"):
+        jf.sweep({"p0_x": [0.3]}, model="3cc", method="periodic")
+    with pytest.raises(ValueError, match="a list of cases needs axes of equal length"):
+        jf.sweep({"p0_x": [0.3, 0.4], "p0_z": [0.1]}, grid=False)
+
+
+def test_other_models_use_the_ode_engine():
+    r = jf.sweep({"R_shoulder": [0.1, 0.5]}, fixed={"minutes": 1.0}, model="ma-recovery")
+    assert r.method == "ode" and r.valid.all()
+    assert np.all(r.cem_final[1, 0] > r.cem_final[0, 0])  # faster shoulder recovery
+    np.testing.assert_allclose(r.cem_final[1, 1], r.cem_final[0, 1], rtol=1e-6)  # elbow: same
+
+
+_SHARDED = """
+import json, sys
+import jax, numpy as np
+import jaxfatigue as jf
+assert len(jax.devices()) == 4, jax.devices()
+r = jf.sweep({"p0_x": [0.3, 0.35, 0.4, 0.9, 0.45], "p0_z": [0.0, 0.1]}, chunk=3)
+print(json.dumps({"cem": np.nan_to_num(r.cem_final, nan=-1.0).tolist(),
+                  "risk": np.nan_to_num(r.risk_time, nan=-1.0, posinf=-2.0).tolist(),
+                  "valid": r.valid.tolist()}))
+"""
+
+
+def test_sharded_equals_single_device():
+    env = {
+        **os.environ,
+        "XLA_FLAGS": "--xla_force_host_platform_device_count=4",
+        "JAX_ENABLE_X64": "1",
+    }
+    out = subprocess.run(
+        [sys.executable, "-c", _SHARDED],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    r = jf.sweep({"p0_x": [0.3, 0.35, 0.4, 0.9, 0.45], "p0_z": [0.0, 0.1]})
+    np.testing.assert_array_equal(got["valid"], r.valid)
+    np.testing.assert_allclose(got["cem"], np.nan_to_num(r.cem_final, nan=-1.0), rtol=1e-12)
+    np.testing.assert_allclose(
+        got["risk"], np.nan_to_num(r.risk_time, nan=-1.0, posinf=-2.0), rtol=1e-12
+    )
+
+
+def test_part_splits_the_cases():
+    axes = {"p0_x": [0.3, 0.35, 0.4], "p0_z": [0.0, 0.1]}
+    whole = jf.sweep(axes)
+    a, b = jf.sweep(axes, part=(0, 2)), jf.sweep(axes, part=(1, 2))
+    np.testing.assert_array_equal(np.concatenate([a.cem_final, b.cem_final]), whole.cem_final)
+    with pytest.raises(ValueError, match="part must be"):
+        jf.sweep(axes, part=(2, 2))
