@@ -96,8 +96,8 @@ def test_quadrature_converged_at_defaults(operator):
     rng = np.random.default_rng(3)
     x, z, a = rng.uniform(0.2, 0.45, 40), rng.uniform(-0.3, 0.3, 40), rng.uniform(0.05, 0.2, 40)
     for mode in ("phase", "torque_direction"):
-        coarse = jax.jit(jax.vmap(lambda *v: integrals(*v, 8, 4, mode)))(x, z, a)
-        fine = jax.jit(jax.vmap(lambda *v: integrals(*v, 64, 16, mode)))(x, z, a)
+        coarse = jax.jit(jax.vmap(lambda *v, m=mode: integrals(*v, 8, 4, m)))(x, z, a)
+        fine = jax.jit(jax.vmap(lambda *v, m=mode: integrals(*v, 64, 16, m)))(x, z, a)
         pos = fine > 0
         assert np.max(np.abs(coarse[pos] / fine[pos] - 1)) < 1e-8
 

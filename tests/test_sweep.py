@@ -29,7 +29,7 @@ def _simulate_loop(cases, operator, **kw):
         p0 = np.array([cases["p0_x"][i], cases["p0_z"][i]])
         task = jf.Task(
             p0=p0,
-            pf=p0 + [cases["amplitude"][i], 0.0],
+            pf=p0 + np.array([cases["amplitude"][i], 0.0]),
             push_force=cases["push_force"][i],
             duration=120.0,
         )
