@@ -229,7 +229,7 @@ def sweep(
 
     Each group of cases with the same options (`sex`, `mode`, `mvc`, rest schedule) is one
     jit-compiled, vmapped computation, run in chunks of `chunk` cases so that memory stays
-    bounded, with the chunks sharded across all JAX devices (`jax.devices()`). Computed in
+    bounded, with the chunks sharded across all local JAX devices (`jax.local_devices()`). Computed in
     float64 (scoped; the global JAX config is left alone).
 
     **Arguments:**
@@ -293,7 +293,7 @@ def sweep(
         num[k] = np.asarray(table[k], dtype=float)
     param_keys = (*TASK_KEYS, "stature", "mass", *model_keys)
 
-    devices = jax.devices()
+    devices = jax.local_devices()  # this process's own (multi-host: see `part`)
     n_dev = len(devices)
     chunk = -(-chunk // n_dev) * n_dev
     sharding = NamedSharding(Mesh(np.array(devices), ("cases",)), PartitionSpec("cases"))
