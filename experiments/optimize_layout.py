@@ -10,10 +10,9 @@ from pathlib import Path
 
 import jax
 import matplotlib
-import numpy as np
 
 matplotlib.use("Agg")
-import jaxfatigue as jf  # noqa: E402
+import jaxfatigue as jf
 
 jax.config.update("jax_enable_x64", True)
 K = (1.191, 0.705)  # min⁻¹, experiments/IDENTIFY_K.md

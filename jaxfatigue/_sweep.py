@@ -229,8 +229,8 @@ def sweep(
 
     Each group of cases with the same options (`sex`, `mode`, `mvc`, rest schedule) is one
     jit-compiled, vmapped computation, run in chunks of `chunk` cases so that memory stays
-    bounded, with the chunks sharded across all local JAX devices (`jax.local_devices()`). Computed in
-    float64 (scoped; the global JAX config is left alone).
+    bounded, with the chunks sharded across all local JAX devices (`jax.local_devices()`).
+    Computed in float64 (scoped; the global JAX config is left alone).
 
     **Arguments:**
 

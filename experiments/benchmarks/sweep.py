@@ -148,7 +148,7 @@ def scipy_case(c, i, minutes):
     """One case, phase by phase with solve_ivp (RK45, rtol 1e-10): Γcem at the end."""
     y = mvc0(c, i).copy()
     k = np.array(K) / 60.0
-    for j in range(int(round(minutes * 6)) * 2):
+    for j in range(round(minutes * 6) * 2):
         phase = j % 2
 
         def rhs(t, yy, phase=phase):
@@ -205,7 +205,8 @@ def main(million: bool):
             push_force=c["push_force"][i],
             duration=600.0,
         )
-        s = jf.simulate(task, model=jf.Ma2009(*K), rtol=1e-12, atol=1e-12).summary
+        s = jf.simulate(task, model=jf.Ma2009(*K), rtol=1e-12, atol=1e-12, max_steps=200_000)
+        s = s.summary
         diff_ode = max(diff_ode, float(np.max(np.abs(res10.cem_final[i] / s.cem_final - 1))))
 
     per8 = t8 / n
