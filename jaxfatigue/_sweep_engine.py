@@ -123,11 +123,7 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
     the arm's reach bounds."""
     flags, rmin, rmax = _input_flags(p, st, model_keys)
     ok = flags == 0
-    safe_p = {k: jnp.where(ok, v, _SAFE[k] if k in _SAFE else 1.0) for k, v in p.items()}
-    if model_keys:  # a safe model: the preset's own values
-        preset = get_model(st.model).preset()
-        for k in model_keys:
-            safe_p[k] = jnp.where(ok, p[k], getattr(preset, k))
+    safe_p = {k: jnp.where(ok, v, _safe_value(k, st)) for k, v in p.items()}
     task, operator, model = _build(safe_p, st, model_keys)
     strength = ChaffinStrength(st.sex)
     if st.method == "periodic":
@@ -139,7 +135,7 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
         good = flags == 0
         # A case with Γ_MVC ≤ 0 somewhere would trip the solver's checks: solve a safe one.
         task, operator, model = _build(
-            {k: jnp.where(good, v, safe_p_default(k, st, v)) for k, v in safe_p.items()},
+            {k: jnp.where(good, v, _safe_value(k, st)) for k, v in safe_p.items()},
             st,
             model_keys,
         )
@@ -171,7 +167,8 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
     return {**out, "flags": flags, "r_min": rmin, "r_max": rmax}
 
 
-def safe_p_default(key: str, st: Static, value):
+def _safe_value(key: str, st: Static):
+    """The stand-in for an invalid case: the paper's task and operator, the model's preset."""
     if key in _SAFE:
         return _SAFE[key]
     return getattr(get_model(st.model).preset(), key)
