@@ -10,7 +10,8 @@ Per phase (push, pull) the integrand is analytic except where a joint torque cha
 phase is cut at those zeros (found by bracketed secant steps from a coarse sign scan), at
 `pieces` uniform breakpoints and at the end of the shift, and each piece is integrated by
 `nodes`-point Gauss–Legendre. The same nodes carry a polynomial interpolant per piece, on
-which the first risk crossing is located by bisection, to well below a microsecond.
+which the first risk crossing is located by bracketed secant steps, to well below a
+microsecond.
 """
 
 import equinox as eqx
@@ -20,12 +21,12 @@ import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
 from ._anthropometry import Operator
-from ._dynamics import closed_form_dynamics
 from ._fatigue import Ma2009
-from ._kinematics import is_reachable, joint_motion
+from ._kinematics import is_reachable
+from ._pointwise import phase_torque
 from ._simulate import constant_mvc, group_loads, working_groups
 from ._strength import AbstractStrength
-from ._trajectory import PULL, PUSH, REST, Task, hand_state
+from ._trajectory import PULL, PUSH, REST, Task
 
 #: Default quadrature: uniform pieces per phase and Gauss–Legendre nodes per piece. With these,
 #: the per-cycle integrals agree with a 64-piece, 16-node rule to ~1e-13 relative on the
@@ -33,7 +34,7 @@ from ._trajectory import PULL, PUSH, REST, Task, hand_state
 PIECES, NODES, MAX_ROOTS = 8, 4, 2
 _COARSE = 17  # sign-scan points per phase for the torque zeros
 _SECANT = 4  # bracketed secant steps per torque zero
-_BISECT = 30
+_CROSSING_STEPS = 8  # Illinois steps for a risk crossing within a sample interval
 
 
 def _gauss_tables(n: int):
@@ -78,20 +79,11 @@ FLAG_MVC = 128
 FLAG_ROOTS = 256
 
 
-def _torque(task, operator, kind, u):
-    hand = hand_state(task, kind, u)
-    js = joint_motion(hand.p, hand.v, hand.a, operator.arm, check=False)
-    tau = closed_form_dynamics(
-        js.q, js.qd, js.qdd, operator.arm, tool_mass=task.tool_mass, hand_force=hand.force
-    )
-    return tau, js.q
-
-
 def _torque_zeros(task, operator, kind, max_roots):
     """Up to `max_roots` zeros in (0, 1) of each joint torque in a phase (padded with 1), and
     whether there were more sign changes than that."""
     u = jnp.linspace(0.0, 1.0, _COARSE)
-    tau = jax.vmap(lambda ui: _torque(task, operator, kind, ui)[0])(u)  # (G, 2)
+    tau = jax.vmap(lambda ui: phase_torque(task, operator, kind, ui)[0])(u)  # (G, 2)
     change = tau[:-1] * tau[1:] < 0  # (G-1, 2)
     too_many = jnp.any(jnp.sum(change, axis=0) > max_roots)
 
@@ -102,9 +94,8 @@ def _torque_zeros(task, operator, kind, max_roots):
 
         def illinois(c, _):  # bracketed secant (Illinois variant), one torque per step
             lo, hi, flo, fhi, side = c
-            x = (lo * fhi - hi * flo) / jnp.where(fhi != flo, fhi - flo, 1.0)
-            x = jnp.clip(x, jnp.minimum(lo, hi), jnp.maximum(lo, hi))
-            fx = jax.vmap(lambda v: _torque(task, operator, kind, v)[0][j])(x)
+            x = _secant_point(lo, hi, flo, fhi)
+            fx = jax.vmap(lambda v: phase_torque(task, operator, kind, v)[0][j])(x)
             left = fx * flo > 0  # root in [x, hi]
             lo2, flo2 = jnp.where(left, x, lo), jnp.where(left, fx, flo)
             hi2, fhi2 = jnp.where(left, hi, x), jnp.where(left, fhi, fx)
@@ -115,9 +106,7 @@ def _torque_zeros(task, operator, kind, max_roots):
 
         init = (lo, hi, flo, fhi, jnp.zeros_like(order))
         (lo, hi, flo, fhi, _), _ = jax.lax.scan(illinois, init, None, length=_SECANT)
-        x = (lo * fhi - hi * flo) / jnp.where(fhi != flo, fhi - flo, 1.0)
-        x = jnp.clip(x, jnp.minimum(lo, hi), jnp.maximum(lo, hi))
-        return jnp.where(change[order, j], x, 1.0)
+        return jnp.where(change[order, j], _secant_point(lo, hi, flo, fhi), 1.0)
 
     roots = jnp.concatenate([refine(0), refine(1)]) if max_roots else jnp.zeros((0,))
     return roots, too_many
@@ -156,7 +145,7 @@ def _phase(task, operator, strength, kind, u_end, mode, mvc_c, pieces, nodes, ma
     u = jnp.concatenate([jnp.concatenate([a_[:, None], x], axis=1).reshape(-1), b[-1:]])
 
     def at(ui):
-        tau, q = _torque(task, operator, kind, ui)
+        tau, q = phase_torque(task, operator, kind, ui, angles=True)
         mvc = strength(q) if mvc_c is None else mvc_c
         return group_loads(tau, mode=mode), mvc, working_groups(tau, kind, mode=mode)
 
@@ -218,8 +207,9 @@ def _cycle_start(task: Task, c):
 
 def _crossing(ph: _Phase, first, level, jg, k, duration, vinv: np.ndarray):
     """Normalised time of the first risk crossing of group `jg` (0…3, joint-major) in a
-    phase: bisection on the margin between sample `first − 1` and the first sample past the
-    level, with the load and `g` interpolated by the piece's polynomial through its nodes."""
+    phase: bracketed secant steps on the margin between sample `first − 1` and the first
+    sample past the level, with the load and `g` interpolated by the piece's polynomial
+    through its nodes."""
     nodes = vinv.shape[0]
     powers = np.arange(nodes)
     j, gi = jg // 2, jg % 2
@@ -239,14 +229,30 @@ def _crossing(ph: _Phase, first, level, jg, k, duration, vinv: np.ndarray):
         load = jnp.maximum(_horner(cl, s), 1e-300)
         return level - jnp.log(load) - k[j, 0] * duration * integral
 
-    def bisect(bracket, _):
-        lo_, hi_ = bracket
-        mid = 0.5 * (lo_ + hi_)
-        above = margin(mid) > 0
-        return (jnp.where(above, mid, lo_), jnp.where(above, hi_, mid)), None
+    # Bracketed secant (Illinois) on the margin, which is smooth within the piece.
+    def illinois(c, _):
+        lo_, hi_, m_lo, m_hi, side = c
+        x = _secant_point(lo_, hi_, m_lo, m_hi)
+        m_x = margin(x)
+        left = m_x > 0  # crossing in [x, hi]
+        lo2, m_lo2 = jnp.where(left, x, lo_), jnp.where(left, m_x, m_lo)
+        hi2, m_hi2 = jnp.where(left, hi_, x), jnp.where(left, m_hi, m_x)
+        m_hi2 = jnp.where(left & (side == 1), m_hi2 / 2, m_hi2)
+        m_lo2 = jnp.where(~left & (side == -1), m_lo2 / 2, m_lo2)
+        return (lo2, hi2, m_lo2, m_hi2, jnp.where(left, 1, -1)), None
 
-    (_, hi), _ = jax.lax.scan(bisect, (lo, hi), None, length=_BISECT)
-    return jnp.where(first == 0, 0.0, hi)
+    init = (lo, hi, margin(lo), margin(hi), jnp.asarray(0))
+    (lo, hi, m_lo, m_hi, _), _ = jax.lax.scan(illinois, init, None, length=_CROSSING_STEPS)
+    u_star = jnp.where(m_lo > 0, _secant_point(lo, hi, m_lo, m_hi), lo)
+    return jnp.where(first == 0, 0.0, u_star)
+
+
+def _secant_point(lo, hi, f_lo, f_hi):
+    """The secant root of a bracket, kept inside it (and its midpoint if f_lo = f_hi)."""
+    denom = f_hi - f_lo
+    x = (lo * f_hi - hi * f_lo) / jnp.where(denom != 0, denom, 1.0)
+    x = jnp.where(denom != 0, x, 0.5 * (lo + hi))
+    return jnp.clip(x, jnp.minimum(lo, hi), jnp.maximum(lo, hi))
 
 
 def periodic_summary(

@@ -1,0 +1,82 @@
+"""Joint torques at one instant of a push/pull phase, with no trigonometric functions.
+
+The fast path evaluates the torques some 200 times per case, so the chain hand state →
+inverse kinematics → Jacobian → inverse dynamics is written here in algebraic form. From the
+hand position `p` (distance `r` from the shoulder) the law of cosines gives `cos θe` and
+`sin θe = √(1 − cos² θe)`; the shoulder angle is `θs = φ − β`, with `φ` the direction of `p`
+from the downward vertical and `β` the angle of the elbow triangle at the shoulder, both of
+whose sines and cosines are ratios of known lengths over `r`. `sin`/`cos` of `θs` and
+`θs + θe` follow from the angle-addition formulas, the Jacobian's determinant is
+`h_u h_f sin θe`, and the dynamics are the textbook two-link terms of
+[`jaxfatigue.closed_form_dynamics`][]. The angles themselves (three `atan2`) are formed only
+where the strength model needs them.
+
+The tests check every output against `hand_state` → `joint_motion` → `closed_form_dynamics`
+(which are checked against the autodiff Lagrangian) to 1e-12.
+"""
+
+import jax.numpy as jnp
+
+from ._anthropometry import Operator
+from ._dynamics import GRAVITY
+from ._trajectory import PUSH, Task, cubic_time_law
+
+
+def phase_torque(task: Task, operator: Operator, kind, u, *, angles: bool = False):
+    """Joint torques `[τs, τe]` (N·m) at normalised time `u` of phase `kind` (push or pull),
+    and, if `angles`, the joint angles `[θs, θe]` (rad) as [`jaxfatigue.inverse_kinematics`][]
+    defines them (else `None`). No reach check: pass a reachable path."""
+    arm = operator.arm
+    lu, lf = arm.upper_length, arm.fore_length
+    is_push = kind == PUSH
+    start = jnp.where(is_push, task.p0, task.pf)
+    delta = jnp.where(is_push, task.pf - task.p0, task.p0 - task.pf)
+    dur = jnp.where(is_push, task.t_push, task.t_pull)
+    fx = jnp.where(is_push, task.push_force, -task.pull_force)
+    s, ds, dds = cubic_time_law(u)
+    px, pz = start[0] + s * delta[0], start[1] + s * delta[1]
+    vx, vz = ds * delta[0] / dur, ds * delta[1] / dur
+    ax, az = dds * delta[0] / dur**2, dds * delta[1] / dur**2
+
+    r2 = px * px + pz * pz
+    c2 = jnp.clip((r2 - lu * lu - lf * lf) / (2 * lu * lf), -1.0 + 1e-15, 1.0 - 1e-15)
+    s2 = jnp.sqrt(1.0 - c2 * c2)
+    # θs = φ − β: sin φ = px/r, cos φ = −pz/r, sin β = lf s2/r, cos β = (lu + lf c2)/r.
+    kb = lu + lf * c2
+    s1 = (px * kb + pz * lf * s2) / r2
+    c1 = (px * lf * s2 - pz * kb) / r2
+    s12 = s1 * c2 + c1 * s2
+    c12 = c1 * c2 - s1 * s2
+
+    # q̇ = J⁻¹ v, q̈ = J⁻¹ (a − J̇ q̇), with J = [[−pz, lf c12], [px, lf s12]], det = lu lf s2.
+    j12, j22 = lf * c12, lf * s12
+    det = lu * lf * s2
+
+    def solve(bx, bz):
+        return (j22 * bx - j12 * bz) / det, (-pz * bz - px * bx) / det
+
+    qd0, qd1 = solve(vx, vz)
+    w1, w12 = qd0, qd0 + qd1
+    bx = ax + lu * s1 * w1**2 + lf * s12 * w12**2
+    bz = az - lu * c1 * w1**2 - lf * c12 * w12**2
+    qdd0, qdd1 = solve(bx, bz)
+
+    mt = task.tool_mass
+    mf, cf = arm.fore_mass, arm.fore_com
+    w = mf * cf + mt * lf
+    m22 = arm.fore_inertia + mf * cf**2 + mt * lf**2
+    m12 = m22 + lu * w * c2
+    m11 = arm.upper_inertia + arm.upper_mass * arm.upper_com**2 + (mf + mt) * lu**2
+    m11 = m11 + m22 + 2 * lu * w * c2
+    h = lu * w * s2
+    w_up = arm.upper_mass * arm.upper_com + (mf + mt) * lu
+    tau_s = m11 * qdd0 + m12 * qdd1 - h * (2 * qd0 * qd1 + qd1**2)
+    tau_s = tau_s + GRAVITY * (w_up * s1 + w * s12) - pz * fx
+    tau_e = m12 * qdd0 + m22 * qdd1 + h * qd0**2 + GRAVITY * w * s12 + j12 * fx
+    tau = jnp.stack([tau_s, tau_e])
+    if not angles:
+        return tau, None
+    phi = jnp.arctan2(px, -pz)
+    phi = jnp.where(phi <= -jnp.pi / 2, phi + 2 * jnp.pi, phi)
+    theta_s = phi - jnp.arctan2(lf * s2, kb)
+    return tau, jnp.stack([theta_s, jnp.arctan2(s2, c2)])
