@@ -9,9 +9,9 @@ Per phase (push, pull) the integrand is analytic except where a joint torque cha
 (`|Γ|` has a kink there, and in `torque_direction` mode the working group switches). The
 phase is cut at those zeros (found by bracketed secant steps from a coarse sign scan), at
 `pieces` uniform breakpoints and at the end of the shift, and each piece is integrated by
-`nodes`-point Gauss–Legendre. The same nodes carry a polynomial interpolant per piece, on
-which the first risk crossing is located by bracketed secant steps, to well below a
-microsecond.
+`nodes`-point Gauss–Lobatto (ends included and shared by neighbouring pieces). The same
+nodes carry a polynomial interpolant per piece, on which the first risk crossing is located
+by bracketed secant steps, to well below a microsecond.
 """
 
 import equinox as eqx
@@ -28,19 +28,24 @@ from ._simulate import constant_mvc, group_loads, working_groups
 from ._strength import AbstractStrength
 from ._trajectory import PULL, PUSH, REST, Task
 
-#: Default quadrature: uniform pieces per phase and Gauss–Legendre nodes per piece. With these,
-#: the per-cycle integrals agree with a 64-piece, 16-node rule to ~1e-13 relative on the
-#: paper's tasks (see tests/test_periodic.py and experiments/benchmarks/sweep.py).
-PIECES, NODES, MAX_ROOTS = 8, 4, 2
+#: Default quadrature: uniform pieces per phase and Gauss–Lobatto nodes per piece (ends
+#: included and shared with the neighbours, so 5 new samples a piece; exact to degree 9). With
+#: these the per-cycle integrals agree with a 64-piece, 16-node rule to better than 1e-9
+#: relative on 800 random layouts (6e-10 at worst; tests/test_periodic.py checks 1e-8). Fewer
+#: samples miss 1e-9: 3 pieces of 6 nodes give 1.5e-9 to 2e-8, 4 pieces of 5 nodes 4e-8 to 9e-8.
+PIECES, NODES, MAX_ROOTS = 4, 6, 2
 _COARSE = 17  # sign-scan points per phase for the torque zeros
-_SECANT = 4  # bracketed secant steps per torque zero
+_SECANT = 8  # bracketed secant steps per torque zero
 _CROSSING_STEPS = 8  # Illinois steps for a risk crossing within a sample interval
 
 
-def _gauss_tables(n: int):
-    """Gauss–Legendre nodes ξ and weights on [−1, 1], the Vandermonde inverse of the nodes
-    (node values → monomial coefficients), as NumPy float64."""
-    xi, w = np.polynomial.legendre.leggauss(n)
+def _lobatto_tables(n: int):
+    """Gauss–Lobatto nodes ξ (both ends included) and weights on [−1, 1], and the inverse
+    Vandermonde matrix of the nodes (node values → monomial coefficients), as NumPy float64.
+    Exact for polynomials of degree 2n − 3."""
+    p = np.polynomial.legendre.Legendre.basis(n - 1)
+    xi = np.concatenate([[-1.0], np.sort(p.deriv().roots().real), [1.0]])
+    w = 2.0 / (n * (n - 1) * p(xi) ** 2)
     vinv = np.linalg.inv(np.vander(xi, n, increasing=True))
     return xi, w, vinv
 
@@ -114,7 +119,8 @@ def _torque_zeros(task, operator, kind, max_roots):
 
 class _Phase(eqx.Module):
     """One phase kind's samples: breakpoints `b` (P+1), nodes `x` (P, N), and at the samples
-    `[b_i, x_i0 … x_iN−1]` then `b_P` (S = P (N+1) + 1) the loads, Γ_MVC and working mask."""
+    `[x_i0 = b_i, x_i1 … x_iN−2]` per piece then `b_P` (S = P (N−1) + 1) the loads, Γ_MVC
+    and working mask."""
 
     b: Float[Array, " P+1"]
     u: Float[Array, " S"]
@@ -130,7 +136,7 @@ class _Phase(eqx.Module):
 
 
 def _phase(task, operator, strength, kind, u_end, mode, mvc_c, pieces, nodes, max_roots):
-    xi, w, vinv = _gauss_tables(nodes)
+    xi, w, vinv = _lobatto_tables(nodes)
     # Integration matrix: ∫_{-1}^{ξ_m} of the interpolant through the nodes.
     powers = np.arange(nodes)
     prim = (xi[:, None] ** (powers + 1) - (-1.0) ** (powers + 1)) / (powers + 1)
@@ -140,9 +146,9 @@ def _phase(task, operator, strength, kind, u_end, mode, mvc_c, pieces, nodes, ma
     b = jnp.sort(jnp.concatenate([jnp.linspace(0.0, 1.0, pieces + 1), roots, u_end[None]]))
     a_, b_ = b[:-1], b[1:]
     half = (b_ - a_) / 2
-    x = a_[:, None] + half[:, None] * (jnp.asarray(xi)[None, :] + 1.0)  # (P, N)
+    x = a_[:, None] + half[:, None] * (jnp.asarray(xi)[None, :] + 1.0)  # (P, N), x[:, 0] = a_
     n_p = b.shape[0] - 1
-    u = jnp.concatenate([jnp.concatenate([a_[:, None], x], axis=1).reshape(-1), b[-1:]])
+    u = jnp.concatenate([x[:, :-1].reshape(-1), b[-1:]])  # each piece's nodes but its last
 
     def at(ui):
         tau, q = phase_torque(task, operator, kind, ui, angles=True)
@@ -151,17 +157,15 @@ def _phase(task, operator, strength, kind, u_end, mode, mvc_c, pieces, nodes, ma
 
     load, mvc, active = jax.vmap(at)(u)
     g = jnp.where(active, load / mvc, 0.0)
-    node_idx = (np.arange(n_p)[:, None] * (nodes + 1) + 1 + np.arange(nodes)[None, :]).reshape(-1)
+    node_idx = (np.arange(n_p)[:, None] * (nodes - 1) + np.arange(nodes)[None, :]).reshape(-1)
     g_nodes = g[node_idx].reshape(n_p, nodes, 2, 2)
     load_nodes = load[node_idx].reshape(n_p, nodes, 2, 2)
     piece_int = half[:, None, None] * jnp.einsum("n,pnjg->pjg", jnp.asarray(w), g_nodes)
     cum_b = jnp.concatenate([jnp.zeros((1, 2, 2)), jnp.cumsum(piece_int, axis=0)])  # (P+1,2,2)
     cum_x = cum_b[:-1, None] + half[:, None, None, None] * jnp.einsum(
-        "mn,pnjg->pmjg", jnp.asarray(qmat), g_nodes
+        "mn,pnjg->pmjg", jnp.asarray(qmat[:-1]), g_nodes
     )
-    cum = jnp.concatenate(
-        [jnp.concatenate([cum_b[:-1, None], cum_x], axis=1).reshape(-1, 2, 2), cum_b[-1:]]
-    )
+    cum = jnp.concatenate([cum_x.reshape(-1, 2, 2), cum_b[-1:]])
     end_idx = jnp.clip(jnp.searchsorted(b, u_end, side="left"), 0, n_p)
     flags = jnp.where(too_many, FLAG_ROOTS, 0) | jnp.where(jnp.any(mvc <= 0), FLAG_MVC, 0)
     return _Phase(
@@ -213,13 +217,13 @@ def _crossing(ph: _Phase, first, level, jg, k, duration, vinv: np.ndarray):
     nodes = vinv.shape[0]
     powers = np.arange(nodes)
     j, gi = jg // 2, jg % 2
-    piece = jnp.clip((first - 1) // (nodes + 1), 0, ph.b.shape[0] - 2)
+    piece = jnp.clip((first - 1) // (nodes - 1), 0, ph.b.shape[0] - 2)
     lo, hi = ph.u[jnp.maximum(first - 1, 0)], ph.u[first]
     a_p, b_p = ph.b[piece], ph.b[piece + 1]
     half = jnp.maximum((b_p - a_p) / 2, 1e-300)
     cg = jnp.asarray(vinv) @ ph.g_nodes[piece, :, j, gi]
     cl = jnp.asarray(vinv) @ ph.load_nodes[piece, :, j, gi]
-    cum_a = ph.cum[piece * (nodes + 1), j, gi]
+    cum_a = ph.cum[piece * (nodes - 1), j, gi]
     prim_c = cg / (powers + 1)  # ∫_{-1}^{s} Σ c_k x^k dx = Σ c_k (s^{k+1} − (−1)^{k+1})/(k+1)
     prim_0 = jnp.sum(prim_c * (-1.0) ** (powers + 1))
 
@@ -281,21 +285,31 @@ def periodic_summary(
       recovery; other models go through [`jaxfatigue.simulate`][]).
     - `strength`: the strength model (e.g. [`jaxfatigue.ChaffinStrength`][]).
     - `mode`, `mvc`: as in [`jaxfatigue.simulate`][] (keyword-only, static).
-    - `pieces`, `nodes`: uniform pieces per phase and Gauss–Legendre nodes per piece; the
-      phase is also cut at every torque zero (up to `max_roots` per joint and phase) and at
-      the shift's end (static).
+    - `pieces`, `nodes`: uniform pieces per phase (`>= 1`) and Gauss–Lobatto nodes per
+      piece (both ends included, `>= 3`); the phase is also cut at every torque zero (up to
+      `max_roots` per joint and phase, `>= 0`) and at the shift's end (static).
 
     **Returns:** a [`jaxfatigue.PeriodicSummary`][].
 
+    **Raises:** `TypeError` for a model other than Ma2009; `ValueError` for `pieces`, `nodes`
+    or `max_roots` out of range.
+
     **References:** Ma et al. 2009, doi:10.1016/j.ergon.2008.04.004; G. H. Golub,
     J. H. Welsch, *Calculation of Gauss quadrature rules*, Math. Comp. 23:221-230, 1969,
-    doi:10.1090/S0025-5718-69-99647-1
+    doi:10.1090/S0025-5718-69-99647-1 (Gauss–Lobatto: §4)
     """
     if not isinstance(model, Ma2009):
         raise TypeError(
             f"the periodic fast path needs a Ma2009 model (linear in Γcem, no recovery), got "
             f"{type(model).__name__}; use method='ode'"
         )
+    for name, value, low in (
+        ("pieces", pieces, 1),
+        ("nodes", nodes, 3),
+        ("max_roots", max_roots, 0),
+    ):
+        if not isinstance(value, int) or isinstance(value, bool) or value < low:
+            raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
     mvc_c = None
     if mvc == "constant":
         mvc_c = jnp.broadcast_to(
@@ -340,23 +354,29 @@ def periodic_summary(
     risk_cycles = jnp.full((2, 2), jnp.inf)
     peak = jnp.full((2, 2), -jnp.inf)
     peak_torque = jnp.full((2, 2), -jnp.inf)
-    vinv = _gauss_tables(nodes)[2]
+    vinv = _lobatto_tables(nodes)[2]
     for kind, ph, dur, off in zip((PUSH, PULL), phases, durations, offsets, strict=True):
+        # The groups that can work in this phase: its own (static) unless they follow the
+        # torque's direction.
+        cols = [0, 1] if mode == "torque_direction" else [kind]
+        nc = len(cols)
         # Samples inside the shift (matters only for a shift shorter than a cycle).
         in_shift = (c_end >= 1) | (kinds_before[kind] < jnp.where(kind_end == REST, 2, kind_end))
         in_shift = in_shift | ((kind_end == kind) & (ph.u <= u_end))  # (S,)
-        works = ph.active & (ph.load > 0)
-        seen = ph.active & in_shift[:, None, None]
-        peak = jnp.maximum(peak, jnp.max(jnp.where(seen, ph.load / ph.mvc, -jnp.inf), axis=0))
-        peak_torque = jnp.maximum(peak_torque, jnp.max(jnp.where(seen, ph.load, -jnp.inf), axis=0))
+        load, active = ph.load[:, :, cols], ph.active[:, :, cols]
+        works = active & (load > 0)
+        seen = active & in_shift[:, None, None]
+        pk = jnp.max(jnp.where(seen, load / ph.mvc[:, :, cols], -jnp.inf), axis=0)
+        peak = peak.at[:, cols].max(pk)
+        peak_torque = peak_torque.at[:, cols].max(jnp.max(jnp.where(seen, load, -jnp.inf), axis=0))
 
         # Margin in cycle c at sample s: h = A − k c I − φ(s), φ = log Γ_joint + k T ∫₀^u g.
-        a_level = log_mvc0 - k * off
+        a_level = (log_mvc0 - k * off)[:, cols]
         phi = jnp.where(
-            works, jnp.log(jnp.where(works, ph.load, 1.0)) + k * dur * ph.cum, -jnp.inf
+            works, jnp.log(jnp.where(works, load, 1.0)) + k * dur * ph.cum[:, :, cols], -jnp.inf
         )
         psi = jnp.max(phi, axis=0)
-        decay = k * per_cycle
+        decay = (k * per_cycle)[:, cols]
         # (Guarded so that a group that never works, ψ = −inf, gives no NaN gradient.)
         works_here = jnp.isfinite(psi)
         gap = jnp.where(works_here, a_level - jnp.where(works_here, psi, 0.0), 1.0)
@@ -364,23 +384,24 @@ def periodic_summary(
         c_real = jnp.where(gap <= 0, 0.0, jnp.where(decay > 0, gap / safe_decay, jnp.inf))
         c_real = jnp.where(works_here, c_real, jnp.inf)
         c_star = jnp.ceil(c_real)
-        level = a_level - jnp.where(jnp.isfinite(c_star), c_star, 0.0) * decay  # (2, 2)
+        level = a_level - jnp.where(jnp.isfinite(c_star), c_star, 0.0) * decay  # (2, nc)
         hit = phi >= level
         hit = jnp.where(jnp.any(hit, axis=0), hit, phi == psi)  # rounding at the maximum
-        first = jnp.argmax(hit, axis=0)  # (2, 2)
+        first = jnp.argmax(hit, axis=0)  # (2, nc)
 
+        jg = (2 * np.arange(2)[:, None] + np.asarray(cols)[None, :]).reshape(-1)
         u_star = jax.vmap(_crossing, in_axes=(None, 0, 0, 0, None, None, None))(
-            ph, first.reshape(-1), level.reshape(-1), jnp.arange(4), k, dur, vinv
-        ).reshape(2, 2)
+            ph, first.reshape(-1), level.reshape(-1), jnp.asarray(jg), k, dur, vinv
+        ).reshape(2, nc)
         t_star = (
             _cycle_start(task, c_star) + jnp.where(kind == PULL, task.t_push, 0.0) + (u_star * dur)
         )
         # A phase that would start exactly at the end of the shift does not happen.
         in_time = (t_star < task.duration) | ((t_star <= task.duration) & (u_star > 0))
-        reached = jnp.isfinite(c_star) & in_time & jnp.any(works, axis=0)
-        risk = jnp.minimum(risk, jnp.where(reached, t_star, jnp.inf))
-        cyc = jnp.where(jnp.any(works, axis=0), c_real, jnp.inf)
-        risk_cycles = jnp.minimum(risk_cycles, cyc)
+        any_work = jnp.any(works, axis=0)
+        reached = jnp.isfinite(c_star) & in_time & any_work
+        risk = risk.at[:, cols].min(jnp.where(reached, t_star, jnp.inf))
+        risk_cycles = risk_cycles.at[:, cols].min(jnp.where(any_work, c_real, jnp.inf))
     return PeriodicSummary(
         mvc_initial=mvc0,
         cem_final=cem_final,

@@ -83,23 +83,24 @@ def test_shift_shorter_than_one_cycle(operator):
 
 
 def test_quadrature_converged_at_defaults(operator):
-    """The default rule (8 pieces + torque zeros, 4 nodes) against 64 pieces × 16 nodes: the
-    per-cycle integrals agree to 1e-8 relative on random layouts and both modes."""
+    """The default rule (4 pieces + torque zeros, 6 Gauss–Lobatto nodes) against 64 pieces ×
+    16 nodes: the per-cycle integrals agree to 1e-8 relative on random layouts and both
+    modes."""
 
     def integrals(x, z, a, pieces, nodes, mode):
         task = jf.Task(p0=jnp.stack([x, z]), pf=jnp.stack([x + a, z]))
-        s = jf.periodic_summary(
-            task, operator, jf.Ma2009(), STRENGTH, mode=mode, pieces=pieces, nodes=nodes
-        )
+        kw = {} if pieces is None else {"pieces": pieces, "nodes": nodes}
+        s = jf.periodic_summary(task, operator, jf.Ma2009(), STRENGTH, mode=mode, **kw)
         return s.cycle_integral
 
     rng = np.random.default_rng(3)
-    x, z, a = rng.uniform(0.2, 0.45, 40), rng.uniform(-0.3, 0.3, 40), rng.uniform(0.05, 0.2, 40)
+    x, z, a = rng.uniform(0.2, 0.45, 80), rng.uniform(-0.3, 0.3, 80), rng.uniform(0.05, 0.2, 80)
     for mode in ("phase", "torque_direction"):
-        coarse = jax.jit(jax.vmap(lambda *v, m=mode: integrals(*v, 8, 4, m)))(x, z, a)
+        coarse = jax.jit(jax.vmap(lambda *v, m=mode: integrals(*v, None, None, m)))(x, z, a)
         fine = jax.jit(jax.vmap(lambda *v, m=mode: integrals(*v, 64, 16, m)))(x, z, a)
         pos = fine > 0
-        assert np.max(np.abs(coarse[pos] / fine[pos] - 1)) < 1e-8
+        err = np.max(np.abs(coarse[pos] / fine[pos] - 1))
+        assert err < 1e-8
 
 
 def test_vmap_equals_loop(operator):

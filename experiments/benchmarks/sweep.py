@@ -53,99 +53,164 @@ def arm(stature=1.88, mass=90.0):
 A = arm()
 
 
-def point(px, pz, vx, vz, ax, az, fx, mt=2.0):
-    """Torques and Chaffin capacities at hand states (arrays broadcast)."""
+def point(px, pz, vx, vz, ax, az, fx, mt=2.0, angles=False):
+    """Torques (and, if `angles`, the joint angles in degrees) at hand states (arrays
+    broadcast): inverse kinematics by the law of cosines and the angle-addition formulas,
+    q̇ = J⁻¹ v, q̈ = J⁻¹ (a − J̇ q̇), the two-link dynamics, Jᵀ F. No sin/cos."""
     lu, lf = A["lu"], A["lf"]
-    c = (px**2 + pz**2 - lu**2 - lf**2) / (2 * lu * lf)
-    te = np.arccos(np.clip(c, -1, 1))
-    ts = np.arctan2(px, -pz) - np.arctan2(lf * np.sin(te), lu + lf * np.cos(te))
-    s1, c1, s12, c12 = np.sin(ts), np.cos(ts), np.sin(ts + te), np.cos(ts + te)
-    j11, j12, j21, j22 = lu * c1 + lf * c12, lf * c12, lu * s1 + lf * s12, lf * s12
-    det = j11 * j22 - j12 * j21
-    qd0, qd1 = (j22 * vx - j12 * vz) / det, (j11 * vz - j21 * vx) / det
+    r2 = px * px + pz * pz
+    c2 = np.clip((r2 - lu * lu - lf * lf) / (2 * lu * lf), -1 + 1e-15, 1 - 1e-15)
+    s2 = np.sqrt(1 - c2 * c2)
+    kb = lu + lf * c2
+    s1, c1 = (px * kb + pz * lf * s2) / r2, (px * lf * s2 - pz * kb) / r2
+    s12, c12 = s1 * c2 + c1 * s2, c1 * c2 - s1 * s2
+    j12, j22, det = lf * c12, lf * s12, lu * lf * s2
+    qd0, qd1 = (j22 * vx - j12 * vz) / det, (-pz * vz - px * vx) / det
     w1, w12 = qd0, qd0 + qd1
     bx = ax + lu * s1 * w1**2 + lf * s12 * w12**2
     bz = az - lu * c1 * w1**2 - lf * c12 * w12**2
-    qdd0, qdd1 = (j22 * bx - j12 * bz) / det, (j11 * bz - j21 * bx) / det
+    qdd0, qdd1 = (j22 * bx - j12 * bz) / det, (-pz * bz - px * bx) / det
     w = A["mf"] * A["cf"] + mt * lf
     m22 = A["if_"] + A["mf"] * A["cf"] ** 2 + mt * lf**2
-    c2, s2 = np.cos(te), np.sin(te)
     m12 = m22 + lu * w * c2
     m11 = A["iu"] + A["mu"] * A["cu"] ** 2 + (A["mf"] + mt) * lu**2 + m22 + 2 * lu * w * c2
     h = lu * w * s2
     g1 = A["mu"] * A["cu"] + (A["mf"] + mt) * lu
     tau_s = m11 * qdd0 + m12 * qdd1 - h * (2 * qd0 * qd1 + qd1**2) + G * (g1 * s1 + w * s12)
     tau_e = m12 * qdd0 + m22 * qdd1 + h * qd0**2 + G * w * s12
-    tau_s, tau_e = tau_s + j11 * fx, tau_e + j12 * fx
-    ds, de = np.degrees(ts), np.degrees(te)
+    tau_s, tau_e = tau_s - pz * fx, tau_e + j12 * fx
+    if not angles:
+        return tau_s, tau_e
+    phi = np.arctan2(px, -pz)
+    phi = np.where(phi <= -np.pi / 2, phi + 2 * np.pi, phi)
+    ds = np.degrees(phi - np.arctan2(lf * s2, kb))
+    de = np.degrees(np.arctan2(s2, c2))
+    return tau_s, tau_e, ds, de
+
+
+def chaffin(ds, de):
+    """Γ_MVC (N·m) of shoulder flexion/extension and elbow extension/flexion (male)."""
     sh_flex = (227.338 + 0.525 * de - 0.296 * ds) * 0.2854
     sh_ext = (204.562 + 0.099 * ds) * 0.4957
     el_ext = (264.153 + 0.575 * de - 0.425 * ds) * 0.2126
     el_flex = (336.29 + 1.544 * de - 0.0085 * de**2 - 0.5 * ds) * 0.1913
-    return tau_s, tau_e, sh_flex, sh_ext, el_ext, el_flex
+    return sh_flex, sh_ext, el_ext, el_flex
 
 
-def hand(p0x, p0z, dx, dz, phase, u, tp, fpush, fpull):
+def hand(c, phase, u, tp=5.0, fpull=10.0):
+    """Hand state at normalised time `u` of a phase (cubic time law), arrays broadcast."""
     s, ds, dds = 3 * u**2 - 2 * u**3, 6 * u - 6 * u**2, 6 - 12 * u
     sign = 1.0 if phase == 0 else -1.0
-    sx, sz = (p0x, p0z) if phase == 0 else (p0x + dx, p0z + dz)
-    fx = fpush if phase == 0 else -fpull
+    dx = c["amplitude"]
+    sx = c["p0_x"] if phase == 0 else c["p0_x"] + dx
+    fx = c["push_force"] if phase == 0 else -fpull
+    zero = 0 * u
     return (
         sx + sign * s * dx,
-        sz + sign * s * dz,
+        c["p0_z"] + zero,
         sign * ds * dx / tp,
-        sign * ds * dz / tp,
+        zero,
         sign * dds * dx / tp**2,
-        sign * dds * dz / tp**2,
-        fx,
+        zero,
+        fx + zero,
     )
 
 
-def group_rates(phase, u, c, i=None):
-    """g = |Γ|/Γ_MVC of the working group of each joint in a phase (`phase` mode)."""
-    sel = (lambda v: v) if i is None else (lambda v: v[i])
-    hs = hand(
-        sel(c["p0_x"]),
-        sel(c["p0_z"]),
-        sel(c["amplitude"]),
-        0.0,
-        phase,
-        u,
-        5.0,
-        sel(c["push_force"]),
-        10.0,
-    )
-    ts, te, sf, se, ee, ef = point(*hs)
-    if phase == 0:
-        return np.abs(ts) / sf, np.abs(te) / ee
-    return np.abs(ts) / se, np.abs(te) / ef
+def torque_zeros(c, phase, coarse=17, steps=8, max_roots=2):
+    """Up to `max_roots` zeros of each joint torque in (0, 1), padded with 1: a sign scan on
+    `coarse` points, then `steps` bracketed secant (Illinois) steps. Shape (2 max_roots, n)."""
+    u = np.linspace(0, 1, coarse)[:, None]
+    taus = point(*hand(c, phase, u))
+    roots = []
+    for j in (0, 1):
+        tau = taus[j]
+        change = tau[:-1] * tau[1:] < 0  # (coarse-1, n)
+        rank = np.cumsum(change, axis=0)
+        for r in range(1, max_roots + 1):
+            has = rank[-1] >= r
+            i = np.argmax(change & (rank == r), axis=0)
+            cols = np.arange(tau.shape[1])
+            lo, hi = u[i, 0], u[i + 1, 0]
+            flo, fhi = tau[i, cols], tau[i + 1, cols]
+            side = np.zeros_like(lo)
+            for _ in range(steps):
+                x = np.clip((lo * fhi - hi * flo) / np.where(fhi != flo, fhi - flo, 1.0), 0, 1)
+                fx = point(*hand(c, phase, x))[j]
+                left = fx * flo > 0
+                lo, flo = np.where(left, x, lo), np.where(left, fx, flo)
+                hi, fhi = np.where(left, hi, x), np.where(left, fhi, fx)
+                fhi = np.where(left & (side == 1), fhi / 2, fhi)
+                flo = np.where(~left & (side == -1), flo / 2, flo)
+                side = np.where(left, 1, -1)
+            x = np.clip((lo * fhi - hi * flo) / np.where(fhi != flo, fhi - flo, 1.0), 0, 1)
+            roots.append(np.where(has, x, 1.0))
+    return np.stack(roots)
 
 
-def mvc0(c, i=None):
-    sel = (lambda v: v) if i is None else (lambda v: v[i])
-    p0x, p0z, a = sel(c["p0_x"]), sel(c["p0_z"]), sel(c["amplitude"])
-    _, _, sf0, _, ee0, _ = point(p0x, p0z, 0 * p0x, 0 * p0x, 0 * p0x, 0 * p0x, 0 * p0x)
-    _, _, _, sef, _, eff = point(p0x + a, p0z, 0 * p0x, 0 * p0x, 0 * p0x, 0 * p0x, 0 * p0x)
-    return np.array([[sf0, sef], [ee0, eff]])
+def lobatto(n):
+    """Gauss-Lobatto nodes (both ends included) and weights on [-1, 1]."""
+    p = np.polynomial.legendre.Legendre.basis(n - 1)
+    xi = np.concatenate([[-1.0], np.sort(p.deriv().roots().real), [1.0]])
+    return xi, 2.0 / (n * (n - 1) * p(xi) ** 2)
 
 
-def numpy_periodic(c, minutes, pieces=16, nodes=4):
-    """All cases at once: per-cycle integrals by composite Gauss-Legendre, then Γcem(end)."""
-    xi, w = np.polynomial.legendre.leggauss(nodes)
-    u = ((np.arange(pieces)[:, None] + (xi[None, :] + 1) / 2) / pieces).reshape(-1)
-    wu = np.tile(w / 2 / pieces, pieces)
-    ints = np.zeros((2, 2, len(c["p0_x"])))
+def numpy_periodic(c, minutes, pieces=4, nodes=6):
+    """All cases at once, the fast path's method: per phase, breakpoints at `pieces` uniform
+    points and the torque zeros, `nodes`-point Gauss-Lobatto per piece (shared ends evaluated
+    once); then Γcem(end) = Γcem(0) exp(−k n I) over the n whole cycles of the shift (10 s
+    each). Γcem only (no risk times or peaks), so its cost is a lower bound on the sweep's."""
+    xi, wq = lobatto(nodes)
+    n = len(c["p0_x"])
+    ints = np.zeros((2, 2, n))
     for phase in (0, 1):
-        gs, ge = group_rates(phase, u[:, None], {k: v[None, :] for k, v in c.items()})
-        ints[0, phase] = 5.0 * wu @ gs
-        ints[1, phase] = 5.0 * wu @ ge
+        uniform = np.broadcast_to(np.linspace(0, 1, pieces + 1)[:, None], (pieces + 1, n))
+        b = np.concatenate([uniform, torque_zeros(c, phase)])
+        b.sort(axis=0)
+        n_p = b.shape[0] - 1
+        half = (b[1:] - b[:-1]) / 2  # (P, n)
+        x = b[:-1, None] + half[:, None] * (xi[None, :, None] + 1)  # (P, N, n)
+        u = np.concatenate([x[:, :-1].reshape(-1, n), b[-1:]])  # (S, n)
+        wts = np.zeros_like(u)
+        for m in range(nodes):
+            wts[m : m + n_p * (nodes - 1) : nodes - 1] += half * wq[m]
+        ts, te, ds, de = point(*hand(c, phase, u), angles=True)
+        sf, se, ee, ef = chaffin(ds, de)
+        if phase == 0:
+            gs, ge = np.abs(ts) / sf, np.abs(te) / ee
+        else:
+            gs, ge = np.abs(ts) / se, np.abs(te) / ef
+        ints[0, phase] = 5.0 * np.sum(wts * gs, axis=0)
+        ints[1, phase] = 5.0 * np.sum(wts * ge, axis=0)
     n_cycles = minutes * 60.0 / 10.0  # whole cycles in these benchmarks
     k = np.array(K)[:, None, None] / 60.0
     return mvc0(c) * np.exp(-k * n_cycles * ints)
 
 
+def mvc0(c, i=None):
+    """Γcem(0): push groups at p0, pull groups at pf. Shape (2, 2[, n])."""
+    sel = (lambda v: v) if i is None else (lambda v: v[i])
+    z = 0 * sel(c["p0_x"])
+    _, _, ds0, de0 = point(sel(c["p0_x"]), sel(c["p0_z"]), z, z, z, z, z, angles=True)
+    xf = sel(c["p0_x"]) + sel(c["amplitude"])
+    _, _, dsf, def_ = point(xf, sel(c["p0_z"]), z, z, z, z, z, angles=True)
+    sf0, _, ee0, _ = chaffin(ds0, de0)
+    _, sef, _, eff = chaffin(dsf, def_)
+    return np.array([[sf0, sef], [ee0, eff]])
+
+
+def group_rates(phase, u, c, i):
+    """g = |Γ|/Γ_MVC of the working group of each joint at one instant of case i."""
+    ci = {k: v[i] for k, v in c.items()}
+    ts, te, ds, de = point(*hand(ci, phase, u), angles=True)
+    sf, se, ee, ef = chaffin(ds, de)
+    if phase == 0:
+        return abs(ts) / sf, abs(te) / ee
+    return abs(ts) / se, abs(te) / ef
+
+
 def scipy_case(c, i, minutes):
-    """One case, phase by phase with solve_ivp (RK45, rtol 1e-10): Γcem at the end."""
+    """One case, phase by phase with solve_ivp (RK45, rtol 1e-10, relative error control
+    only, since Γcem falls by tens of e-folds in a shift): Γcem at the end."""
     y = mvc0(c, i).copy()
     k = np.array(K) / 60.0
     for j in range(round(minutes * 6) * 2):
@@ -155,7 +220,7 @@ def scipy_case(c, i, minutes):
             gs, ge = group_rates(phase, t / 5.0, c, i)
             return [-k[0] * gs * yy[0], -k[1] * ge * yy[1]]
 
-        sol = solve_ivp(rhs, (0.0, 5.0), y[:, phase], rtol=1e-10, atol=1e-10)
+        sol = solve_ivp(rhs, (0.0, 5.0), y[:, phase], rtol=1e-10, atol=1e-300)
         y[:, phase] = sol.y[:, -1]
     return y
 
