@@ -141,3 +141,54 @@ def test_closed_form_dynamics_equals_lagrangian(operator):
         a = jf.inverse_dynamics(q, qd, qdd, operator.arm, tool_mass=1.5, hand_force=force)
         b = jf.closed_form_dynamics(q, qd, qdd, operator.arm, tool_mass=1.5, hand_force=force)
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"pieces": 0}, "pieces must be an int >= 1, got 0"),
+        ({"nodes": 2}, "nodes must be an int >= 3, got 2"),
+        ({"max_roots": -1}, "max_roots must be an int >= 0, got -1"),
+        ({"nodes": 4.0}, "nodes must be an int >= 3, got 4.0"),
+    ],
+)
+def test_bad_quadrature_options(operator, kw, match):
+    with pytest.raises(ValueError, match=match):
+        jf.periodic_summary(jf.Task(), operator, jf.Ma2009(), STRENGTH, **kw)
+
+
+def test_torque_zeros_match_brentq(operator):
+    """The phase is cut where a joint torque changes sign: the zeros found by the sign scan
+    and secant steps agree with scipy's brentq on the same torque to 1e-10."""
+    from scipy.optimize import brentq
+
+    from jaxfatigue._periodic import _torque_zeros
+    from jaxfatigue._pointwise import phase_torque
+
+    torque = jax.jit(lambda t, u, kind: phase_torque(t, operator, kind, u)[0], static_argnums=2)
+    zeros = jax.jit(lambda t, kind: _torque_zeros(t, operator, kind, 2), static_argnums=1)
+    rng = np.random.default_rng(11)
+    found = 0
+    for _ in range(20):
+        x, z, a = rng.uniform(0.3, 0.45), rng.uniform(-0.2, 0.2), rng.uniform(0.1, 0.2)
+        task = jf.Task(p0=(x, z), pf=(x + a, z), push_force=rng.uniform(5, 40))
+        for kind in (0, 1):
+            roots, too_many = zeros(task, kind)
+            assert not too_many
+            for j in (0, 1):
+
+                def tau(u, j=j, kind=kind, task=task):
+                    return float(torque(task, u, kind)[j])
+
+                grid = np.linspace(0.0, 1.0, 17)
+                vals = [tau(u) for u in grid]
+                ref = [
+                    brentq(tau, grid[i], grid[i + 1], xtol=1e-14)
+                    for i in range(16)
+                    if vals[i] * vals[i + 1] < 0
+                ]
+                got = sorted(r for r in np.asarray(roots[2 * j : 2 * j + 2]) if r < 1.0)
+                assert len(got) == len(ref)
+                np.testing.assert_allclose(got, ref, atol=1e-10)
+                found += len(ref)
+    assert found >= 5  # the cases do cross zero
