@@ -6,7 +6,6 @@ from collections.abc import Callable, Mapping
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
@@ -330,27 +329,31 @@ def sweep(
                 float(atol),
                 max_steps,
             )
-            for start in range(0, len(idx), chunk):
+            pending = None  # dispatch the next chunk before waiting for this one
+            for start in range(0, len(idx) + chunk, chunk):
                 sel = idx[start : start + chunk]
-                pad = np.concatenate([sel, np.full(chunk - len(sel), sel[0])])
-                batch = {k: jax.device_put(jnp.asarray(num[k][pad]), sharding) for k in param_keys}
-                res = jax.device_get(evaluate_batch(batch, st, model_keys))
-                m = len(sel)
-                for k in OUTPUTS:
-                    out[k][sel] = res[k][:m]
-                flags[sel] = res["flags"][:m]
-                rmin[sel], rmax[sel] = res["r_min"][:m], res["r_max"][:m]
-                done += m
-                if progress is not None:
-                    progress(done, n)
-    reasons = []
+                if len(sel):
+                    pad = np.concatenate([sel, np.full(chunk - len(sel), sel[0])])
+                    batch = {k: jax.device_put(num[k][pad], sharding) for k in param_keys}
+                    running = (sel, evaluate_batch(batch, st, model_keys))
+                else:
+                    running = None
+                if pending is not None:
+                    done_sel, res = pending[0], jax.device_get(pending[1])
+                    m = len(done_sel)
+                    for k in OUTPUTS:
+                        out[k][done_sel] = res[k][:m]
+                    flags[done_sel] = res["flags"][:m]
+                    rmin[done_sel], rmax[done_sel] = res["r_min"][:m], res["r_max"][:m]
+                    done += m
+                    if progress is not None:
+                        progress(done, n)
+                pending = running
+    reasons = [""] * n
     case_keys = (*TASK_KEYS, "stature", "mass", *model_keys)
-    for i in range(n):
-        if flags[i]:
-            case = {k: float(num[k][i]) for k in case_keys}
-            reasons.append(_reason(int(flags[i]), case, rmin[i], rmax[i], model_keys))
-        else:
-            reasons.append("")
+    for i in np.flatnonzero(flags):
+        case = {k: float(num[k][i]) for k in case_keys}
+        reasons[i] = _reason(int(flags[i]), case, rmin[i], rmax[i], model_keys)
     names = tuple(axes)
     values = {k: table[k] for k in names}
     return SweepResult(

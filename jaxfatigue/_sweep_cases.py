@@ -64,6 +64,13 @@ def _axis_values(name: str, values, model: str) -> np.ndarray:
         values = np.linspace(float(values["start"]), float(values["stop"]), num)
     elif isinstance(values, str) or not isinstance(values, Sequence | np.ndarray):
         values = [values]
+    numeric = name not in CHOICES and name not in STRING
+    if numeric and isinstance(values, np.ndarray) and values.dtype.kind in "fiu":
+        if values.ndim != 1 or values.size == 0:
+            raise ValueError(
+                f"axis {name!r} must be a non-empty 1-D array, got shape {values.shape}"
+            )
+        return values.astype(float)  # (checked as a whole: no per-element conversion)
     values = list(np.asarray(values).tolist()) if isinstance(values, np.ndarray) else values
     if len(values) == 0:
         raise ValueError(f"axis {name!r} is empty: give at least one value")
@@ -156,20 +163,25 @@ def derived(table: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     out["duration"] = out.pop("minutes") * 60.0
     rest_d = np.zeros(len(amp))
     rest_m = np.zeros(len(amp), dtype=int)
-    cache: dict[tuple, dict] = {}
-    for i, (spec, tp, tl) in enumerate(
-        zip(table["rest"], out["t_push"], out["t_pull"], strict=True)
-    ):
-        key = (spec, tp, tl)
-        if key not in cache:
+    specs = np.asarray(table["rest"], dtype=object)
+    for spec in dict.fromkeys(specs.tolist()):
+        in_spec = specs == spec
+        # One schedule per distinct (push, pull) duration pair of this spec.
+        pairs, inverse = np.unique(
+            np.stack([out["t_push"][in_spec], out["t_pull"][in_spec]], axis=1),
+            axis=0,
+            return_inverse=True,
+        )
+        for j, (tp, tl) in enumerate(pairs):
             period_ok = tp > 0 and tl > 0
-            task = Task(t_push=tp, t_pull=tl) if period_ok else None
+            task = Task(t_push=float(tp), t_pull=float(tl)) if period_ok else None
             try:
-                cache[key] = rest_schedule(spec, task)
+                sched = rest_schedule(spec, task)
             except ValueError as e:
                 raise ValueError(f"rest: {e}") from None
-        rest_d[i] = cache[key]["rest_duration"]
-        rest_m[i] = cache[key]["rest_every"]
+            sel = np.flatnonzero(in_spec)[inverse.reshape(-1) == j]
+            rest_d[sel] = sched["rest_duration"]
+            rest_m[sel] = sched["rest_every"]
     out["rest_duration"] = rest_d
     out["rest_every"] = rest_m
     return out

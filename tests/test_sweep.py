@@ -205,3 +205,25 @@ def test_part_splits_the_cases():
     np.testing.assert_array_equal(np.concatenate([a.cem_final, b.cem_final]), whole.cem_final)
     with pytest.raises(ValueError, match="part must be"):
         jf.sweep(axes, part=(2, 2))
+
+
+def test_rest_schedules_per_case(operator):
+    """Cases with different rest specs and cycle periods each get their own schedule
+    (`rest_schedule` with that case's period), as a loop of `simulate` shows."""
+    cases = {
+        "rest": ["none", "30s every 1min", "30s every 1min", "20s every 3 cycles"],
+        "t_push": [5.0, 4.0, 6.0, 5.0],
+        "k_shoulder": [6.0, 6.0, 6.0, 6.0],
+        "k_elbow": [8.0, 8.0, 8.0, 8.0],
+    }
+    res = jf.sweep(cases, fixed={"minutes": 4.0}, grid=False)
+    assert res.valid.all()
+    for i in range(4):
+        task = jf.Task(t_push=cases["t_push"][i], duration=240.0)
+        task = jf.Task(
+            t_push=cases["t_push"][i], duration=240.0, **jf.rest_schedule(cases["rest"][i], task)
+        )
+        s = jf.simulate(task, operator, jf.Ma2009(6.0, 8.0), rtol=1e-12, atol=1e-12).summary
+        np.testing.assert_allclose(res.cem_final[i], s.cem_final, rtol=1e-7)
+    # The schedules differ: 1 min of 9 s or 11 s cycles is 6 or 5 cycles before each rest.
+    assert not np.allclose(res.cem_final[1], res.cem_final[2])
