@@ -92,8 +92,13 @@ def _torque_zeros(task, operator, kind, max_roots):
     change = tau[:-1] * tau[1:] < 0  # (G-1, 2)
     too_many = jnp.any(jnp.sum(change, axis=0) > max_roots)
 
+    rank = jnp.cumsum(change, axis=0)  # (G-1, 2): sign changes up to each interval
+
     def refine(j):
-        order = jnp.argsort(~change[:, j], stable=True)[:max_roots]
+        # The intervals of the first `max_roots` sign changes (argmax, not a sort: cheaper).
+        order = jnp.stack(
+            [jnp.argmax(change[:, j] & (rank[:, j] == r)) for r in range(1, max_roots + 1)]
+        )
         lo, hi = u[order], u[order + 1]
         flo, fhi = tau[order, j], tau[order + 1, j]
 
@@ -111,7 +116,8 @@ def _torque_zeros(task, operator, kind, max_roots):
 
         init = (lo, hi, flo, fhi, jnp.zeros_like(order))
         (lo, hi, flo, fhi, _), _ = jax.lax.scan(illinois, init, None, length=_SECANT)
-        return jnp.where(change[order, j], _secant_point(lo, hi, flo, fhi), 1.0)
+        has = rank[-1, j] >= jnp.arange(1, max_roots + 1)
+        return jnp.where(has, _secant_point(lo, hi, flo, fhi), 1.0)
 
     roots = jnp.concatenate([refine(0), refine(1)]) if max_roots else jnp.zeros((0,))
     return roots, too_many
@@ -143,7 +149,7 @@ def _phase(task, operator, strength, kind, u_end, mode, mvc_c, pieces, nodes, ma
     qmat = prim @ vinv  # (N, N)
 
     roots, too_many = _torque_zeros(task, operator, kind, max_roots)
-    b = jnp.sort(jnp.concatenate([jnp.linspace(0.0, 1.0, pieces + 1), roots, u_end[None]]))
+    b = _sorted(jnp.concatenate([jnp.linspace(0.0, 1.0, pieces + 1), roots, u_end[None]]))
     a_, b_ = b[:-1], b[1:]
     half = (b_ - a_) / 2
     x = a_[:, None] + half[:, None] * (jnp.asarray(xi)[None, :] + 1.0)  # (P, N), x[:, 0] = a_
@@ -171,6 +177,17 @@ def _phase(task, operator, strength, kind, u_end, mode, mvc_c, pieces, nodes, ma
     return _Phase(
         b, u, load, mvc, active, g_nodes, load_nodes, cum, cum_b[-1], cum_b[end_idx], flags
     )
+
+
+def _sorted(v):
+    """`v` (short, 1-D) in ascending order, by ranks and a one-hot sum: vectorises under
+    `vmap`, where XLA's CPU sort of many short rows is slow."""
+    idx = np.arange(v.shape[0])
+    before = (v[None, :] < v[:, None]) | (
+        (v[None, :] == v[:, None]) & (idx[None, :] < idx[:, None])
+    )
+    rank = jnp.sum(before, axis=1)  # position of each element in the sorted order
+    return jnp.sum(jnp.where(rank[None, :] == idx[:, None], v[None, :], 0.0), axis=1)
 
 
 def _horner(c, s):
@@ -246,7 +263,9 @@ def _crossing(ph: _Phase, first, level, jg, k, duration, vinv: np.ndarray):
         return (lo2, hi2, m_lo2, m_hi2, jnp.where(left, 1, -1)), None
 
     init = (lo, hi, margin(lo), margin(hi), jnp.asarray(0))
-    (lo, hi, m_lo, m_hi, _), _ = jax.lax.scan(illinois, init, None, length=_CROSSING_STEPS)
+    (lo, hi, m_lo, m_hi, _), _ = jax.lax.scan(
+        illinois, init, None, length=_CROSSING_STEPS, unroll=True
+    )
     u_star = jnp.where(m_lo > 0, _secant_point(lo, hi, m_lo, m_hi), lo)
     return jnp.where(first == 0, 0.0, u_star)
 

@@ -246,7 +246,8 @@ def sweep(
     - `method`: `"periodic"` (the exact fast path, [`jaxfatigue.periodic_summary`][]; Ma2009
       only, cost independent of the shift length), `"ode"` (diffrax through
       [`jaxfatigue.simulate`][]; any model) or `"auto"` (periodic where it applies).
-    - `chunk`: cases per compiled batch (default 4096 periodic, 16 ode).
+    - `chunk`: cases per compiled batch (default 2048 periodic, the fastest on a 2-core CPU
+      among 256 to 32768; 16 ode).
     - `samples_per_phase`, `rtol`, `atol`: the ODE engine's resolution and tolerances.
     - `part`: `(i, n)`: evaluate only the i-th of n contiguous slices of the cases (for one
       host of a multi-host run; see the README).
@@ -283,7 +284,7 @@ def sweep(
         table = {k: v[lo:hi] for k, v in table.items()}
         shape = None
     n = hi - lo
-    chunk = int(chunk or (4096 if method == "periodic" else 16))
+    chunk = int(chunk or (2048 if method == "periodic" else 16))
     if chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
     num = derived(table)
@@ -295,7 +296,8 @@ def sweep(
     devices = jax.local_devices()  # this process's own (multi-host: see `part`)
     n_dev = len(devices)
     chunk = -(-chunk // n_dev) * n_dev
-    sharding = NamedSharding(Mesh(np.array(devices), ("cases",)), PartitionSpec("cases"))
+    mesh = Mesh(np.array(devices), ("cases",))
+    sharding = NamedSharding(mesh, PartitionSpec(None, "cases"))  # (parameter, case)
 
     out = {k: np.full((n, 2, 2), np.nan) for k in OUTPUTS}
     flags = np.zeros(n, dtype=np.int64)
@@ -313,6 +315,7 @@ def sweep(
     stiff = float(get_model(model).preset().steps_per_second)
     max_steps = 32 * n_phases + 1024 + math.ceil(stiff * float(np.max(num["duration"])))
     done = 0
+    matrix = np.stack([np.asarray(num[k], dtype=float) for k in param_keys])  # (K, n)
     with jax.enable_x64(True):
         for key, idx in groups.items():
             sex, mode, mvc, every = key.split("|")
@@ -334,8 +337,9 @@ def sweep(
                 sel = idx[start : start + chunk]
                 if len(sel):
                     pad = np.concatenate([sel, np.full(chunk - len(sel), sel[0])])
-                    batch = {k: jax.device_put(num[k][pad], sharding) for k in param_keys}
-                    running = (sel, evaluate_batch(batch, st, model_keys))
+                    # One transfer per chunk: the parameters as the rows of one array.
+                    batch = jax.device_put(matrix[:, pad], sharding)
+                    running = (sel, evaluate_batch(batch, param_keys, st, model_keys))
                 else:
                     running = None
                 if pending is not None:

@@ -175,6 +175,13 @@ def _safe_value(key: str, st: Static):
 
 
 @eqx.filter_jit
-def evaluate_batch(params: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
-    """`evaluate_case` vmapped over the leading axis of every parameter array."""
-    return jax.vmap(lambda p: evaluate_case(p, st, model_keys))(params)
+def evaluate_batch(
+    params: jax.Array, keys: tuple[str, ...], st: Static, model_keys: tuple[str, ...]
+) -> dict:
+    """`evaluate_case` vmapped over the cases: `params` is `(len(keys), cases)`, one row per
+    parameter named in `keys` (static)."""
+
+    def one(col):
+        return evaluate_case(dict(zip(keys, col, strict=True)), st, model_keys)
+
+    return jax.vmap(one, in_axes=1)(params)

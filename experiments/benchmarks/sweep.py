@@ -2,13 +2,17 @@
 8-hour shift, against
 
 - (a) a scipy `solve_ivp` loop, the way such models are usually run: per case and phase,
-  kinematics, dynamics and Ma's ODE integrated by RK45 (rtol 1e-10) over every phase of the
-  shift (a subset of cases is timed and reported per case);
-- (b) a hand-vectorised NumPy implementation of the same periodic computation (all cases at
-  once; uniform Gauss-Legendre pieces per phase, no splitting at torque zeros).
+  kinematics, dynamics and Ma's ODE integrated by RK45 (rtol 1e-10, relative error control)
+  over every phase of the shift (a subset of cases is timed and reported per case);
+- (b) a hand-vectorised NumPy implementation of the same periodic method (all cases at once:
+  sign scan and secant steps for the torque zeros, Gauss-Lobatto pieces split at them, the
+  same trigonometry-free kinematics and dynamics), computing Γcem at the end only.
 
-Also: the largest relative difference of their Γcem at the end of the shift, peak memory
-(resident set), the cost of a 10-minute against an 8-hour shift, and 1,000,000 cases.
+Also: the largest relative differences of their Γcem at the end of the shift, and of
+Γcem(end) and the risk times against diffrax (`jaxfatigue.simulate` at rtol 1e-12), peak
+memory (resident set), the cost of a 10-minute against an 8-hour shift, and 1,000,000 cases.
+The NumPy and scipy models are written here from MODEL.md (Winter arm, male Chaffin), not
+taken from the library.
 All measured in this one process. The cases are random layouts (seeded) generated here.
 Run: `python experiments/benchmarks/sweep.py [--million]`; writes experiments/SWEEP_BENCHMARK.md.
 """
@@ -18,10 +22,13 @@ import resource
 import time
 from pathlib import Path
 
+import jax
 import numpy as np
 from scipy.integrate import solve_ivp
 
 import jaxfatigue as jf
+
+jax.config.update("jax_enable_x64", True)  # simulate in float64 (the sweep scopes it itself)
 
 G = 9.81
 K = (1.191, 0.705)  # min⁻¹, fitted to Frey-Law & Avin 2010 (experiments/IDENTIFY_K.md)
@@ -225,6 +232,35 @@ def scipy_case(c, i, minutes):
     return y
 
 
+def diffrax_diffs(c, idx, minutes, res, samples):
+    """Largest relative differences between `res` (a sweep of the cases) and `simulate` at
+    rtol 1e-12, in Γcem at the end of the shift and in the risk times (where reached)."""
+    d_cem = d_risk = 0.0
+    for i in idx:
+        p0 = np.array([c["p0_x"][i], c["p0_z"][i]])
+        task = jf.Task(
+            p0=p0,
+            pf=p0 + np.array([c["amplitude"][i], 0.0]),
+            push_force=c["push_force"][i],
+            duration=minutes * 60.0,
+        )
+        s = jf.simulate(
+            task,
+            model=jf.Ma2009(*K),
+            rtol=1e-12,
+            atol=1e-12,
+            samples_per_phase=samples,
+            max_steps=4_000_000,
+        ).summary
+        d_cem = max(d_cem, float(np.max(np.abs(res.cem_final[i] / s.cem_final - 1))))
+        risk, ref = res.risk_time[i], np.asarray(s.risk_time)
+        assert np.array_equal(np.isfinite(risk), np.isfinite(ref)), (risk, ref)
+        reached = np.isfinite(ref)
+        if reached.any():
+            d_risk = max(d_risk, float(np.max(np.abs(risk[reached] / ref[reached] - 1))))
+    return d_cem, d_risk
+
+
 def timed(f, repeat=3):
     times = []
     for _ in range(repeat):
@@ -247,8 +283,8 @@ def main(million: bool):
     t0 = time.perf_counter()
     jf.sweep(c, grid=False, fixed=fixed8)
     cold = time.perf_counter() - t0
-    t8, res8 = timed(lambda: jf.sweep(c, grid=False, fixed=fixed8))
-    t10, res10 = timed(lambda: jf.sweep(c, grid=False, fixed=fixed10))
+    t8, res8 = timed(lambda: jf.sweep(c, grid=False, fixed=fixed8), repeat=5)
+    t10, _ = timed(lambda: jf.sweep(c, grid=False, fixed=fixed10), repeat=5)
     rss_sweep = rss_mb()
     tn, cem_np = timed(lambda: numpy_periodic(c, 480.0))
     rss_np = rss_mb()
@@ -260,19 +296,12 @@ def main(million: bool):
     np_cem = np.moveaxis(cem_np, -1, 0)
     diff_np = np.max(np.abs(np_cem / jax_cem - 1))
     diff_sc = max(np.max(np.abs(cem_sc[i] / jax_cem[i] - 1)) for i in range(sub))
-    # The diffrax path (simulate) on a few cases, 10-minute shifts (cost grows with length).
-    diff_ode = 0.0
-    for i in range(3):
-        p0 = np.array([c["p0_x"][i], c["p0_z"][i]])
-        task = jf.Task(
-            p0=p0,
-            pf=p0 + np.array([c["amplitude"][i], 0.0]),
-            push_force=c["push_force"][i],
-            duration=600.0,
-        )
-        s = jf.simulate(task, model=jf.Ma2009(*K), rtol=1e-12, atol=1e-12, max_steps=200_000)
-        s = s.summary
-        diff_ode = max(diff_ode, float(np.max(np.abs(res10.cem_final[i] / s.cem_final - 1))))
+    # The diffrax path (simulate, rtol 1e-12) on a few cases: Γcem(end) over the full 8 hours;
+    # risk times over 1 hour with 1,025 samples per phase (simulate locates a crossing by
+    # interpolating between its samples, so it needs that many to resolve 1e-7).
+    ode_cem8, _ = diffrax_diffs(c, (0, 1), 480.0, res8, 65)
+    res60 = jf.sweep({k: v[:2] for k, v in c.items()}, grid=False, fixed={**fixed8, "minutes": 60})
+    ode_cem60, ode_risk60 = diffrax_diffs(c, (0, 1), 60.0, res60, 1025)
 
     per8 = t8 / n
     lines = [
@@ -284,9 +313,9 @@ def main(million: bool):
         "",
         "| | per case | cases/s | vs sweep |",
         "|---|---|---|---|",
-        f"| `jaxfatigue.sweep` (periodic, warm, best of 3) | {per8 * 1e6:.1f} µs | "
+        f"| `jaxfatigue.sweep` (periodic, warm, best of 5) | {per8 * 1e6:.1f} µs | "
         f"{1 / per8:,.0f} | 1 |",
-        f"| hand-vectorised NumPy (same periodic method) | {tn / n * 1e6:.1f} µs | "
+        f"| hand-vectorised NumPy, same method, Γcem only (best of 3) | {tn / n * 1e6:.1f} µs | "
         f"{n / tn:,.0f} | {tn / t8:.2f}× slower |",
         f"| scipy `solve_ivp` loop ({sub} cases timed) | {per_scipy:.2f} s | "
         f"{1 / per_scipy:.3f} | {per_scipy / per8:,.0f}× slower |",
@@ -294,10 +323,12 @@ def main(million: bool):
         f"- cold first sweep (trace + compile + run): {cold:.1f} s",
         f"- 10-minute vs 8-hour shift: {t10 / n * 1e6:.1f} vs {per8 * 1e6:.1f} µs per case "
         f"(ratio {t8 / t10:.3f})",
-        f"- largest relative difference in Γcem(end): NumPy {diff_np:.2e}, scipy loop "
-        f"{diff_sc:.2e}, diffrax `simulate` at rtol 1e-12 (3 cases, 10 min) {diff_ode:.2e}",
+        "- largest relative difference from the sweep, Γcem at the end of the shift: NumPy "
+        f"{diff_np:.1e} (all cases), scipy loop {diff_sc:.1e} ({sub} cases), diffrax "
+        f"`simulate` at rtol 1e-12 {ode_cem8:.1e} (2 cases, 8 h) and {ode_cem60:.1e} (2 cases, "
+        f"1 h); risk times against diffrax (1 h, 1,025 samples per phase): {ode_risk60:.1e}",
         f"- peak resident memory: {rss_sweep:.0f} MB after the sweeps, {rss_np:.0f} MB after "
-        "NumPy (chunks of 4,096 cases bound the sweep's share)",
+        "NumPy (chunks of 2,048 cases bound the sweep's share)",
     ]
     if million:
         big = cases(1_000_000, seed=1)
