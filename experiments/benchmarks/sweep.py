@@ -4,9 +4,10 @@
 - (a) a scipy `solve_ivp` loop, the way such models are usually run: per case and phase,
   kinematics, dynamics and Ma's ODE integrated by RK45 (rtol 1e-10, relative error control)
   over every phase of the shift (a subset of cases is timed and reported per case);
-- (b) a hand-vectorised NumPy implementation of the same periodic method (all cases at once:
+- (b) a hand-vectorised NumPy implementation of the same periodic method (chunks of cases:
   sign scan and secant steps for the torque zeros, Gauss-Lobatto pieces split at them, the
-  same trigonometry-free kinematics and dynamics), computing Γcem at the end only.
+  same trigonometry-free kinematics and dynamics, the cycle count and secant steps for the
+  risk crossing), computing Γcem at the end and the risk times (not the peaks).
 
 Also: the largest relative differences of their Γcem at the end of the shift, and of
 Γcem(end) and the risk times against diffrax (`jaxfatigue.simulate` at rtol 1e-12), peak
@@ -162,13 +163,22 @@ def lobatto(n):
 
 
 def numpy_periodic(c, minutes, pieces=4, nodes=6):
-    """All cases at once, the fast path's method: per phase, breakpoints at `pieces` uniform
-    points and the torque zeros, `nodes`-point Gauss-Lobatto per piece (shared ends evaluated
-    once); then Γcem(end) = Γcem(0) exp(−k n I) over the n whole cycles of the shift (10 s
-    each). Γcem only (no risk times or peaks), so its cost is a lower bound on the sweep's."""
+    """The fast path's method for many cases at once (phase mode): per phase, breakpoints at
+    `pieces` uniform points and the torque zeros, `nodes`-point Gauss-Lobatto per piece
+    (shared ends evaluated once); Γcem(end) = Γcem(0) exp(−k n I) over the n whole cycles of
+    the shift (10 s each); and the first risk crossing of each group from the cycle count and
+    secant steps on the piece's interpolating polynomial. Returns Γcem(end) and the risk times
+    (s, inf if not reached), each (2, 2, n)."""
     xi, wq = lobatto(nodes)
+    vinv = np.linalg.inv(np.vander(xi, nodes, increasing=True))
+    powers = np.arange(nodes)
+    qmat = ((xi[:, None] ** (powers + 1) - (-1.0) ** (powers + 1)) / (powers + 1)) @ vinv
     n = len(c["p0_x"])
-    ints = np.zeros((2, 2, n))
+    cols = np.arange(n)
+    k = np.array(K) / 60.0
+    log0 = np.log(mvc0(c))
+    n_cycles = minutes * 60.0 / 10.0  # whole cycles in these benchmarks
+    cem, risk = np.zeros((2, 2, n)), np.full((2, 2, n), np.inf)
     for phase in (0, 1):
         uniform = np.broadcast_to(np.linspace(0, 1, pieces + 1)[:, None], (pieces + 1, n))
         b = np.concatenate([uniform, torque_zeros(c, phase)])
@@ -177,20 +187,77 @@ def numpy_periodic(c, minutes, pieces=4, nodes=6):
         half = (b[1:] - b[:-1]) / 2  # (P, n)
         x = b[:-1, None] + half[:, None] * (xi[None, :, None] + 1)  # (P, N, n)
         u = np.concatenate([x[:, :-1].reshape(-1, n), b[-1:]])  # (S, n)
-        wts = np.zeros_like(u)
-        for m in range(nodes):
-            wts[m : m + n_p * (nodes - 1) : nodes - 1] += half * wq[m]
+        node = np.arange(n_p)[:, None] * (nodes - 1) + np.arange(nodes)[None, :]  # (P, N)
         ts, te, ds, de = point(*hand(c, phase, u), angles=True)
         sf, se, ee, ef = chaffin(ds, de)
-        if phase == 0:
-            gs, ge = np.abs(ts) / sf, np.abs(te) / ee
-        else:
-            gs, ge = np.abs(ts) / se, np.abs(te) / ef
-        ints[0, phase] = 5.0 * np.sum(wts * gs, axis=0)
-        ints[1, phase] = 5.0 * np.sum(wts * ge, axis=0)
-    n_cycles = minutes * 60.0 / 10.0  # whole cycles in these benchmarks
-    k = np.array(K)[:, None, None] / 60.0
-    return mvc0(c) * np.exp(-k * n_cycles * ints)
+        mvcs = (sf, ee) if phase == 0 else (se, ef)
+        for j, (tau, mvc) in enumerate(zip((ts, te), mvcs, strict=True)):
+            load = np.abs(tau)
+            g = load / mvc  # (S, n)
+            gn = g[node]  # (P, N, n)
+            piece_int = half * np.einsum("m,pmn->pn", wq, gn)
+            cum_b = np.concatenate([np.zeros((1, n)), np.cumsum(piece_int, axis=0)])
+            cum_x = cum_b[:-1, None] + half[:, None] * np.einsum("im,pmn->pin", qmat[:-1], gn)
+            cum = np.concatenate([cum_x.reshape(-1, n), cum_b[-1:]])  # (S, n)
+            decay = k[j] * 5.0 * cum_b[-1]  # per cycle
+            cem[j, phase] = np.exp(log0[j, phase] - n_cycles * decay)
+            # Risk: the margin log Γcem − log Γ_joint in cycle c is A − c decay − φ(s).
+            phi = np.log(np.maximum(load, 1e-300)) + k[j] * 5.0 * cum
+            psi = phi.max(axis=0)
+            gap = log0[j, phase] - psi
+            c_star = np.ceil(np.where(gap <= 0, 0.0, gap / decay))
+            level = log0[j, phase] - c_star * decay
+            hit = phi >= level
+            hit = np.where(hit.any(axis=0), hit, phi == psi)
+            first = np.argmax(hit, axis=0)
+            p = np.clip((first - 1) // (nodes - 1), 0, n_p - 1)
+            a_p, half_p = b[p, cols], np.maximum(half[p, cols], 1e-300)
+            cg = vinv @ gn[p, :, cols].T  # (N, n) monomial coefficients on the piece
+            cl = vinv @ load[node][p, :, cols].T
+            prim = cg / (powers + 1)[:, None]
+            prim0 = np.sum(prim * ((-1.0) ** (powers + 1))[:, None], axis=0)
+            cum_a = cum_b[p, cols]
+
+            def margin(
+                uu, prim=prim, prim0=prim0, cl=cl, a_p=a_p, half_p=half_p, j=j, c0=cum_a, lv0=level
+            ):
+                sv = np.clip((uu - a_p) / half_p - 1.0, -1.0, 1.0)
+                pw = sv[None, :] ** powers[:, None]
+                integral = c0 + half_p * (np.sum(prim * pw, axis=0) * sv - prim0)
+                lv = np.maximum(np.sum(cl * pw, axis=0), 1e-300)
+                return lv0 - np.log(lv) - k[j] * 5.0 * integral
+
+            lo, hi = u[np.maximum(first - 1, 0), cols], u[first, cols]
+            m_lo, m_hi, side = margin(lo), margin(hi), np.zeros(n)
+            for _ in range(8):  # Illinois steps, as the fast path
+                den = m_hi - m_lo
+                xs = np.where(den != 0, (lo * m_hi - hi * m_lo) / np.where(den != 0, den, 1), lo)
+                xs = np.clip(xs, np.minimum(lo, hi), np.maximum(lo, hi))
+                m_x = margin(xs)
+                left = m_x > 0
+                lo, m_lo = np.where(left, xs, lo), np.where(left, m_x, m_lo)
+                hi, m_hi = np.where(left, hi, xs), np.where(left, m_hi, m_x)
+                m_hi = np.where(left & (side == 1), m_hi / 2, m_hi)
+                m_lo = np.where(~left & (side == -1), m_lo / 2, m_lo)
+                side = np.where(left, 1, -1)
+            den = m_hi - m_lo
+            xs = np.where(den != 0, (lo * m_hi - hi * m_lo) / np.where(den != 0, den, 1), lo)
+            u_star = np.where(first == 0, 0.0, np.where(m_lo > 0, xs, lo))
+            t_star = c_star * 10.0 + 5.0 * phase + 5.0 * u_star
+            in_time = (t_star < minutes * 60) | ((t_star <= minutes * 60) & (u_star > 0))
+            risk[j, phase] = np.where(in_time, t_star, np.inf)
+    return cem, risk
+
+
+def numpy_chunked(c, minutes, chunk=2048):
+    """`numpy_periodic` in chunks of cases (2,048 was the fastest of 512 to 100,000 here:
+    the temporaries stay in cache)."""
+    n = len(c["p0_x"])
+    parts = [
+        numpy_periodic({k: v[s : s + chunk] for k, v in c.items()}, minutes)
+        for s in range(0, n, chunk)
+    ]
+    return tuple(np.concatenate([p[i] for p in parts], axis=-1) for i in range(2))
 
 
 def mvc0(c, i=None):
@@ -286,7 +353,7 @@ def main(million: bool):
     t8, res8 = timed(lambda: jf.sweep(c, grid=False, fixed=fixed8), repeat=5)
     t10, _ = timed(lambda: jf.sweep(c, grid=False, fixed=fixed10), repeat=5)
     rss_sweep = rss_mb()
-    tn, cem_np = timed(lambda: numpy_periodic(c, 480.0))
+    tn, (cem_np, risk_np) = timed(lambda: numpy_chunked(c, 480.0))
     rss_np = rss_mb()
     sub = 2
     t_sc, cem_sc = timed(lambda: [scipy_case(c, i, 480.0) for i in range(sub)], repeat=1)
@@ -295,6 +362,10 @@ def main(million: bool):
     jax_cem = res8.cem_final  # (n, 2, 2)
     np_cem = np.moveaxis(cem_np, -1, 0)
     diff_np = np.max(np.abs(np_cem / jax_cem - 1))
+    np_risk = np.moveaxis(risk_np, -1, 0)
+    assert np.array_equal(np.isfinite(np_risk), np.isfinite(res8.risk_time))
+    both = np.isfinite(np_risk)
+    diff_np_risk = np.max(np.abs(np_risk[both] / res8.risk_time[both] - 1))
     diff_sc = max(np.max(np.abs(cem_sc[i] / jax_cem[i] - 1)) for i in range(sub))
     # The diffrax path (simulate, rtol 1e-12) on a few cases: Γcem(end) over the full 8 hours;
     # risk times over 1 hour with 1,025 samples per phase (simulate locates a crossing by
@@ -315,7 +386,8 @@ def main(million: bool):
         "|---|---|---|---|",
         f"| `jaxfatigue.sweep` (periodic, warm, best of 5) | {per8 * 1e6:.1f} µs | "
         f"{1 / per8:,.0f} | 1 |",
-        f"| hand-vectorised NumPy, same method, Γcem only (best of 3) | {tn / n * 1e6:.1f} µs | "
+        "| hand-vectorised NumPy, same method, Γcem and risk times, chunks of 2,048 "
+        f"(best of 3) | {tn / n * 1e6:.1f} µs | "
         f"{n / tn:,.0f} | {tn / t8:.2f}× slower |",
         f"| scipy `solve_ivp` loop ({sub} cases timed) | {per_scipy:.2f} s | "
         f"{1 / per_scipy:.3f} | {per_scipy / per8:,.0f}× slower |",
@@ -324,7 +396,8 @@ def main(million: bool):
         f"- 10-minute vs 8-hour shift: {t10 / n * 1e6:.1f} vs {per8 * 1e6:.1f} µs per case "
         f"(ratio {t8 / t10:.3f})",
         "- largest relative difference from the sweep, Γcem at the end of the shift: NumPy "
-        f"{diff_np:.1e} (all cases), scipy loop {diff_sc:.1e} ({sub} cases), diffrax "
+        f"{diff_np:.1e} and risk times {diff_np_risk:.1e} (all cases), scipy loop "
+        f"{diff_sc:.1e} ({sub} cases), diffrax "
         f"`simulate` at rtol 1e-12 {ode_cem8:.1e} (2 cases, 8 h) and {ode_cem60:.1e} (2 cases, "
         f"1 h); risk times against diffrax (1 h, 1,025 samples per phase): {ode_risk60:.1e}",
         f"- peak resident memory: {rss_sweep:.0f} MB after the sweeps, {rss_np:.0f} MB after "
