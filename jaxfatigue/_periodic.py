@@ -24,6 +24,7 @@ from ._anthropometry import Operator
 from ._fatigue import Ma2009
 from ._kinematics import is_reachable
 from ._pointwise import phase_torque
+from ._quadrature import horner, lobatto_tables, secant_point, sorted_small, torque_zeros
 from ._simulate import constant_mvc, group_loads, working_groups
 from ._strength import AbstractStrength
 from ._trajectory import PULL, PUSH, REST, Task
@@ -34,20 +35,7 @@ from ._trajectory import PULL, PUSH, REST, Task
 #: relative on 800 random layouts (6e-10 at worst; tests/test_periodic.py checks 1e-8). Fewer
 #: samples miss 1e-9: 3 pieces of 6 nodes give 1.5e-9 to 2e-8, 4 pieces of 5 nodes 4e-8 to 9e-8.
 PIECES, NODES, MAX_ROOTS = 4, 6, 2
-_COARSE = 17  # sign-scan points per phase for the torque zeros
-_SECANT = 8  # bracketed secant steps per torque zero
 _CROSSING_STEPS = 8  # Illinois steps for a risk crossing within a sample interval
-
-
-def _lobatto_tables(n: int):
-    """Gauss–Lobatto nodes ξ (both ends included) and weights on [−1, 1], and the inverse
-    Vandermonde matrix of the nodes (node values → monomial coefficients), as NumPy float64.
-    Exact for polynomials of degree 2n − 3."""
-    p = np.polynomial.legendre.Legendre.basis(n - 1)
-    xi = np.concatenate([[-1.0], np.sort(p.deriv().roots().real), [1.0]])
-    w = 2.0 / (n * (n - 1) * p(xi) ** 2)
-    vinv = np.linalg.inv(np.vander(xi, n, increasing=True))
-    return xi, w, vinv
 
 
 class PeriodicSummary(eqx.Module):
@@ -84,45 +72,6 @@ FLAG_MVC = 128
 FLAG_ROOTS = 256
 
 
-def _torque_zeros(task, operator, kind, max_roots):
-    """Up to `max_roots` zeros in (0, 1) of each joint torque in a phase (padded with 1), and
-    whether there were more sign changes than that."""
-    u = jnp.linspace(0.0, 1.0, _COARSE)
-    tau = jax.vmap(lambda ui: phase_torque(task, operator, kind, ui)[0])(u)  # (G, 2)
-    change = tau[:-1] * tau[1:] < 0  # (G-1, 2)
-    too_many = jnp.any(jnp.sum(change, axis=0) > max_roots)
-
-    rank = jnp.cumsum(change, axis=0)  # (G-1, 2): sign changes up to each interval
-
-    def refine(j):
-        # The intervals of the first `max_roots` sign changes (argmax, not a sort: cheaper).
-        order = jnp.stack(
-            [jnp.argmax(change[:, j] & (rank[:, j] == r)) for r in range(1, max_roots + 1)]
-        )
-        lo, hi = u[order], u[order + 1]
-        flo, fhi = tau[order, j], tau[order + 1, j]
-
-        def illinois(c, _):  # bracketed secant (Illinois variant), one torque per step
-            lo, hi, flo, fhi, side = c
-            x = _secant_point(lo, hi, flo, fhi)
-            fx = jax.vmap(lambda v: phase_torque(task, operator, kind, v)[0][j])(x)
-            left = fx * flo > 0  # root in [x, hi]
-            lo2, flo2 = jnp.where(left, x, lo), jnp.where(left, fx, flo)
-            hi2, fhi2 = jnp.where(left, hi, x), jnp.where(left, fhi, fx)
-            # Illinois: halve the kept end's value when the same end is kept twice.
-            fhi2 = jnp.where(left & (side == 1), fhi2 / 2, fhi2)
-            flo2 = jnp.where(~left & (side == -1), flo2 / 2, flo2)
-            return (lo2, hi2, flo2, fhi2, jnp.where(left, 1, -1)), None
-
-        init = (lo, hi, flo, fhi, jnp.zeros_like(order))
-        (lo, hi, flo, fhi, _), _ = jax.lax.scan(illinois, init, None, length=_SECANT)
-        has = rank[-1, j] >= jnp.arange(1, max_roots + 1)
-        return jnp.where(has, _secant_point(lo, hi, flo, fhi), 1.0)
-
-    roots = jnp.concatenate([refine(0), refine(1)]) if max_roots else jnp.zeros((0,))
-    return roots, too_many
-
-
 class _Phase(eqx.Module):
     """One phase kind's samples: breakpoints `b` (P+1), nodes `x` (P, N), and at the samples
     `[x_i0 = b_i, x_i1 … x_iN−2]` per piece then `b_P` (S = P (N−1) + 1) the loads, Γ_MVC
@@ -142,14 +91,14 @@ class _Phase(eqx.Module):
 
 
 def _phase(task, operator, strength, kind, u_end, mode, mvc_c, pieces, nodes, max_roots):
-    xi, w, vinv = _lobatto_tables(nodes)
+    xi, w, vinv = lobatto_tables(nodes)
     # Integration matrix: ∫_{-1}^{ξ_m} of the interpolant through the nodes.
     powers = np.arange(nodes)
     prim = (xi[:, None] ** (powers + 1) - (-1.0) ** (powers + 1)) / (powers + 1)
     qmat = prim @ vinv  # (N, N)
 
-    roots, too_many = _torque_zeros(task, operator, kind, max_roots)
-    b = _sorted(jnp.concatenate([jnp.linspace(0.0, 1.0, pieces + 1), roots, u_end[None]]))
+    roots, too_many = torque_zeros(task, operator, kind, max_roots)
+    b = sorted_small(jnp.concatenate([jnp.linspace(0.0, 1.0, pieces + 1), roots, u_end[None]]))
     a_, b_ = b[:-1], b[1:]
     half = (b_ - a_) / 2
     x = a_[:, None] + half[:, None] * (jnp.asarray(xi)[None, :] + 1.0)  # (P, N), x[:, 0] = a_
@@ -177,25 +126,6 @@ def _phase(task, operator, strength, kind, u_end, mode, mvc_c, pieces, nodes, ma
     return _Phase(
         b, u, load, mvc, active, g_nodes, load_nodes, cum, cum_b[-1], cum_b[end_idx], flags
     )
-
-
-def _sorted(v):
-    """`v` (short, 1-D) in ascending order, by ranks and a one-hot sum: vectorises under
-    `vmap`, where XLA's CPU sort of many short rows is slow."""
-    idx = np.arange(v.shape[0])
-    before = (v[None, :] < v[:, None]) | (
-        (v[None, :] == v[:, None]) & (idx[None, :] < idx[:, None])
-    )
-    rank = jnp.sum(before, axis=1)  # position of each element in the sorted order
-    return jnp.sum(jnp.where(rank[None, :] == idx[:, None], v[None, :], 0.0), axis=1)
-
-
-def _horner(c, s):
-    """Σ c_k s^k for coefficients on the first axis of `c`."""
-    out = jnp.zeros_like(c[0])
-    for k in range(c.shape[0] - 1, -1, -1):
-        out = out * s + c[k]
-    return out
 
 
 def _locate(task: Task, t):
@@ -246,14 +176,14 @@ def _crossing(ph: _Phase, first, level, jg, k, duration, vinv: np.ndarray):
 
     def margin(uu):
         s = jnp.clip((uu - a_p) / half - 1.0, -1.0, 1.0)
-        integral = cum_a + half * (_horner(prim_c, s) * s - prim_0)
-        load = jnp.maximum(_horner(cl, s), 1e-300)
+        integral = cum_a + half * (horner(prim_c, s) * s - prim_0)
+        load = jnp.maximum(horner(cl, s), 1e-300)
         return level - jnp.log(load) - k[j, 0] * duration * integral
 
     # Bracketed secant (Illinois) on the margin, which is smooth within the piece.
     def illinois(c, _):
         lo_, hi_, m_lo, m_hi, side = c
-        x = _secant_point(lo_, hi_, m_lo, m_hi)
+        x = secant_point(lo_, hi_, m_lo, m_hi)
         m_x = margin(x)
         left = m_x > 0  # crossing in [x, hi]
         lo2, m_lo2 = jnp.where(left, x, lo_), jnp.where(left, m_x, m_lo)
@@ -266,16 +196,8 @@ def _crossing(ph: _Phase, first, level, jg, k, duration, vinv: np.ndarray):
     (lo, hi, m_lo, m_hi, _), _ = jax.lax.scan(
         illinois, init, None, length=_CROSSING_STEPS, unroll=True
     )
-    u_star = jnp.where(m_lo > 0, _secant_point(lo, hi, m_lo, m_hi), lo)
+    u_star = jnp.where(m_lo > 0, secant_point(lo, hi, m_lo, m_hi), lo)
     return jnp.where(first == 0, 0.0, u_star)
-
-
-def _secant_point(lo, hi, f_lo, f_hi):
-    """The secant root of a bracket, kept inside it (and its midpoint if f_lo = f_hi)."""
-    denom = f_hi - f_lo
-    x = (lo * f_hi - hi * f_lo) / jnp.where(denom != 0, denom, 1.0)
-    x = jnp.where(denom != 0, x, 0.5 * (lo + hi))
-    return jnp.clip(x, jnp.minimum(lo, hi), jnp.maximum(lo, hi))
 
 
 def periodic_summary(
@@ -373,7 +295,7 @@ def periodic_summary(
     risk_cycles = jnp.full((2, 2), jnp.inf)
     peak = jnp.full((2, 2), -jnp.inf)
     peak_torque = jnp.full((2, 2), -jnp.inf)
-    vinv = _lobatto_tables(nodes)[2]
+    vinv = lobatto_tables(nodes)[2]
     for kind, ph, dur, off in zip((PUSH, PULL), phases, durations, offsets, strict=True):
         # The groups that can work in this phase: its own (static) unless they follow the
         # torque's direction.

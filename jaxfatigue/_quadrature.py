@@ -1,0 +1,89 @@
+"""Numerical pieces of the periodic fast path: Gauss–Lobatto tables, the torque zeros that
+cut a phase into smooth pieces, and small helpers written to vectorise well under `vmap` on
+CPU (no sorts, no data-dependent loops)."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._pointwise import phase_torque
+
+COARSE = 17  # sign-scan points per phase for the torque zeros
+SECANT = 8  # bracketed secant steps per torque zero
+
+
+def lobatto_tables(n: int):
+    """Gauss–Lobatto nodes ξ (both ends included) and weights on [−1, 1], and the inverse
+    Vandermonde matrix of the nodes (node values → monomial coefficients), as NumPy float64.
+    Exact for polynomials of degree 2n − 3."""
+    p = np.polynomial.legendre.Legendre.basis(n - 1)
+    xi = np.concatenate([[-1.0], np.sort(p.deriv().roots().real), [1.0]])
+    w = 2.0 / (n * (n - 1) * p(xi) ** 2)
+    vinv = np.linalg.inv(np.vander(xi, n, increasing=True))
+    return xi, w, vinv
+
+
+def torque_zeros(task, operator, kind, max_roots):
+    """Up to `max_roots` zeros in (0, 1) of each joint torque in a phase (padded with 1), and
+    whether there were more sign changes than that."""
+    u = jnp.linspace(0.0, 1.0, COARSE)
+    tau = jax.vmap(lambda ui: phase_torque(task, operator, kind, ui)[0])(u)  # (G, 2)
+    change = tau[:-1] * tau[1:] < 0  # (G-1, 2)
+    too_many = jnp.any(jnp.sum(change, axis=0) > max_roots)
+
+    rank = jnp.cumsum(change, axis=0)  # (G-1, 2): sign changes up to each interval
+
+    def refine(j):
+        # The intervals of the first `max_roots` sign changes (argmax, not a sort: cheaper).
+        order = jnp.stack(
+            [jnp.argmax(change[:, j] & (rank[:, j] == r)) for r in range(1, max_roots + 1)]
+        )
+        lo, hi = u[order], u[order + 1]
+        flo, fhi = tau[order, j], tau[order + 1, j]
+
+        def illinois(c, _):  # bracketed secant (Illinois variant), one torque per step
+            lo, hi, flo, fhi, side = c
+            x = secant_point(lo, hi, flo, fhi)
+            fx = jax.vmap(lambda v: phase_torque(task, operator, kind, v)[0][j])(x)
+            left = fx * flo > 0  # root in [x, hi]
+            lo2, flo2 = jnp.where(left, x, lo), jnp.where(left, fx, flo)
+            hi2, fhi2 = jnp.where(left, hi, x), jnp.where(left, fhi, fx)
+            # Illinois: halve the kept end's value when the same end is kept twice.
+            fhi2 = jnp.where(left & (side == 1), fhi2 / 2, fhi2)
+            flo2 = jnp.where(~left & (side == -1), flo2 / 2, flo2)
+            return (lo2, hi2, flo2, fhi2, jnp.where(left, 1, -1)), None
+
+        init = (lo, hi, flo, fhi, jnp.zeros_like(order))
+        (lo, hi, flo, fhi, _), _ = jax.lax.scan(illinois, init, None, length=SECANT)
+        has = rank[-1, j] >= jnp.arange(1, max_roots + 1)
+        return jnp.where(has, secant_point(lo, hi, flo, fhi), 1.0)
+
+    roots = jnp.concatenate([refine(0), refine(1)]) if max_roots else jnp.zeros((0,))
+    return roots, too_many
+
+
+def sorted_small(v):
+    """`v` (short, 1-D) in ascending order, by ranks and a one-hot sum: vectorises under
+    `vmap`, where XLA's CPU sort of many short rows is slow."""
+    idx = np.arange(v.shape[0])
+    before = (v[None, :] < v[:, None]) | (
+        (v[None, :] == v[:, None]) & (idx[None, :] < idx[:, None])
+    )
+    rank = jnp.sum(before, axis=1)  # position of each element in the sorted order
+    return jnp.sum(jnp.where(rank[None, :] == idx[:, None], v[None, :], 0.0), axis=1)
+
+
+def horner(c, s):
+    """Σ c_k s^k for coefficients on the first axis of `c`."""
+    out = jnp.zeros_like(c[0])
+    for k in range(c.shape[0] - 1, -1, -1):
+        out = out * s + c[k]
+    return out
+
+
+def secant_point(lo, hi, f_lo, f_hi):
+    """The secant root of a bracket, kept inside it (and its midpoint if f_lo = f_hi)."""
+    denom = f_hi - f_lo
+    x = (lo * f_hi - hi * f_lo) / jnp.where(denom != 0, denom, 1.0)
+    x = jnp.where(denom != 0, x, 0.5 * (lo + hi))
+    return jnp.clip(x, jnp.minimum(lo, hi), jnp.maximum(lo, hi))
