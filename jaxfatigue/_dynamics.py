@@ -107,11 +107,21 @@ def closed_form_dynamics(
     Butterworth-Heinemann 2002, ch. 9. doi:10.1016/B978-190399666-9/50009-9
     """
     q, qd, qdd = (jnp.asarray(x, dtype=float) for x in (q, qd, qdd))
+    trig = (jnp.sin(q[0]), jnp.cos(q[0]), jnp.sin(q[1]), jnp.cos(q[1]))
+    trig = (*trig, jnp.sin(q[0] + q[1]), jnp.cos(q[0] + q[1]))
+    force = (0.0, 0.0) if hand_force is None else (hand_force[0], hand_force[1])
+    return two_link_torques(trig, qd, qdd, arm, tool_mass, force)
+
+
+def two_link_torques(trig, qd, qdd, arm: Arm, tool_mass, force) -> Float[Array, "2"]:
+    """The textbook two-link terms of [`jaxfatigue.closed_form_dynamics`][] from the sines and
+    cosines `trig = (sin θs, cos θs, sin θe, cos θe, sin(θs+θe), cos(θs+θe))`, however they
+    were obtained (the fast path forms them without trigonometric functions); `qd`, `qdd`
+    `(2,)` rad/s, rad/s²; `tool_mass` kg; `force = (Fx, Fz)` N at the hand. Returns
+    `[Γs, Γe]` (N·m)."""
+    s1, c1, s2, c2, s12, c12 = trig
     lu, lf, mt = arm.upper_length, arm.fore_length, tool_mass
     mf, cf = arm.fore_mass, arm.fore_com
-    c2, s2 = jnp.cos(q[1]), jnp.sin(q[1])
-    s1, c1 = jnp.sin(q[0]), jnp.cos(q[0])
-    s12, c12 = jnp.sin(q[0] + q[1]), jnp.cos(q[0] + q[1])
     w = mf * cf + mt * lf  # first moment of forearm + tool about the elbow
     m22 = arm.fore_inertia + mf * cf**2 + mt * lf**2
     m12 = m22 + lu * w * c2
@@ -123,9 +133,8 @@ def closed_form_dynamics(
     w1 = arm.upper_mass * arm.upper_com + (mf + mt) * lu
     tau_s = tau_s + GRAVITY * (w1 * s1 + w * s12)
     tau_e = tau_e + GRAVITY * w * s12
-    if hand_force is not None:
-        fx, fz = hand_force[0], hand_force[1]
-        # Jᵀ F with J = ∂[x, z]/∂q (see jacobian).
-        tau_s = tau_s + (lu * c1 + lf * c12) * fx + (lu * s1 + lf * s12) * fz
-        tau_e = tau_e + lf * c12 * fx + lf * s12 * fz
+    fx, fz = force
+    # Jᵀ F with J = ∂[x, z]/∂q (see jacobian).
+    tau_s = tau_s + (lu * c1 + lf * c12) * fx + (lu * s1 + lf * s12) * fz
+    tau_e = tau_e + lf * c12 * fx + lf * s12 * fz
     return jnp.stack([tau_s, tau_e])

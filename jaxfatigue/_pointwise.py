@@ -8,8 +8,8 @@ from the downward vertical and `β` the angle of the elbow triangle at the shoul
 whose sines and cosines are ratios of known lengths over `r`. `sin`/`cos` of `θs` and
 `θs + θe` follow from the angle-addition formulas, the Jacobian's determinant is
 `h_u h_f sin θe`, and the dynamics are the textbook two-link terms of
-[`jaxfatigue.closed_form_dynamics`][]. The angles themselves (three `atan2`) are formed only
-where the strength model needs them.
+[`jaxfatigue.closed_form_dynamics`][] (the same function, `two_link_torques`). The angles
+themselves (three `atan2`) are formed only where the strength model needs them.
 
 The tests check every output against `hand_state` → `joint_motion` → `closed_form_dynamics`
 (which are checked against the autodiff Lagrangian) to 1e-12.
@@ -18,7 +18,7 @@ The tests check every output against `hand_state` → `joint_motion` → `closed
 import jax.numpy as jnp
 
 from ._anthropometry import Operator
-from ._dynamics import GRAVITY
+from ._dynamics import two_link_torques
 from ._trajectory import PUSH, Task, cubic_time_law
 
 
@@ -61,19 +61,9 @@ def phase_torque(task: Task, operator: Operator, kind, u, *, angles: bool = Fals
     bz = az - lu * c1 * w1**2 - lf * c12 * w12**2
     qdd0, qdd1 = solve(bx, bz)
 
-    mt = task.tool_mass
-    mf, cf = arm.fore_mass, arm.fore_com
-    w = mf * cf + mt * lf
-    m22 = arm.fore_inertia + mf * cf**2 + mt * lf**2
-    m12 = m22 + lu * w * c2
-    m11 = arm.upper_inertia + arm.upper_mass * arm.upper_com**2 + (mf + mt) * lu**2
-    m11 = m11 + m22 + 2 * lu * w * c2
-    h = lu * w * s2
-    w_up = arm.upper_mass * arm.upper_com + (mf + mt) * lu
-    tau_s = m11 * qdd0 + m12 * qdd1 - h * (2 * qd0 * qd1 + qd1**2)
-    tau_s = tau_s + GRAVITY * (w_up * s1 + w * s12) - pz * fx
-    tau_e = m12 * qdd0 + m22 * qdd1 + h * qd0**2 + GRAVITY * w * s12 + j12 * fx
-    tau = jnp.stack([tau_s, tau_e])
+    trig = (s1, c1, s2, c2, s12, c12)
+    qd, qdd = jnp.stack([qd0, qd1]), jnp.stack([qdd0, qdd1])
+    tau = two_link_torques(trig, qd, qdd, arm, task.tool_mass, (fx, 0.0))
     if not angles:
         return tau, None
     phi = jnp.arctan2(px, -pz)
