@@ -70,14 +70,19 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _read_task_file(path: str) -> dict:
+def read_toml(path: str, option: str) -> dict:
+    """The TOML file given to `option` (e.g. `--task`), or a `CliError` naming both."""
     try:
         with open(path, "rb") as f:
-            data = tomllib.load(f)
+            return tomllib.load(f)
     except OSError as e:
-        raise CliError(f"--task: cannot read {path}: {e.strerror}") from None
+        raise CliError(f"{option}: cannot read {path}: {e.strerror}") from None
     except tomllib.TOMLDecodeError as e:
-        raise CliError(f"--task: {path} is not valid TOML: {e}") from None
+        raise CliError(f"{option}: {path} is not valid TOML: {e}") from None
+
+
+def _read_task_file(path: str) -> dict:
+    data = read_toml(path, "--task")
     for key, value in data.items():
         if key not in FIELDS:
             raise CliError(f"--task: {path}: unknown field {key!r} (known: {', '.join(FIELDS)})")

@@ -4,7 +4,6 @@ import json
 import math
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 TOP_LEVEL = {"model", "method", "grid", "chunk", "fixed", "axes", "plot"}
@@ -25,15 +24,9 @@ def add_sweep_parser(sub) -> None:
 
 def read_config(path: str) -> dict:
     """The config file as keyword arguments of `sweep`, checked for structure."""
-    from ._cli import CliError
+    from ._cli import CliError, read_toml
 
-    try:
-        with open(path, "rb") as f:
-            cfg = tomllib.load(f)
-    except OSError as e:
-        raise CliError(f"--config: cannot read {path}: {e.strerror}") from None
-    except tomllib.TOMLDecodeError as e:
-        raise CliError(f"--config: {path} is not valid TOML: {e}") from None
+    cfg = read_toml(path, "--config")
     unknown = set(cfg) - TOP_LEVEL
     if unknown:
         raise CliError(
