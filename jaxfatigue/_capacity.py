@@ -9,23 +9,40 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ._anthropometry import Operator
 from ._fatigue import AbstractFatigueModel
-from ._simulate import Mode, MvcMode, _options, _problem
+from ._simulate import (
+    PROBLEM_MVC_PATH,
+    PROBLEM_SOLVE,
+    Mode,
+    MvcMode,
+    _first_problem,
+    _options,
+    _problem,
+    raise_problem,
+)
 from ._strength import AbstractStrength
 from ._trajectory import Task
-from ._validation import check, finite, is_traced, non_negative
+from ._validation import check, finite, is_traced, non_negative, warn_if_float32
 
 
 @eqx.filter_jit
-def _capacity_at(task, operator, model, strength, t, mode, mvc, n, rtol, atol, steps, adjoint):
-    pb = _problem(task, operator, model, strength, mode, mvc, n)
-    t = check("t", t, non_negative, ">= 0 s")
-    t = eqx.error_if(t, jnp.any(t > pb.task.duration), "t must be <= the task's duration")
-    t = eqx.error_if(t, jnp.any(jnp.diff(t) < 0), "t must be sorted (non-decreasing)")
+def _capacity_at(
+    task, operator, model, strength, t, mode, mvc, n, rtol, atol, steps, adjoint, throw=True
+):
+    pb = _problem(task, operator, model, strength, mode, mvc, n, throw)
+    if throw:
+        t = check("t", t, non_negative, ">= 0 s")
+        t = eqx.error_if(t, jnp.any(t > pb.task.duration), "t must be <= the task's duration")
+        t = eqx.error_if(t, jnp.any(jnp.diff(t) < 0), "t must be sorted (non-decreasing)")
     s = pb.phase_time(t)
-    ys = pb.solve(s, rtol, atol, steps, adjoint)
+    ys, solved = pb.solve(s, rtol, atol, steps, adjoint, throw=throw)
     j = jnp.clip(jnp.floor(s).astype(int), 0, pb.n - 1)
     mvc = jax.vmap(lambda j, u: pb.state_at(j, u).mvc)(j, jnp.clip(s - j, 0.0, 1.0))
-    return jax.vmap(pb.model.capacity)(ys, mvc)
+    problem = jnp.where(
+        pb.problem > 0,
+        pb.problem,
+        _first_problem((PROBLEM_MVC_PATH, ~jnp.all(mvc > 0)), (PROBLEM_SOLVE, ~solved)),
+    )
+    return jax.vmap(pb.model.capacity)(ys, mvc), problem
 
 
 def capacity_at(
@@ -60,6 +77,7 @@ def capacity_at(
     **Raises:** `ValueError` for a time that is negative, NaN, after the end of the work or out
     of order, and for every bad input `simulate` rejects.
     """
+    warn_if_float32()
     o = _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps)
     t = jnp.asarray(t, dtype=float)
     if t.ndim != 1:
@@ -71,7 +89,8 @@ def capacity_at(
         check("t", t, lambda v: v <= duration, f"<= the task's duration ({duration:g} s)")
         if np.any(np.diff(np.asarray(t)) < 0):
             raise ValueError(f"t must be sorted (non-decreasing), got {np.asarray(t)}")
-    return _capacity_at(
+    traced = o.traced or is_traced(t)
+    cem, problem = _capacity_at(
         o.task,
         o.operator,
         o.model,
@@ -84,4 +103,6 @@ def capacity_at(
         o.atol,
         o.max_steps,
         adjoint,
+        traced,
     )
+    return raise_problem(cem, problem)

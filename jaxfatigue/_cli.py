@@ -79,6 +79,8 @@ def read_toml(path: str, option: str) -> dict:
         raise CliError(f"{option}: cannot read {path}: {e.strerror}") from None
     except tomllib.TOMLDecodeError as e:
         raise CliError(f"{option}: {path} is not valid TOML: {e}") from None
+    except UnicodeDecodeError:
+        raise CliError(f"{option}: {path} is not UTF-8 text (TOML files must be UTF-8)") from None
 
 
 def _read_task_file(path: str) -> dict:
@@ -93,7 +95,7 @@ def _read_task_file(path: str) -> dict:
             if (
                 not isinstance(value, list)
                 or len(value) != 2
-                or not all(isinstance(v, int | float) for v in value)
+                or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
             ):
                 raise CliError(f"--task: {path}: {key} must be [x, z] in m, got {value!r}")
         elif not isinstance(value, int | float) or isinstance(value, bool):
@@ -149,6 +151,15 @@ def _settings(args) -> dict:
 def _finish(cfg: dict) -> dict:
     if not cfg["minutes"] > 0:
         raise ValueError(f"minutes must be > 0 min, got {cfg['minutes']!r}")
+    for key, value in cfg.items():
+        if key in PAIRS:
+            bad = [v for v in value if not math.isfinite(v)]
+        elif key in STRINGS or value is None:
+            continue
+        else:
+            bad = [value] if not math.isfinite(value) else []
+        if bad:
+            raise ValueError(f"{key} must be finite ({FIELDS[key]}), got {value!r}")
     if cfg["assign"] is not None:
         cfg["mode"] = cfg["assign"]
     cfg["assign"] = cfg["mode"]

@@ -10,7 +10,18 @@ def add_model_parsers(sub) -> None:
     e.add_argument("--model", default="ma2009", help="ma2009, ma-recovery, 3cc or 3cc-r")
     e.add_argument("--joint", required=True, help="shoulder or elbow")
     e.add_argument("--load", required=True, type=float, help="relative load f in (0, 1]")
-    e.add_argument("--json", action="store_true", help='print {"endurance_time_s": ...}')
+    e.add_argument(
+        "--horizon",
+        type=float,
+        default=24.0,
+        metavar="HOURS",
+        help="longest hold considered, h (default 24)",
+    )
+    e.add_argument(
+        "--json",
+        action="store_true",
+        help='print {"endurance_time_s": ..., "held_indefinitely": ...}',
+    )
 
 
 def models_text() -> str:
@@ -39,16 +50,34 @@ def run_models_command(args) -> int:
         return 0
     import jax
 
+    if not (math.isfinite(args.horizon) and args.horizon > 0):
+        raise ValueError(f"--horizon must be a finite number of hours > 0, got {args.horizon!r}")
     with jax.enable_x64(True):
+        import jax.numpy as jnp
+
         import jaxfatigue as jf
 
         model = jf.get_model(args.model).preset()
-        et = float(jf.endurance_time(model, args.joint, args.load))
+        horizon = 3600.0 * args.horizon
+        et = float(jf.endurance_time(model, args.joint, args.load, horizon=horizon))
+        j = 0 if args.joint == "shoulder" else 1
+        eq = model.sustained_capacity(jnp.full((2, 1), args.load))
+        held = eq is not None and float(eq[j, 0]) > args.load
     value = et if math.isfinite(et) else None
     if args.json:
-        print(json.dumps({"endurance_time_s": value}))
-    elif value is None:
-        print(f"{args.model}, {args.joint} at {args.load:g} MVC: held indefinitely (> 24 h)")
+        print(json.dumps({"endurance_time_s": value, "held_indefinitely": bool(held)}))
+        return 0
+    where = f"{args.model}, {args.joint} at {args.load:g} MVC"
+    if value is not None:
+        print(f"{where}: {et:.4g} s ({et / 60:.3g} min)")
+    elif held:
+        print(
+            f"{where}: held indefinitely (the capacity settles at {float(eq[j, 0]):.4g} MVC, "
+            "above the load)"
+        )
     else:
-        print(f"{args.model}, {args.joint} at {args.load:g} MVC: {et:.4g} s ({et / 60:.3g} min)")
+        print(
+            f"{where}: not reached within the {args.horizon:g}-h horizon "
+            "(pass --horizon HOURS to look further)"
+        )
     return 0

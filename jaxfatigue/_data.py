@@ -18,7 +18,14 @@ CAPACITY_COLUMNS = ("subject", "joint", "group", "t_s", "capacity_Nm")
 
 
 def _index(names: dict, values, what: str):
+    """Names (or their indices 0 … len(names) − 1) as an int array; anything else is a
+    `ValueError` naming `what` and the value."""
+    allowed = ", ".join(f"{n!r} ({i})" for n, i in names.items())
     if isinstance(values, np.ndarray | jnp.ndarray) and values.dtype.kind in "iu":
+        arr = np.asarray(values)
+        bad = (arr < 0) | (arr >= len(names))
+        if np.any(bad):
+            raise ValueError(f"{what} must be one of {allowed}, got {arr[bad][0]!r}")
         return jnp.asarray(values)
     out = []
     for v in values:
@@ -26,6 +33,13 @@ def _index(names: dict, values, what: str):
             if v not in names:
                 raise ValueError(f"{what} must be one of {', '.join(names)}, got {v!r}")
             out.append(names[v])
+        elif (
+            isinstance(v, bool | np.bool_)
+            or not isinstance(v, int | float | np.integer | np.floating)
+            or v != int(v)
+            or not 0 <= int(v) < len(names)
+        ):
+            raise ValueError(f"{what} must be one of {allowed}, got {v!r}")
         else:
             out.append(int(v))
     return jnp.asarray(out, dtype=int)
@@ -135,17 +149,34 @@ class DataFileError(ValueError):
     """A problem in a data file, located by file, line and column."""
 
 
-def _read_rows(path, columns):
-    path = Path(path)
+def _read_text(path: Path) -> str:
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        return path.read_text(encoding="utf-8-sig")
     except OSError as e:
         raise DataFileError(f"{path}: cannot read: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise DataFileError(
+            f"{path}: not UTF-8 text (byte {e.object[e.start]:#04x} at offset {e.start}); "
+            "save the file as UTF-8 CSV"
+        ) from None
+
+
+def _read_rows(path, columns):
+    path = Path(path)
+    text = _read_text(path)
     lines = text.splitlines()
     if not any(ln.strip() for ln in lines):
         raise DataFileError(f"{path}: empty file (expected a header: {', '.join(columns)})")
     reader = csv.reader(lines)
     header = [h.strip() for h in next(reader)]
+    seen = set()
+    for h in header:
+        if h in seen:
+            raise DataFileError(
+                f"{path}, line 1: column {h!r} appears more than once in the header "
+                "(ambiguous: which one holds the data?)"
+            )
+        seen.add(h)
     for col in columns:
         if col not in header:
             raise DataFileError(
@@ -272,10 +303,7 @@ def load_data(path: str | Path) -> EnduranceData | CapacityData:
     """Read a data file, endurance or capacity, told apart by its header (see
     [`jaxfatigue.load_endurance`][] and [`jaxfatigue.load_capacity`][])."""
     path = Path(path)
-    try:
-        first = path.read_text(encoding="utf-8-sig").splitlines()[:1]
-    except OSError as e:
-        raise DataFileError(f"{path}: cannot read: {e.strerror}") from None
+    first = _read_text(path).splitlines()[:1]
     header = {h.strip() for h in next(csv.reader(first), [])}
     if "endurance_time_s" in header:
         return load_endurance(path)

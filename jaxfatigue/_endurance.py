@@ -1,5 +1,7 @@
 """`endurance_time`: how long a sustained isometric hold can last, integrated with diffrax."""
 
+import math
+
 import diffrax
 import equinox as eqx
 import jax
@@ -8,7 +10,7 @@ import optimistix as optx
 from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._fatigue import AbstractFatigueModel
-from ._validation import check, is_traced
+from ._validation import check, is_traced, warn_if_float32
 
 JOINT_INDEX = {"shoulder": 0, "elbow": 1}
 
@@ -50,33 +52,44 @@ def _endurance_time(model, joint, f, horizon, rtol, atol, max_steps, adjoint, th
         still = jnp.max(jnp.stack([jnp.max(jnp.abs(r[joint])) for r in rates])) <= STEADY_RATE
         return still & (margin(y) > 0)
 
+    equilibrium = model.sustained_capacity(load)
+    if equilibrium is None:  # unknown: watch for a numerical equilibrium
+        held = jnp.asarray(False)
+        events = (lambda t, y, args, **kw: margin(y), at_equilibrium) if model.recovers else None
+    else:  # known exactly: a load below the equilibrium capacity is held indefinitely
+        held = equilibrium[joint, 0] > f
+        events = None
+    if events is None:
+        events = (lambda t, y, args, **kw: margin(y),)
+    # A held load needs no solve: integrate over a token interval instead.
+    t1 = jnp.where(held, horizon * 1e-9, horizon)
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(vector_field),
         diffrax.Tsit5(),
         t0=0.0,
-        t1=horizon,
-        # A first step of 1 % of the horizon: accepted at once where the state moves slowly
-        # (Ma's log-capacity changes linearly under a static load), otherwise cut back by
-        # the controller; much cheaper here than diffrax's initial-step heuristic.
-        dt0=horizon / 100.0,
+        t1=t1,
+        # Ma2009's log-capacity changes linearly under a static load: a first step of 1 % of
+        # the horizon is accepted at once and is much cheaper than diffrax's initial-step
+        # heuristic. Models that recover move on their own time scales: the heuristic.
+        dt0=None if model.recovers else horizon / 100.0,
         y0=y0,
         saveat=diffrax.SaveAt(t1=True),
         stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
-        event=diffrax.Event(
-            (lambda t, y, args, **kw: margin(y), at_equilibrium)
-            if model.recovers
-            else (lambda t, y, args, **kw: margin(y),),
-            root_finder=optx.Newton(rtol=rtol, atol=atol * horizon),
-        ),
+        event=diffrax.Event(events, root_finder=optx.Newton(rtol=rtol, atol=atol * horizon)),
         max_steps=max_steps,
         adjoint=adjoint,
         throw=False,
     )
-    failed = sol.event_mask[0]
-    steady = sol.event_mask[1] if model.recovers else False
+    failed = sol.event_mask[0] & ~held
+    steady = (sol.event_mask[1] if len(events) > 1 else False) | held
     broken = (sol.result != diffrax.RESULTS.successful) & ~failed & ~steady
     if throw:
-        sol = eqx.error_if(sol, broken, "endurance_time: the solve failed (raise max_steps?)")
+        sol = eqx.error_if(
+            sol,
+            broken,
+            "endurance_time: the solve failed (maximum number of solver steps reached; pass "
+            "max_steps= or a shorter horizon)",
+        )
     failed_at_start = margin(y0) <= 0  # load at or above the fresh capacity: no hold at all
     reached = failed | failed_at_start
     et = jnp.where(failed_at_start, 0.0, sol.ts[-1])
@@ -115,10 +128,14 @@ def endurance_time(
     - `adjoint`: diffrax adjoint (default `RecursiveCheckpointAdjoint` for `jax.grad`); pass
       `diffrax.ForwardMode()` for `jax.jvp`, `jax.jacfwd` and Hessians.
 
-    **Returns:** the endurance time, s (scalar); `0` for `f = 1` where the model fails at once,
-    `inf` when the hold outlasts `horizon` or reaches a stable equilibrium with capacity to
-    spare (every state rate below 1e-7 s⁻¹: a load held indefinitely, e.g. 3CC below
-    `TL = R / (F + R)`).
+    **Returns:** the endurance time, s (scalar); `0` for `f = 1` where the model fails at once;
+    `inf` when the load is held indefinitely (it lies below the capacity of the model's
+    stable equilibrium, [`jaxfatigue.AbstractFatigueModel.sustained_capacity`][]: for the
+    3CC the ODE's threshold `TL = R / (R + F LD / (LD + F))`, slightly above the closed
+    form's `R / (F + R)`; for `MaRecovery(recover_while_working=True)` `f < R / (k f + R)`)
+    or when it outlasts `horizon` (Ma2009 at small loads: `MET = −ln f / (k f)` can exceed
+    24 h). Models without a known equilibrium are watched for a numerical one (every state
+    rate below 1e-7 s⁻¹).
 
     **Raises:** `ValueError` if `relative_load` is not in (0, 1] or `joint` is unknown, and for
     the model's own invalid parameters.
@@ -126,14 +143,20 @@ def endurance_time(
     **References:** L. Ma, D. Chablat, F. Bennis, W. Zhang, Int. J. Ind. Ergon.
     39(1):211-220, 2009, doi:10.1016/j.ergon.2008.04.004.
     """
+    warn_if_float32()
     j = joint_index(joint)
     if not is_traced(j) and int(j) not in (0, 1):
         raise ValueError(f"joint must be 'shoulder' (0) or 'elbow' (1), got {joint!r}")
     f = jnp.asarray(relative_load, dtype=float)
     if not is_traced(f):
         check("relative_load", f, lambda v: (v > 0) & (v <= 1), "in (0, 1]")
-    if not horizon > 0:
-        raise ValueError(f"horizon must be > 0 s, got {horizon!r}")
+    if not (isinstance(horizon, int | float) and horizon > 0 and math.isfinite(horizon)):
+        raise ValueError(f"horizon must be finite and > 0 s, got {horizon!r}")
+    for name, tol in (("rtol", rtol), ("atol", atol)):
+        if tol is not None and not (isinstance(tol, int | float) and 0 < tol < 1):
+            raise ValueError(f"{name} must be a number in (0, 1), got {tol!r}")
+    if isinstance(max_steps, bool) or int(max_steps) != max_steps or int(max_steps) < 1:
+        raise ValueError(f"max_steps must be an int >= 1, got {max_steps!r}")
     default_tol = 1e-10 if jax.config.jax_enable_x64 else 1e-6
     rtol = default_tol if rtol is None else float(rtol)
     atol = default_tol if atol is None else float(atol)

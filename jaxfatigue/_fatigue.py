@@ -42,6 +42,18 @@ class AbstractFatigueModel(eqx.Module):
         """The model with its parameter checks compiled in when traced (default: itself)."""
         return self
 
+    def sustained_capacity(self, relative_load: Float[Array, "2 1"]) -> Float[Array, "2 1"] | None:
+        """Relative capacity Γcem/Γ_MVC (per joint, shape `(2, 1)`) at the stable equilibrium
+        that a sustained isometric load `relative_load` (fraction of MVC) settles to, or
+        `-inf` where the load always fails (no equilibrium with capacity to spare). The
+        capacity must fall monotonically towards it, so that a load held below it is held
+        indefinitely and [`jaxfatigue.endurance_time`][] can say so exactly.
+
+        Default `None`: unknown, and `endurance_time` then watches the state's rates for a
+        numerical equilibrium instead (every rate below 1e-7 s⁻¹), which can misjudge loads
+        just above the threshold."""
+        return None
+
     #: Solver steps per simulated second to budget for (a stiff model needs small explicit
     #: steps); `simulate` adds `steps_per_second × duration` to its default `max_steps`.
     steps_per_second: ClassVar[float] = 0.0
@@ -112,6 +124,10 @@ class Ma2009(AbstractFatigueModel):
     def capacity(self, state: Float[Array, "2 2"], mvc=None) -> Float[Array, "2 2"]:
         return jnp.exp(state)
 
+    def sustained_capacity(self, relative_load):
+        # No recovery: log Γcem falls linearly under any load > 0, which always fails.
+        return jnp.full(jnp.shape(relative_load), -jnp.inf)
+
 
 class MaRecovery(AbstractFatigueModel):
     """Ma's model with recovery, per joint and muscle group:
@@ -175,6 +191,16 @@ class MaRecovery(AbstractFatigueModel):
 
     def capacity(self, state, mvc=None):
         return jnp.exp(state)
+
+    def sustained_capacity(self, relative_load):
+        """With `recover_while_working`, `dC/dt = −k f C + R (1 − C)` (C = Γcem/Γ_MVC) settles
+        monotonically to `C* = R / (k f + R)`; without it a working group never recovers and
+        every load fails."""
+        if not self.recover_while_working:
+            return jnp.full(jnp.shape(relative_load), -jnp.inf)
+        k = jnp.stack([self.k_shoulder, self.k_elbow])[:, None]
+        r = jnp.stack([self.R_shoulder, self.R_elbow])[:, None]
+        return r / (k * relative_load + r)
 
 
 def ma_remaining_fraction(

@@ -1,5 +1,6 @@
 """`fit`: identify fatigue-model parameters from measured data, through the diffrax solve."""
 
+import math
 from collections.abc import Callable, Sequence
 from typing import Literal
 
@@ -19,7 +20,7 @@ from ._fatigue import AbstractFatigueModel
 from ._simulate import Mode, MvcMode, _options
 from ._strength import AbstractStrength
 from ._trajectory import Task
-from ._validation import check_choice
+from ._validation import check_choice, warn_if_float32
 
 Loss = Literal["least_squares", "huber"]
 Optimizer = Literal["lbfgs", "adam"]
@@ -129,7 +130,7 @@ class _Residuals(eqx.Module):
             return jnp.log(pred) - y, y
         mode, mvc, n, rtol, atol, steps = self.static
         o = self.opts
-        cem = _capacity_at(
+        cem, _ = _capacity_at(
             o["task"],
             o["operator"],
             model,
@@ -420,15 +421,30 @@ def fit(
     doi:10.1016/j.ergon.2008.04.004 (the model and its MET); L. A. Frey-Law, K. G. Avin,
     Ergonomics 53(1):109-129, 2010, doi:10.1080/00140130903389068 (log-normal endurance).
     """
+    warn_if_float32()
+    if isinstance(model, str):
+        raise TypeError(
+            f"model must be a fatigue model object, got the string {model!r}: pass e.g. "
+            f"jf.Ma2009() or jf.get_model({model!r}).preset()"
+        )
+    if not isinstance(model, AbstractFatigueModel):
+        raise TypeError(f"model must be a fatigue model, got {type(model).__name__}")
     check_choice("loss", loss, ("least_squares", "huber"))
     check_choice("optimizer", optimizer, ("lbfgs", "adam"))
+    if params is not None and (isinstance(params, str) or len(tuple(params)) == 0):
+        raise ValueError(
+            f"params must be a non-empty list of the model's field names, got {params!r}"
+        )
     if not isinstance(data, EnduranceData | CapacityData):
         raise TypeError(f"data must be EnduranceData or CapacityData, got {type(data).__name__}")
     names = tuple(params) if params is not None else _default_params(model, data)
     _check_params(model, names, data)
     for name, v in (("huber_delta", huber_delta), ("learning_rate", learning_rate)):
-        if not v > 0:
-            raise ValueError(f"{name} must be > 0, got {v!r}")
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"{name} must be finite and > 0, got {v!r}")
+    for name, v in (("gtol", gtol), ("xtol", xtol), ("horizon", horizon)):
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"{name} must be finite and > 0, got {v!r}")
     learning_rate, gtol, xtol = float(learning_rate), float(gtol), float(xtol)
     if int(max_steps) < 1 or int(chunk) < 1:
         raise ValueError(f"max_steps and chunk must be >= 1, got {max_steps}, {chunk}")

@@ -98,6 +98,15 @@ def is_reachable(p: Float[ArrayLike, "2"], arm: Arm) -> Array:
     return jnp.abs(c) < 1.0
 
 
+def _unreachable_np(p, arm) -> bool:
+    """The reach test on concrete values, in NumPy (no JAX op, so it also works while a
+    caller's function is being traced)."""
+    x, z = np.asarray(p, dtype=float)
+    lu, lf = float(arm.upper_length), float(arm.fore_length)
+    c = (x * x + z * z - lu * lu - lf * lf) / (2 * lu * lf)
+    return not abs(c) < 1.0
+
+
 def inverse_kinematics(
     p: Float[ArrayLike, "2"], arm: Arm, *, name: str = "hand position", check: bool = True
 ) -> Float[Array, "2"]:
@@ -125,11 +134,12 @@ def inverse_kinematics(
         pass
     elif is_traced((p, arm)):
         c = eqx.error_if(c, bad, f"{name} is out of the arm's reach")
-    elif bool(bad):
-        rmin, rmax = (float(v) for v in reach_bounds(arm))
+    elif _unreachable_np(p, arm):  # NumPy: also inside a caller's jit (closed-over values)
+        lu, lf = float(arm.upper_length), float(arm.fore_length)
+        rmin, rmax = abs(lu - lf), lu + lf
         raise ValueError(
             f"{name} {np.round(np.asarray(p), 6).tolist()} m is out of reach: its distance from "
-            f"the shoulder is {float(jnp.linalg.norm(p)):.4f} m, the arm reaches strictly "
+            f"the shoulder is {float(np.hypot(*np.asarray(p))):.4f} m, the arm reaches strictly "
             f"between {rmin:.4f} and {rmax:.4f} m"
         )
     c = jnp.clip(c, -1.0 + 1e-15, 1.0 - 1e-15)  # keeps a NaN-free graph if errors are off

@@ -1,5 +1,6 @@
 """`optimize_layout`: the hand start position and push amplitude that delay fatigue most."""
 
+import math
 from collections.abc import Mapping
 
 import equinox as eqx
@@ -11,9 +12,11 @@ import optax
 from ._anthropometry import Operator, winter_operator
 from ._fatigue import Ma2009
 from ._kinematics import reach_bounds
-from ._periodic import path_reachable, periodic_summary
+from ._periodic import _periodic_summary, path_reachable
+from ._simulate import MODES, MVC_MODES
 from ._strength import ChaffinStrength
 from ._trajectory import Task
+from ._validation import check_choice
 
 LAYOUT_PARAMS = ("p0_x", "p0_z", "amplitude")
 DEFAULT_BOUNDS = {"p0_x": (0.1, 0.6), "p0_z": (-0.4, 0.4), "amplitude": (0.1, 0.3)}
@@ -94,8 +97,26 @@ def optimize_layout(
     for p in params:
         if p not in LAYOUT_PARAMS:
             raise ValueError(f"params: unknown {p!r}; choose from {', '.join(LAYOUT_PARAMS)}")
+    if not params or isinstance(params, str):
+        raise ValueError(f"params must be a non-empty tuple of names, got {params!r}")
+    for name, value, low_ok, need in (
+        ("learning_rate", learning_rate, False, "> 0"),
+        ("reach_margin", reach_margin, True, ">= 0 m"),
+    ):
+        number = isinstance(value, int | float) and not isinstance(value, bool)
+        if not (number and math.isfinite(value) and (value > 0 or (low_ok and value == 0))):
+            raise ValueError(f"{name} must be a finite number {need}, got {value!r}")
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+        raise ValueError(f"steps must be an int >= 1, got {steps!r}")
+    check_choice("mode", mode, MODES)
+    check_choice("mvc", mvc, MVC_MODES)
     box = {**DEFAULT_BOUNDS, **(bounds or {})}
+    for name in box:
+        if name not in LAYOUT_PARAMS:
+            raise ValueError(f"bounds: unknown {name!r}; choose from {', '.join(LAYOUT_PARAMS)}")
     for name, (lo, hi) in box.items():
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise ValueError(f"bounds[{name!r}] must be finite, got ({lo}, {hi})")
         if not lo < hi:
             raise ValueError(f"bounds[{name!r}] must have low < high, got ({lo}, {hi})")
     delta = task.pf - task.p0
@@ -123,7 +144,7 @@ def optimize_layout(
         return ok0 & okf & ok_path & ok_margin & in_box
 
     def objective(z):
-        s = periodic_summary(
+        s = _periodic_summary(
             _layout_task(task, full(z), direction), operator, model, strength, mode=mode, mvc=mvc
         )
         return -jnp.log(jnp.min(s.risk_cycles)), s

@@ -22,12 +22,13 @@ from jaxtyping import Array, Bool, Float, Int
 
 from ._anthropometry import Operator
 from ._fatigue import Ma2009
-from ._kinematics import is_reachable
+from ._kinematics import inverse_kinematics, is_reachable
 from ._pointwise import phase_torque
 from ._quadrature import horner, lobatto_tables, secant_point, sorted_small, torque_zeros
-from ._simulate import constant_mvc, group_loads, working_groups
+from ._simulate import MODES, MVC_MODES, constant_mvc, group_loads, working_groups
 from ._strength import AbstractStrength
 from ._trajectory import PULL, PUSH, REST, Task
+from ._validation import check_choice, is_traced, warn_if_float32
 
 #: Default quadrature: uniform pieces per phase and Gauss–Lobatto nodes per piece (ends
 #: included and shared with the neighbours, so 5 new samples a piece; exact to degree 9). With
@@ -215,8 +216,9 @@ def periodic_summary(
     """The outcome of a whole shift of Ma's model from one cycle, exactly (no time stepping).
 
     Differentiable, and cheap to `vmap`: the cost of a case does not grow with
-    `task.duration`. Performs no input checks (a sweep masks invalid cases itself): pass a
-    reachable path, or use [`jaxfatigue.sweep`][], which checks and flags.
+    `task.duration`. Checks its inputs as [`jaxfatigue.simulate`][] does (eagerly for
+    concrete values, compiled in with `eqx.error_if` under a trace);
+    [`jaxfatigue.sweep`][] flags bad cases instead of raising.
 
     **Arguments:**
 
@@ -232,18 +234,69 @@ def periodic_summary(
 
     **Returns:** a [`jaxfatigue.PeriodicSummary`][].
 
-    **Raises:** `TypeError` for a model other than Ma2009; `ValueError` for `pieces`, `nodes`
-    or `max_roots` out of range.
+    **Raises:** `TypeError` for a model other than Ma2009; `ValueError` for an unknown `mode`
+    or `mvc`, `pieces`, `nodes` or `max_roots` out of range, an unreachable `p0`/`pf`, a path
+    through the arm's inner unreachable disc, Γ_MVC ≤ 0 on the path, or more torque sign
+    changes in a phase than `max_roots`.
 
     **References:** Ma et al. 2009, doi:10.1016/j.ergon.2008.04.004; G. H. Golub,
     J. H. Welsch, *Calculation of Gauss quadrature rules*, Math. Comp. 23:221-230, 1969,
     doi:10.1090/S0025-5718-69-99647-1 (Gauss–Lobatto: §4)
     """
+    warn_if_float32()
     if not isinstance(model, Ma2009):
         raise TypeError(
             f"the periodic fast path needs a Ma2009 model (linear in Γcem, no recovery), got "
-            f"{type(model).__name__}; use method='ode'"
+            f"{type(model).__name__}; use simulate (or sweep with method='ode')"
         )
+    check_choice("mode", mode, MODES)
+    check_choice("mvc", mvc, MVC_MODES)
+    _check_quadrature(pieces, nodes, max_roots)
+    traced = is_traced((task, operator, model, strength))
+    if traced:
+        task, model = task.validated(), model.validated()
+        ok0, okf, ok_path = path_reachable(task, operator)
+        code = jnp.where(~ok0, 1, jnp.where(~okf, 2, jnp.where(~ok_path, 3, 0)))
+        task = eqx.branched_error_if(task, code > 0, code, _REACH_MESSAGES)
+    else:
+        _check_path_eagerly(task, operator)
+    s = _periodic_summary_jit(
+        task,
+        operator,
+        model,
+        strength,
+        mode=mode,
+        mvc=mvc,
+        pieces=pieces,
+        nodes=nodes,
+        max_roots=max_roots,
+    )
+    code = jnp.where((s.flags & FLAG_MVC) > 0, 1, jnp.where((s.flags & FLAG_ROOTS) > 0, 2, 0))
+    if is_traced(code):
+        return eqx.branched_error_if(s, code > 0, code, _result_messages(max_roots))
+    if int(code):
+        raise ValueError(_result_messages(max_roots)[int(code)])
+    return s
+
+
+_REACH_MESSAGES = (
+    "",
+    "p0 is out of the arm's reach",
+    "pf is out of the arm's reach",
+    "the path from p0 to pf passes through the arm's unreachable inner disc",
+)
+
+
+def _result_messages(max_roots):
+    return (
+        "",
+        "Γ_MVC (Chaffin capacity along the path) must be > 0 N·m",
+        f"a joint torque changes sign more than max_roots={max_roots} times in a phase: "
+        "raise max_roots or use simulate",
+    )
+
+
+def _check_quadrature(pieces, nodes, max_roots):
     for name, value, low in (
         ("pieces", pieces, 1),
         ("nodes", nodes, 3),
@@ -251,6 +304,41 @@ def periodic_summary(
     ):
         if not isinstance(value, int) or isinstance(value, bool) or value < low:
             raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
+
+
+def _check_path_eagerly(task: Task, operator: Operator) -> None:
+    """`ValueError` naming p0, pf or the path when the hand leaves the arm's reach (NumPy,
+    for concrete inputs)."""
+    for name, p in (("p0", task.p0), ("pf", task.pf)):
+        inverse_kinematics(p, operator.arm, name=name)
+    p0, pf = np.asarray(task.p0, dtype=float), np.asarray(task.pf, dtype=float)
+    lu, lf = float(operator.arm.upper_length), float(operator.arm.fore_length)
+    r_in = abs(lu - lf)
+    d = pf - p0
+    lam = float(np.clip(-np.dot(p0, d) / max(float(np.dot(d, d)), 1e-300), 0.0, 1.0))
+    closest = float(np.hypot(*(p0 + lam * d)))
+    if not closest > r_in:
+        raise ValueError(
+            f"the path from p0 {p0.round(6).tolist()} to pf {pf.round(6).tolist()} m passes "
+            f"{closest:.4f} m from the shoulder, inside the arm's unreachable inner disc "
+            f"(radius {r_in:.4f} m)"
+        )
+
+
+def _periodic_summary(
+    task: Task,
+    operator: Operator,
+    model: Ma2009,
+    strength: AbstractStrength,
+    *,
+    mode: str = "phase",
+    mvc: str = "variable",
+    pieces: int = PIECES,
+    nodes: int = NODES,
+    max_roots: int = MAX_ROOTS,
+) -> PeriodicSummary:
+    """`periodic_summary` without input checks (the sweep and the layout search mask
+    invalid cases themselves)."""
     mvc_c = None
     if mvc == "constant":
         mvc_c = jnp.broadcast_to(
@@ -353,6 +441,10 @@ def periodic_summary(
         risk_cycles=risk_cycles,
         flags=push.flags | pull.flags,
     )
+
+
+# An eager call compiles once (and is cached) rather than dispatching op by op.
+_periodic_summary_jit = eqx.filter_jit(_periodic_summary)
 
 
 def path_reachable(task: Task, operator: Operator) -> tuple[Array, Array, Array]:

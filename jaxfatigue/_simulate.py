@@ -25,7 +25,25 @@ from ._trajectory import (
     phase_kind,
     phase_starts,
 )
-from ._validation import check, check_choice, is_traced, positive
+from ._validation import check, check_choice, is_traced, positive, warn_if_float32
+
+#: The most phases one simulation allocates (memory grows with it: an 8-h shift of 5 s
+#: phases is 5,760); a task that needs more is refused up front with its count.
+MAX_PHASES = 100_000
+
+
+def check_phase_count(task: Task) -> int:
+    """The number of phases of a task with concrete durations, refused when it exceeds
+    `MAX_PHASES` (tiny phase durations would otherwise end in an out-of-memory error)."""
+    n = num_phases(task)
+    if n > MAX_PHASES:
+        raise ValueError(
+            f"the task needs {n:,} phases (t_push={float(task.t_push):g} s, "
+            f"t_pull={float(task.t_pull):g} s over {float(task.duration):g} s), more than "
+            f"the {MAX_PHASES:,} a simulation allocates: use longer phases or a shorter duration"
+        )
+    return n
+
 
 Mode = Literal["phase", "phase_signed", "torque_direction"]
 MvcMode = Literal["variable", "constant"]
@@ -202,6 +220,10 @@ class _Problem(eqx.Module):
     durations: Float[Array, " n"]
     last_j: Int[Array, ""]
     s_end: Float[Array, ""]
+    #: Whether checks are compiled in (`eqx.error_if`, for traced inputs); with `False` the
+    #: problems are reported in `problem` (a `PROBLEMS` code) and raised by the caller.
+    throw: bool = eqx.field(static=True)
+    problem: Int[Array, ""]
 
     def state_at(self, j, u) -> PointState:
         """The model at normalised time u of phase j."""
@@ -213,6 +235,7 @@ class _Problem(eqx.Module):
             u,
             mode=self.mode,
             mvc_constant=self.mvc_c,
+            check=self.throw,
         )
 
     def phase_time(self, t: Float[Array, "*shape"]) -> Float[Array, "*shape"]:
@@ -221,7 +244,9 @@ class _Problem(eqx.Module):
         j = jnp.clip(jnp.searchsorted(self.starts, t, side="right") - 1, 0, self.n - 1)
         return jnp.minimum(j + (t - self.starts[j]) / self.durations[j], self.s_end)
 
-    def solve(self, s_save, rtol, atol, max_steps, adjoint):
+    def solve(self, s_save, rtol, atol, max_steps, adjoint, *, throw=True):
+        """Γ state at the phase times `s_save`, and whether the solve succeeded."""
+
         def vector_field(s, y, args):
             j = jnp.clip(jnp.floor(s).astype(int), 0, self.n - 1)
             ps = self.state_at(j, jnp.clip(s - j, 0.0, 1.0))
@@ -242,40 +267,101 @@ class _Problem(eqx.Module):
             stepsize_controller=controller,
             max_steps=max_steps,
             adjoint=diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint,
+            throw=throw,
         )
-        return sol.ys
+        return sol.ys, sol.result == diffrax.RESULTS.successful
 
 
-def _problem(task, operator, model, strength, mode, mvc_mode, n) -> _Problem:
-    task = task.validated()
-    model = model.validated()
+#: Problems found inside the compiled core when it does not throw (code → message); the
+#: public functions raise them eagerly, or compile them in when called under a trace.
+PROBLEMS = (
+    "",
+    "Γ_MVC (Chaffin capacity at the start postures) must be > 0 N·m",
+    "Γ_MVC (Chaffin capacity along the path) must be > 0 N·m",
+    "max_phases is smaller than the number of phases the work needs",
+    "the ODE solve failed (maximum number of solver steps reached): pass max_steps= or a "
+    "larger rtol",
+)
+PROBLEM_MVC0, PROBLEM_MVC_PATH, PROBLEM_PHASES, PROBLEM_SOLVE = 1, 2, 3, 4
+
+
+def raise_problem(out, problem):
+    """Raise the core's `problem` code (see `PROBLEMS`) as a `ValueError` when it is concrete,
+    or attach it to `out` with `eqx.branched_error_if` when it is traced (a caller's jit)."""
+    if is_traced(problem):
+        return eqx.branched_error_if(out, problem > 0, problem, PROBLEMS)
+    code = int(problem)
+    if code:
+        raise ValueError(PROBLEMS[code])
+    return out
+
+
+def _first_problem(*conditions):
+    """The first code whose condition holds (codes in `PROBLEMS` order), 0 if none."""
+    code = jnp.asarray(0)
+    for c, cond in reversed(conditions):
+        code = jnp.where(cond, c, code)
+    return code
+
+
+def _problem(task, operator, model, strength, mode, mvc_mode, n, throw=True) -> _Problem:
+    if throw:
+        task = task.validated()
+        model = model.validated()
     arm = operator.arm
     starts = phase_starts(task, n)
     durations = phase_durations(task, n)
-    q0 = inverse_kinematics(task.p0, arm, name="p0")
-    qf = inverse_kinematics(task.pf, arm, name="pf")
+    q0 = inverse_kinematics(task.p0, arm, name="p0", check=throw)
+    qf = inverse_kinematics(task.pf, arm, name="pf", check=throw)
     if mvc_mode == "constant":
-        mvc_c = jnp.broadcast_to(constant_mvc(task, operator, strength)[:, None], (2, 2))
+        mvc_c = constant_mvc(task, operator, strength, check=throw)
+        mvc_c = jnp.broadcast_to(mvc_c[:, None], (2, 2))
         mvc0 = mvc_c
     else:
         mvc_c = None
         s0, sf = strength(q0), strength(qf)
         mvc0 = jnp.stack([s0[:, 0], sf[:, 1]], axis=1)
-    mvc0 = check("Γ_MVC (Chaffin capacity at the start postures)", mvc0, positive, "> 0 N·m")
+    # The allocated phases must cover the work (eagerly checked in `_options` when the
+    # durations are concrete; here for traced ones): never a summary that stops early.
+    short = task.duration > starts[n] * (1.0 + 1e-12)
+    bad_mvc0 = ~jnp.all(mvc0 > 0)
+    if throw:
+        mvc0 = check("Γ_MVC (Chaffin capacity at the start postures)", mvc0, positive, "> 0 N·m")
+        duration = eqx.error_if(task.duration, short, PROBLEMS[PROBLEM_PHASES])
+        task = eqx.tree_at(lambda t: t.duration, task, duration)
+    problem = _first_problem((PROBLEM_MVC0, bad_mvc0), (PROBLEM_PHASES, short))
     last_j = jnp.clip(jnp.searchsorted(starts, task.duration, side="left") - 1, 0, n - 1)
     s_end = last_j + (task.duration - starts[last_j]) / durations[last_j]
     return _Problem(
-        task, operator, model, strength, mode, n, mvc_c, mvc0, starts, durations, last_j, s_end
+        task,
+        operator,
+        model,
+        strength,
+        mode,
+        n,
+        mvc_c,
+        mvc0,
+        starts,
+        durations,
+        last_j,
+        s_end,
+        throw,
+        problem,
     )
 
 
 @eqx.filter_jit
-def _simulate(task, operator, model, strength, mode, mvc_mode, spp, n, rtol, atol, max_steps):
-    pb = _problem(task, operator, model, strength, mode, mvc_mode, n)
+def _simulate(
+    task, operator, model, strength, mode, mvc_mode, spp, n, rtol, atol, max_steps, throw=True
+):
+    """The compiled core of `simulate`: the `Simulation` and a `PROBLEMS` code. With
+    `throw=True` every check is compiled in; with `False` none is (no host callback, so the
+    program can be cached) and the code says what went wrong."""
+    pb = _problem(task, operator, model, strength, mode, mvc_mode, n, throw)
     task, arm, n, last_j, s_end = pb.task, operator.arm, pb.n, pb.last_j, pb.s_end
     starts, durations, state_at = pb.starts, pb.durations, pb.state_at
-    q0 = inverse_kinematics(task.p0, arm, name="p0")
-    qf = inverse_kinematics(task.pf, arm, name="pf")
+    q0 = inverse_kinematics(task.p0, arm, name="p0", check=throw)
+    qf = inverse_kinematics(task.pf, arm, name="pf", check=throw)
 
     # Save grid: `spp` points per phase, both ends included, clipped to the end of work.
     u_grid = jnp.linspace(0.0, 1.0, spp)
@@ -285,10 +371,22 @@ def _simulate(task, operator, model, strength, mode, mvc_mode, spp, n, rtol, ato
     j_eff = jnp.minimum(jnp.repeat(jnp.arange(n), spp), last_j)  # each sample's own phase
     u_eff = jnp.clip(s_grid - j_eff, 0.0, 1.0)
     t_grid = starts[j_eff] + u_eff * durations[j_eff]
-    ys = pb.solve(s_grid, rtol, atol, max_steps, None)
+    ys, solved = pb.solve(s_grid, rtol, atol, max_steps, None, throw=throw)
     pts = jax.vmap(state_at)(j_eff, u_eff)
     cem = jax.vmap(pb.model.capacity)(ys, pts.mvc)
-    mvc_series = check("Γ_MVC (Chaffin capacity along the path)", pts.mvc, positive, "> 0 N·m")
+    mvc_series = pts.mvc
+    if throw:
+        mvc_series = check(
+            "Γ_MVC (Chaffin capacity along the path)", mvc_series, positive, "> 0 N·m"
+        )
+    problem = jnp.where(
+        pb.problem > 0,
+        pb.problem,
+        _first_problem(
+            (PROBLEM_MVC_PATH, ~jnp.all(jnp.where(valid[:, None, None], pts.mvc, 1.0) > 0)),
+            (PROBLEM_SOLVE, ~solved),
+        ),
+    )
 
     mask = pts.active & valid[:, None, None]
     peak = jnp.max(jnp.where(mask, pts.load, -jnp.inf), axis=0)
@@ -318,7 +416,7 @@ def _simulate(task, operator, model, strength, mode, mvc_mode, spp, n, rtol, ato
         cem=cem,
         remaining=cem / cem[0],
         summary=summary,
-    )
+    ), problem
 
 
 def simulate(
@@ -374,10 +472,15 @@ def simulate(
     Ma et al. 2009, doi:10.1016/j.ergon.2008.04.004; P. Kidger, *On Neural Differential
     Equations* (diffrax), 2021, arXiv:2202.02435.
     """
+    warn_if_float32()
     o = _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps)
-    if int(samples_per_phase) < 2:
-        raise ValueError(f"samples_per_phase must be >= 2, got {samples_per_phase}")
-    return _simulate(
+    if (
+        isinstance(samples_per_phase, bool)
+        or int(samples_per_phase) != samples_per_phase
+        or int(samples_per_phase) < 2
+    ):
+        raise ValueError(f"samples_per_phase must be an int >= 2, got {samples_per_phase!r}")
+    sim, problem = _simulate(
         o.task,
         o.operator,
         o.model,
@@ -389,7 +492,9 @@ def simulate(
         o.rtol,
         o.atol,
         o.max_steps,
+        o.traced,
     )
+    return raise_problem(sim, problem)
 
 
 class _Options(eqx.Module):
@@ -401,6 +506,7 @@ class _Options(eqx.Module):
     rtol: float
     atol: float
     max_steps: int
+    traced: bool  # whether an input is traced: checks must then be compiled in
 
 
 def _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps):
@@ -411,12 +517,31 @@ def _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol,
     strength = ChaffinStrength(operator.sex) if strength is None else strength
     check_choice("mode", mode, MODES)
     check_choice("mvc", mvc, MVC_MODES)
-    n = num_phases(task) if max_phases is None else int(max_phases)
-    if n < 1:
-        raise ValueError(f"max_phases must be >= 1, got {max_phases}")
+    durations_known = not is_traced((task.t_push, task.t_pull, task.duration, task.rest_duration))
+    needed = check_phase_count(task) if durations_known else None
+    if max_phases is None:
+        n = num_phases(task)
+    else:
+        if isinstance(max_phases, bool) or int(max_phases) != max_phases:
+            raise ValueError(f"max_phases must be an int >= 1, got {max_phases!r}")
+        n = int(max_phases)
+        if n < 1:
+            raise ValueError(f"max_phases must be >= 1, got {max_phases}")
+        if needed is not None and n < needed:
+            raise ValueError(
+                f"max_phases={n} is smaller than the {needed} phases the work needs "
+                f"(duration {float(task.duration):g} s): pass max_phases >= {needed}"
+            )
     # Reachability of the path is checked eagerly where values are concrete.
     for name, p in (("p0", task.p0), ("pf", task.pf)):
         inverse_kinematics(p, operator.arm, name=name)
+    for name, tol in (("rtol", rtol), ("atol", atol)):
+        if tol is not None and not (isinstance(tol, int | float) and 0 < tol < 1):
+            raise ValueError(f"{name} must be a number in (0, 1), got {tol!r}")
+    if max_steps is not None and (
+        isinstance(max_steps, bool) or int(max_steps) != max_steps or int(max_steps) < 1
+    ):
+        raise ValueError(f"max_steps must be an int >= 1, got {max_steps!r}")
     if max_steps is None:
         stiff = float(model.steps_per_second)
         seconds = 0.0 if stiff == 0 or is_traced(task.duration) else float(task.duration)
@@ -426,4 +551,5 @@ def _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol,
     default_tol = 1e-10 if jax.config.jax_enable_x64 else 1e-6
     rtol = default_tol if rtol is None else float(rtol)
     atol = default_tol if atol is None else float(atol)
-    return _Options(task, operator, model, strength, n, rtol, atol, steps)
+    traced = is_traced((task, operator, model, strength))
+    return _Options(task, operator, model, strength, n, rtol, atol, steps, traced)

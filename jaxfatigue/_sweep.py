@@ -22,6 +22,7 @@ from ._sweep_engine import (
     FLAG_P0,
     FLAG_PATH,
     FLAG_PF,
+    FLAG_SOLVE,
     OUTPUTS,
     TASK_KEYS,
     Static,
@@ -187,6 +188,8 @@ def _reason(flags: int, case: dict, rmin: float, rmax: float, model_keys) -> str
         parts.append("must be > 0: " + ", ".join(f"{k}={v!r}" for k, v in bad.items()))
     if flags & FLAG_MVC:
         parts.append("capacity model out of range: Chaffin's Γ_MVC <= 0 on the path")
+    if flags & FLAG_SOLVE:
+        parts.append("the ODE solve failed for this case (maximum number of solver steps reached)")
     if flags & FLAG_ROOTS:
         parts.append(
             f"a joint torque changes sign more than {MAX_ROOTS} times in a phase "

@@ -8,13 +8,14 @@ import jax.numpy as jnp
 from ._anthropometry import winter_operator
 from ._kinematics import reach_bounds
 from ._models import get_model
-from ._periodic import FLAG_MVC, path_reachable, periodic_summary
-from ._simulate import _simulate, constant_mvc
+from ._periodic import FLAG_MVC, _periodic_summary, path_reachable
+from ._simulate import PROBLEM_SOLVE, _simulate, constant_mvc
 from ._strength import ChaffinStrength
 from ._trajectory import Task
 
 FLAG_P0, FLAG_PF, FLAG_PATH = 1, 2, 4
 FLAG_DURATION, FLAG_FORCE, FLAG_MODEL, FLAG_BODY, FLAG_FINITE = 8, 16, 32, 64, 512
+FLAG_SOLVE = 1024  # the ODE solve failed (step budget): this case only
 TASK_KEYS = (
     "p0_x",
     "p0_z",
@@ -127,7 +128,7 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
     task, operator, model = _build(safe_p, st, model_keys)
     strength = ChaffinStrength(st.sex)
     if st.method == "periodic":
-        s = periodic_summary(task, operator, model, strength, mode=st.mode, mvc=st.mvc)
+        s = _periodic_summary(task, operator, model, strength, mode=st.mode, mvc=st.mvc)
         out = {k: getattr(s, k) for k in OUTPUTS}
         flags |= jnp.where(ok, s.flags, 0)
     else:
@@ -139,7 +140,7 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
             st,
             model_keys,
         )
-        sim = _simulate(
+        sim, problem = _simulate(
             task,
             operator,
             model,
@@ -151,7 +152,9 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
             st.rtol,
             st.atol,
             st.max_steps,
+            False,  # no case may abort the others: a failed solve is flagged instead
         )
+        flags |= jnp.where(good & (problem == PROBLEM_SOLVE), FLAG_SOLVE, 0)
         mask = sim.active & sim.valid[:, None, None]
         rel = jnp.where(mask, sim.load / sim.mvc, -jnp.inf)
         peak = jnp.max(rel, axis=0)

@@ -165,6 +165,26 @@ class ThreeCompartment(AbstractFatigueModel):
     def capacity(self, state: CompartmentState, mvc) -> Float[Array, "2 2"]:
         return (state.active + state.resting) * mvc
 
+    def sustained_capacity(self, relative_load):
+        """The steady state of a sustained target load TL: MA stays below TL, so
+        `C = LD min(TL − MA, MR) = F MA` and `F MA = R MF` (the rest multiplier does not act
+        while working: TL > 0 and MA < TL). If the drive is limited by `TL − MA`:
+        `MA = LD TL / (LD + F)`, `MF = F MA / R`; else by `MR`: `MA = 1 / (1 + F/LD + F/R)`,
+        `MR = F MA / LD`. Capacity `MA + MR = 1 − MF` falls monotonically to it (MF rises
+        towards `F MA* / R` from 0), so a hold fails exactly when `TL ≥ MA* + MR*`, i.e. in
+        the first case `TL ≥ R / (R + F LD / (LD + F))`; this is the ODE's threshold, a
+        little above the closed form's `R / (F + R)` (which assumes MA = TL)."""
+        tl = jnp.clip(relative_load, 0.0, 1.0)
+        f = self._per_joint(self.F_shoulder, self.F_elbow)
+        r = self._per_joint(self.R_shoulder, self.R_elbow)
+        ld = self.LD
+        ma_a = ld * tl / (ld + f)
+        mf_a = f * ma_a / r
+        mr_a = 1.0 - ma_a - mf_a
+        ma_b = 1.0 / (1.0 + f / ld + f / r)
+        drive_limited = (tl - ma_a) <= mr_a
+        return jnp.where(drive_limited, 1.0 - mf_a, ma_b * (1.0 + f / ld))
+
 
 def three_compartment_endurance_time(F, R, relative_load):
     """Closed form of the 3CC endurance time of a sustained load (MA held at TL):

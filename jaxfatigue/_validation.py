@@ -20,8 +20,9 @@ def _fmt(value) -> str:
     return np.array2string(arr, precision=6, separator=", ")
 
 
-def check(name: str, value, predicate: Callable, requirement: str):
-    """Check `predicate(value)` for every element of `value`.
+def check(name: str, value, predicate: Callable, requirement: str, *, allow_inf: bool = False):
+    """Check `predicate(value)` for every element of `value` (and, unless `allow_inf`, that
+    it is finite: an infinite duration, force or rate is a typo, never a model input).
 
     Eagerly (concrete values) a failure raises `ValueError` naming `name`, the requirement and
     the offending value. Under a JAX transformation the check is compiled in with
@@ -34,6 +35,7 @@ def check(name: str, value, predicate: Callable, requirement: str):
     - `predicate`: elementwise test written with operators only, so that it works on NumPy
       arrays (eagerly, even inside a trace) and on tracers.
     - `requirement`: human-readable requirement, e.g. `"> 0"`.
+    - `allow_inf`: keyword-only; whether ±inf passes (NaN never does).
 
     **Returns:** `value` (wrapped in `eqx.error_if` when traced).
 
@@ -41,10 +43,15 @@ def check(name: str, value, predicate: Callable, requirement: str):
     comparisons with NaN are false).
     """
     if is_traced(value):
-        return eqx.error_if(value, ~jnp.all(predicate(value)), f"{name} must be {requirement}")
-    ok = bool(np.all(predicate(np.asarray(value, dtype=float))))
-    if not ok:
+        value = eqx.error_if(value, ~jnp.all(predicate(value)), f"{name} must be {requirement}")
+        if not allow_inf:
+            value = eqx.error_if(value, ~jnp.all(finite(value)), f"{name} must be finite")
+        return value
+    arr = np.asarray(value, dtype=float)
+    if not bool(np.all(predicate(arr))):
         raise ValueError(f"{name} must be {requirement}, got {_fmt(value)}")
+    if not allow_inf and not bool(np.all(finite(arr))):
+        raise ValueError(f"{name} must be finite ({requirement}), got {_fmt(value)}")
     return value
 
 
@@ -65,3 +72,30 @@ def check_choice(name: str, value: str, choices: tuple[str, ...]) -> str:
     if value not in choices:
         raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}")
     return value
+
+
+_warned_float32 = False
+
+
+def warn_if_float32() -> None:
+    """Warn once per process when JAX computes in float32: the library's solver tolerances
+    (1e-10) need float64, and in float32 an 8-h simulation is off by up to a few percent in
+    capacity and minutes in a risk time. The global config is the user's to set, so this only
+    warns (`jax.config.update("jax_enable_x64", True)` before using jaxfatigue)."""
+    global _warned_float32
+    if _warned_float32 or jax.config.jax_enable_x64:
+        return
+    _warned_float32 = True
+    import warnings
+
+    warnings.warn(
+        "jaxfatigue: JAX is computing in float32 (jax_enable_x64 is off); results can be off "
+        "by a few percent over a long shift. Call jax.config.update('jax_enable_x64', True) "
+        "at start-up (the jaxfatigue CLI does this for itself).",
+        Float32Warning,
+        stacklevel=3,
+    )
+
+
+class Float32Warning(UserWarning):
+    """JAX computes in float32, too coarse for jaxfatigue's default tolerances."""
