@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 
 from ._anthropometry import Operator
+from ._io import save_figure
 from ._kinematics import elbow_position, forward_kinematics, inverse_kinematics
 from ._simulate import GROUPS, JOINTS, Simulation
 from ._trajectory import Task, hand_state
@@ -144,6 +145,6 @@ def plot_simulation(
     paths = []
     for name, fig in figs.items():
         path = outdir / f"{prefix}{name}.png"
-        fig.savefig(path, dpi=110)
+        save_figure(fig, path, dpi=110)
         paths.append(path)
     return paths

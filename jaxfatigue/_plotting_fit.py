@@ -7,6 +7,7 @@ import numpy as np
 from ._data import CapacityData, EnduranceData
 from ._endurance import endurance_time
 from ._fit import FitResult
+from ._io import save_figure
 from ._plotting import _figure
 from ._simulate import GROUPS, JOINTS
 
@@ -83,6 +84,6 @@ def plot_fit(data, result: FitResult, directory, *, predicted=None) -> list[Path
         else:
             fig = figure_capacity_fit(data, result, predicted, joint)
         path = directory / f"fit_{joint}.png"
-        fig.savefig(path, dpi=110)
+        save_figure(fig, path, dpi=110)
         paths.append(path)
     return paths

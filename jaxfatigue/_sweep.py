@@ -9,6 +9,7 @@ import jax
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from ._io import atomic_write
 from ._models import get_model
 from ._periodic import FLAG_MVC, FLAG_ROOTS, MAX_ROOTS
 from ._simulate import GROUPS, JOINTS
@@ -109,11 +110,21 @@ class SweepResult(eqx.Module):
         `<joint>_<group>_peak_load`, empty where not reached or invalid."""
         rows = self.rows()
         fields = list(rows[0]) if rows else list(self.names)
-        with open(path, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=fields)
-            w.writeheader()
-            for row in rows:
-                w.writerow({k: "" if v is None else v for k, v in row.items()})
+
+        def write(tmp):
+            with open(tmp, "w", newline="", encoding="utf-8") as f:
+                w = csv.DictWriter(f, fieldnames=fields)
+                w.writeheader()
+                for row in rows:
+                    w.writerow({k: "" if v is None else v for k, v in row.items()})
+
+        atomic_write(path, write)  # an interrupted write leaves the previous file intact
+
+    def to_netcdf(self, path) -> None:
+        """Write [`to_xarray`][jaxfatigue.SweepResult.to_xarray]'s Dataset as NetCDF,
+        atomically (temporary file, then rename)."""
+        ds = self.to_xarray()
+        atomic_write(path, lambda tmp: ds.to_netcdf(tmp))
 
     def to_xarray(self):
         """An `xarray.Dataset` over the grid axes (needs the optional `xarray` extra:
@@ -276,13 +287,23 @@ def sweep(
             f"{model!r}; use method='ode'"
         )
     axes, fixed = dict(axes or {}), dict(fixed or {})
-    table, shape = build_cases(axes, fixed, grid=grid, model=model)
+    if part is not None:
+        ok = isinstance(part, tuple | list) and len(part) == 2
+        ok = ok and all(isinstance(v, int) and not isinstance(v, bool) for v in part)
+        if not (ok and 0 <= part[0] < part[1]):
+            raise ValueError(f"part must be (i, n) with 0 <= i < n, got {part!r}")
+    table, shape = build_cases(
+        axes, fixed, grid=grid, model=model, parts=1 if part is None else part[1]
+    )
     n_total = len(next(iter(table.values())))
     lo, hi = 0, n_total
     if part is not None:
         i, n_parts = part
-        if not (isinstance(i, int) and isinstance(n_parts, int) and 0 <= i < n_parts):
-            raise ValueError(f"part must be (i, n) with 0 <= i < n, got {part!r}")
+        if n_parts > n_total:
+            raise ValueError(
+                f"part={tuple(part)!r}: {n_parts} slices of {n_total} case(s) would leave "
+                "some slices empty; use n <= the number of cases"
+            )
         lo, hi = n_total * i // n_parts, n_total * (i + 1) // n_parts
         table = {k: v[lo:hi] for k, v in table.items()}
         shape = None
@@ -316,7 +337,10 @@ def sweep(
     groups = {k: np.flatnonzero(keys == k) for k in dict.fromkeys(keys.tolist())}
     n_phases = _max_phases(num) if method == "ode" else 0
     stiff = float(get_model(model).preset().steps_per_second)
-    max_steps = 32 * n_phases + 1024 + math.ceil(stiff * float(np.max(num["duration"])))
+    d = np.asarray(num["duration"], dtype=float)
+    d = d[np.isfinite(d) & (d > 0)]  # bad durations are flagged per case, not budgeted
+    longest = float(np.max(d)) if d.size else 0.0
+    max_steps = 32 * n_phases + 1024 + math.ceil(stiff * longest)
     done = 0
     matrix = np.stack([np.asarray(num[k], dtype=float) for k in param_keys])  # (K, n)
     with jax.enable_x64(True):

@@ -1,5 +1,6 @@
 """The parameters a sweep can vary, and the table of cases built from axes (grid or list)."""
 
+import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -88,8 +89,44 @@ def _axis_values(name: str, values, model: str) -> np.ndarray:
     return np.asarray(values, dtype=float)
 
 
+#: Memory (bytes) a case costs in a sweep: in the table of cases (all of them, whatever
+#: `part`), and in the results of the cases evaluated (outputs, flags, reason and one row
+#: of the CSV export when it is written). Upper estimates.
+TABLE_BYTES, RESULT_BYTES = 400, 1200
+
+
+def available_memory() -> int:
+    """Bytes of memory available to this process (MemAvailable; a large number if unknown)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return 1 << 62
+
+
+def check_memory(n: int, shape, parts: int = 1) -> None:
+    """Refuse up front a sweep whose table and results would not fit in memory."""
+    need = n * TABLE_BYTES + -(-n // parts) * RESULT_BYTES
+    have = available_memory()
+    if need > have:
+        raise ValueError(
+            f"the grid {' x '.join(map(str, shape))} has {n:,} cases, which need about "
+            f"{need / 1e9:.1f} GB of memory, more than the {have / 1e9:.1f} GB available: "
+            "use fewer axis values, or sweep in slices with part=(i, n) on several processes "
+            "(`chunk` bounds only the memory of the computation itself)"
+        )
+
+
 def build_cases(
-    axes: Mapping[str, object], fixed: Mapping[str, object], *, grid: bool, model: str
+    axes: Mapping[str, object],
+    fixed: Mapping[str, object],
+    *,
+    grid: bool,
+    model: str,
+    parts: int = 1,
 ) -> tuple[dict[str, np.ndarray], tuple[int, ...] | None]:
     """The case table: every known parameter as an array of length N (fixed values and
     defaults broadcast), and the grid shape (`None` for a list of cases).
@@ -122,7 +159,8 @@ def build_cases(
 
     if grid:
         shape = tuple(len(v) for v in values.values())
-        n = int(np.prod(shape)) if shape else 1
+        n = math.prod(shape) if shape else 1
+        check_memory(n, shape, parts)
         columns = {}
         if values:
             mesh = np.meshgrid(*[np.arange(len(v)) for v in values.values()], indexing="ij")

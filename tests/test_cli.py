@@ -4,7 +4,7 @@ import sys
 
 import pytest
 
-from jaxfatigue._cli import main
+from jaxfatigue.cli import main
 
 KEYS = {"mvc_initial", "cem_final", "torque_peak", "risk_time_min"}
 

@@ -3,7 +3,7 @@ import json
 import numpy as np
 import pytest
 
-from jaxfatigue._cli import main
+from jaxfatigue.cli import main
 
 
 def met(k, f):

@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from jaxfatigue._cli import main
+from jaxfatigue.cli import main
 
 
 def test_models_lists_every_model_with_units_defaults_and_sources(capsys):
@@ -28,7 +28,8 @@ def test_endurance_json_integrates_the_model(capsys):
 def test_endurance_held_indefinitely_is_null(capsys):
     args = ["endurance", "--model", "3cc-r", "--joint", "elbow", "--load", "0.05", "--json"]
     assert main(args) == 0
-    assert json.loads(capsys.readouterr().out) == {"endurance_time_s": None}
+    out = json.loads(capsys.readouterr().out)
+    assert out == {"endurance_time_s": None, "held_indefinitely": True}
 
 
 @pytest.mark.parametrize(

@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from jaxfatigue._cli import main
+from jaxfatigue.cli import main
 
 CONFIG = """
 [fixed]

@@ -5,6 +5,8 @@ import math
 import sys
 from pathlib import Path
 
+from ._common import check_output_dir, cli_task, progress_bar, settings_from_file
+
 FITTABLE = ("k_shoulder", "k_elbow")
 
 
@@ -25,17 +27,8 @@ def add_fit_parser(sub) -> None:
     f.add_argument("--loss", default="least_squares", help="least_squares or huber")
     f.add_argument("--optimizer", default="lbfgs", help="lbfgs or adam")
     f.add_argument("--json", action="store_true", help="print only a JSON result")
-    f.add_argument("--plot", metavar="DIR", help="write data-vs-fit figures as PNG into DIR")
-
-
-def _progress_bar(step: int, total: int) -> None:
-    width = 30
-    filled = int(width * step / total)
-    print(
-        f"\rfitting [{'#' * filled}{'.' * (width - filled)}] step {step}/{total}",
-        end="",
-        file=sys.stderr,
-        flush=True,
+    f.add_argument(
+        "--plot", metavar="DIR", help="write data-vs-fit figures as PNG into DIR (replacing them)"
     )
 
 
@@ -86,9 +79,9 @@ def _table(path, data, res, kind) -> str:
 
 
 def run_fit(args) -> int:
-    from ._cli import _settings_from_file, cli_task
-
-    cfg = _settings_from_file(args.task)
+    cfg = settings_from_file(args.task)
+    if args.plot:
+        check_output_dir(args.plot, "--plot")
     import jax
 
     with jax.enable_x64(True):
@@ -117,7 +110,7 @@ def run_fit(args) -> int:
             operator=operator,
             mode=cfg["mode"],
             mvc=cfg["mvc"],
-            progress=_progress_bar,
+            progress=progress_bar("fitting", "steps"),
         )
         n = int(res.num_steps.max())
         print(f"\rfitting done after {n} step(s)".ljust(60), file=sys.stderr)
@@ -140,7 +133,9 @@ def run_fit(args) -> int:
                     )
                     for i in range(min(len(res.subjects), 8))
                 ]
-            paths = jf.plot_fit(data, res, Path(args.plot), predicted=predicted)
+            from jaxfatigue.plotting import plot_fit
+
+            paths = plot_fit(data, res, Path(args.plot), predicted=predicted)
             if not args.json:
                 print(f"wrote {len(paths)} figures to {args.plot}")
     return 0

@@ -6,6 +6,14 @@ import sys
 import time
 from pathlib import Path
 
+from ._common import (
+    CliError,
+    check_output_dir,
+    check_output_file,
+    progress_bar,
+    read_toml,
+)
+
 TOP_LEVEL = {"model", "method", "grid", "chunk", "fixed", "axes", "plot"}
 
 
@@ -17,15 +25,23 @@ def add_sweep_parser(sub) -> None:
         metavar="SWEEP.toml",
         help="[fixed] and [axes] tables of simulate parameters (snake case)",
     )
-    s.add_argument("--out", required=True, metavar="results.csv", help="CSV, one row per case")
-    s.add_argument("--plot", metavar="DIR", help="write the risk-time heatmap PNG into DIR")
+    s.add_argument(
+        "--out",
+        required=True,
+        metavar="results.csv",
+        help="CSV, one row per case (written atomically; an existing file needs --force)",
+    )
+    s.add_argument("--force", action="store_true", help="replace an existing --out file")
+    s.add_argument(
+        "--plot",
+        metavar="DIR",
+        help="write the risk-time heatmap PNG into DIR (replacing sweep_heatmap.png)",
+    )
     s.add_argument("--json", action="store_true", help="print a JSON summary")
 
 
 def read_config(path: str) -> dict:
     """The config file as keyword arguments of `sweep`, checked for structure."""
-    from ._cli import CliError, read_toml
-
     cfg = read_toml(path, "--config")
     unknown = set(cfg) - TOP_LEVEL
     if unknown:
@@ -50,18 +66,13 @@ def read_config(path: str) -> dict:
     extra = set(plot) - {"x", "y"}
     if extra:
         raise CliError(f"--config: {path}: [plot] takes x and y, got {sorted(extra)}")
+    for key, name in plot.items():
+        if not isinstance(name, str) or name not in kwargs["axes"]:
+            raise CliError(
+                f"--config: {path}: [plot] {key} = {name!r} is not one of the axes "
+                f"({', '.join(kwargs['axes'])})"
+            )
     return {"sweep": kwargs, "plot": plot}
-
-
-def _bar(done: int, total: int) -> None:
-    width = 30
-    filled = int(width * done / max(total, 1))
-    print(
-        f"\rsweep [{'#' * filled}{'.' * (width - filled)}] {done}/{total} cases",
-        end="",
-        file=sys.stderr,
-        flush=True,
-    )
 
 
 def summary_dict(res, seconds: float) -> dict:
@@ -90,23 +101,29 @@ def run_sweep(args) -> int:
     import jaxfatigue as jf
 
     cfg = read_config(args.config)
+    # Every output setting is checked before the computation, not after it.
+    out_path = check_output_file(args.out, "--out", force=args.force)
+    if args.plot:
+        check_output_dir(args.plot, "--plot")
+        if cfg["sweep"].get("grid", True) is False:
+            raise CliError("--plot: a heatmap needs a grid sweep (grid = true)")
     t0 = time.perf_counter()
-    res = jf.sweep(**cfg["sweep"], progress=_bar)
+    res = jf.sweep(**cfg["sweep"], progress=progress_bar("sweep", "cases"))
     print(file=sys.stderr)
     seconds = time.perf_counter() - t0
-    res.to_csv(args.out)
+    replaced = out_path.exists()
+    res.to_csv(out_path)  # atomic: a temporary file renamed into place
+    if replaced:
+        print(f"jaxfatigue: replaced {out_path} (--force)", file=sys.stderr)
     out = summary_dict(res, seconds)
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        from ._plotting_sweep import figure_sweep_heatmap
+        from jaxfatigue._io import save_figure
+        from jaxfatigue.plotting import figure_sweep_heatmap
 
         p = cfg["plot"]
         fig = figure_sweep_heatmap(res, p.get("x"), p.get("y"))
         Path(args.plot).mkdir(parents=True, exist_ok=True)
-        path = Path(args.plot) / "sweep_heatmap.png"
-        fig.savefig(path, dpi=120)
+        path = save_figure(fig, Path(args.plot) / "sweep_heatmap.png", dpi=120)
         out["plot"] = str(path)
     if args.json:
         print(json.dumps(out))

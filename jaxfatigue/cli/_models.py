@@ -27,7 +27,7 @@ def add_model_parsers(sub) -> None:
 def models_text() -> str:
     import numpy as np
 
-    from ._models import MODELS
+    from .._models import MODELS
 
     lines = []
     for name, info in MODELS.items():

@@ -1,0 +1,3 @@
+"""The `jaxfatigue` command line: a thin layer over the public API (`python -m jaxfatigue`)."""
+
+from ._main import main as main

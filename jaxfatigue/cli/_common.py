@@ -1,0 +1,288 @@
+"""What every subcommand shares: errors, TOML files, the paper's defaults as CLI settings,
+output checks, interrupts, progress bars and the compilation cache."""
+
+import argparse
+import math
+import os
+import signal
+import sys
+import tomllib
+from pathlib import Path
+
+# Task-file keys and CLI options share these names (options use dashes).
+FIELDS = {
+    "p0": "hand start [x, z], m",
+    "pf": "hand end [x, z], m",
+    "minutes": "work time, min",
+    "push_force": "push force, N",
+    "pull_force": "pull force, N",
+    "t_push": "push phase duration, s",
+    "t_pull": "pull phase duration, s",
+    "stature": "operator stature, m",
+    "mass": "operator body mass, kg",
+    "sex": "male or female",
+    "tool_mass": "tool mass at the hand, kg",
+    "k_shoulder": "shoulder fatigue rate, 1/min",
+    "k_elbow": "elbow fatigue rate, 1/min",
+    "mode": "phase, phase_signed or torque_direction (same as --assign)",
+    "mvc": "variable or constant",
+    "model": "ma2009, ma-recovery, 3cc or 3cc-r (k applies to the Ma models)",
+    "assign": "muscle-group assignment: phase, phase_signed or torque_direction",
+    "rest": "work/rest schedule, e.g. '10min every 50min' or '30s every 6 cycles'",
+}
+STRINGS = {"sex", "mode", "mvc", "model", "assign", "rest"}
+PAIRS = {"p0", "pf"}
+
+#: Environment variables: the compilation cache's directory, and "1" to switch it off.
+CACHE_ENV, NO_CACHE_ENV = "JAXFATIGUE_CACHE_DIR", "JAXFATIGUE_NO_CACHE"
+
+
+class CliError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse whose usage errors are `CliError`s (one line, exit 2)."""
+
+    def error(self, message):
+        raise CliError(message)
+
+
+# --- files ---------------------------------------------------------------------------------
+
+
+def read_toml(path: str, option: str) -> dict:
+    """The TOML file given to `option` (e.g. `--task`), or a `CliError` naming both."""
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except OSError as e:
+        raise CliError(f"{option}: cannot read {path}: {e.strerror}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise CliError(f"{option}: {path} is not valid TOML: {e}") from None
+    except UnicodeDecodeError:
+        raise CliError(f"{option}: {path} is not UTF-8 text (TOML files must be UTF-8)") from None
+
+
+def check_output_file(path: str, option: str, *, force: bool) -> Path:
+    """`path` can be written (before any work): see `jaxfatigue._io.check_output_file`."""
+    from .._io import OutputError
+    from .._io import check_output_file as check
+
+    try:
+        return check(path, option=option, force=force)
+    except OutputError as e:
+        raise CliError(str(e)) from None
+
+
+def check_output_dir(path: str, option: str) -> Path:
+    """The directory `path` can be written (before any work)."""
+    from .._io import OutputError
+    from .._io import check_output_dir as check
+
+    try:
+        return check(path, option=option)
+    except OutputError as e:
+        raise CliError(str(e)) from None
+
+
+# --- settings of a task --------------------------------------------------------------------
+
+
+def read_task_file(path: str) -> dict:
+    """The fields of a TOML task file, each checked for its type."""
+    data = read_toml(path, "--task")
+    for key, value in data.items():
+        if key not in FIELDS:
+            raise CliError(f"--task: {path}: unknown field {key!r} (known: {', '.join(FIELDS)})")
+        if key in STRINGS:
+            if not isinstance(value, str):
+                raise CliError(f"--task: {path}: {key} must be a string, got {value!r}")
+        elif key in PAIRS:
+            if (
+                not isinstance(value, list)
+                or len(value) != 2
+                or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+            ):
+                raise CliError(f"--task: {path}: {key} must be [x, z] in m, got {value!r}")
+        elif not isinstance(value, int | float) or isinstance(value, bool):
+            raise CliError(f"--task: {path}: {key} must be a number, got {value!r}")
+    return data
+
+
+def defaults() -> dict:
+    """The library's own defaults (the paper's task, operator and rates), in CLI units."""
+    import inspect
+
+    import jax
+
+    import jaxfatigue as jf
+
+    with jax.enable_x64(True):  # the defaults exactly as written (float64)
+        task, model = jf.Task(), jf.Ma2009()
+    op = {k: p.default for k, p in inspect.signature(jf.winter_operator).parameters.items()}
+    sim = {k: p.default for k, p in inspect.signature(jf.simulate).parameters.items()}
+    cfg = {
+        k: float(getattr(task, k))
+        for k in ("push_force", "pull_force", "t_push", "t_pull", "tool_mass")
+    }
+    cfg.update(
+        p0=task.p0.tolist(),
+        pf=task.pf.tolist(),
+        minutes=float(task.duration) / 60.0,
+        k_shoulder=float(model.k_shoulder),
+        k_elbow=float(model.k_elbow),
+        stature=op["stature"],
+        mass=op["mass"],
+        sex=op["sex"],
+        mode=sim["mode"],
+        mvc=sim["mvc"],
+        model="ma2009",
+        assign=None,
+        rest="none",
+    )
+    return cfg
+
+
+def finish_settings(cfg: dict) -> dict:
+    """Check the settings that the library cannot (CLI units) and resolve `assign`."""
+    if not cfg["minutes"] > 0:
+        raise ValueError(f"minutes must be > 0 min, got {cfg['minutes']!r}")
+    for key, value in cfg.items():
+        if key in STRINGS or value is None:
+            continue
+        values = value if key in PAIRS else [value]
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError(f"{key} must be finite ({FIELDS[key]}), got {value!r}")
+    if cfg["assign"] is not None:
+        cfg["mode"] = cfg["assign"]
+    cfg["assign"] = cfg["mode"]
+    from .._models import get_model
+
+    get_model(cfg["model"])  # a clear error for an unknown name, before any work
+    return cfg
+
+
+def settings_from_file(path: str | None) -> dict:
+    """The library's defaults updated from a TOML task file (`None`: defaults only)."""
+    cfg = defaults()
+    if path:
+        cfg.update(read_task_file(path))
+    return finish_settings(cfg)
+
+
+def cli_task(cfg: dict):
+    """The task and operator of the settings (durations in s, the rest schedule parsed)."""
+    import jaxfatigue as jf
+
+    cycle = jf.Task(t_push=cfg["t_push"], t_pull=cfg["t_pull"])
+    task = jf.Task(
+        p0=cfg["p0"],
+        pf=cfg["pf"],
+        push_force=cfg["push_force"],
+        pull_force=cfg["pull_force"],
+        t_push=cfg["t_push"],
+        t_pull=cfg["t_pull"],
+        duration=60.0 * cfg["minutes"],
+        tool_mass=cfg["tool_mass"],
+        **jf.rest_schedule(cfg["rest"], cycle),
+    )
+    return task, jf.winter_operator(cfg["stature"], cfg["mass"], sex=cfg["sex"])
+
+
+def cli_model(cfg: dict):
+    """The fatigue model named by `cfg["model"]`, with `k` from the settings for Ma's models."""
+    import jaxfatigue as jf
+
+    info = jf.get_model(cfg["model"])
+    if cfg["model"].startswith("ma"):
+        return info.preset(k_shoulder=cfg["k_shoulder"], k_elbow=cfg["k_elbow"])
+    return info.preset()
+
+
+# --- progress and interrupts ---------------------------------------------------------------
+
+_interrupted = False
+
+
+def _on_sigint(signum, frame):
+    """First Ctrl-C: remember it and raise `KeyboardInterrupt` (clean-up runs, temporary files
+    go); should that be swallowed (Python ignores exceptions raised in some callbacks), the
+    next progress update raises again. A second Ctrl-C exits at once."""
+    global _interrupted
+    if _interrupted:
+        os._exit(130)
+    _interrupted = True
+    raise KeyboardInterrupt
+
+
+def install_interrupt_handler() -> None:
+    global _interrupted
+    _interrupted = False
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _on_sigint)
+
+
+def raise_if_interrupted() -> None:
+    """Raise `KeyboardInterrupt` if Ctrl-C was pressed (called between chunks of work)."""
+    if _interrupted:
+        raise KeyboardInterrupt
+
+
+def progress_bar(label: str, unit: str):
+    """A progress callback `(done, total)` drawing a bar on stderr; it also stops the work
+    promptly after a Ctrl-C."""
+
+    def bar(done: int, total: int) -> None:
+        raise_if_interrupted()
+        width = 30
+        filled = int(width * done / max(total, 1))
+        print(
+            f"\r{label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total} {unit}",
+            end="",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    return bar
+
+
+# --- the compilation cache -----------------------------------------------------------------
+
+
+def cache_dir() -> Path:
+    """Where compiled programs are kept: `$JAXFATIGUE_CACHE_DIR`, else
+    `$XDG_CACHE_HOME/jaxfatigue/jax`, else `~/.cache/jaxfatigue/jax`."""
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "jaxfatigue" / "jax"
+
+
+def enable_compilation_cache(disabled: bool) -> None:
+    """Turn on JAX's persistent compilation cache for this process (the CLI is an
+    application: this never happens on `import jaxfatigue`), so that a second run of a
+    command loads its compiled programs instead of compiling them again."""
+    if disabled or os.environ.get(NO_CACHE_ENV, "") not in ("", "0"):
+        return
+    import jax
+
+    path = cache_dir()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return  # no cache rather than no result
+    jax.config.update("jax_compilation_cache_dir", str(path))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+
+
+# --- errors --------------------------------------------------------------------------------
+
+
+def one_line(e: BaseException) -> str:
+    """The message of an error in one line."""
+    text = str(e).strip()
+    if not text:
+        return type(e).__name__
+    return text.splitlines()[0].strip()

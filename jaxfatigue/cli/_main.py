@@ -1,0 +1,68 @@
+"""`jaxfatigue COMMAND`: the parser and the entry point; each subcommand is its own module.
+
+Exit status: 0 on success, 2 for a user error (a one-line message naming the parameter),
+130 after Ctrl-C. Anything else is a bug and shows its traceback.
+"""
+
+import sys
+
+from ._common import CliError, Parser, enable_compilation_cache, install_interrupt_handler
+from ._common import one_line as _one_line
+
+
+def _parser() -> Parser:
+    p = Parser(prog="jaxfatigue", description="Muscle fatigue in repetitive push/pull work.")
+    p.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="do not use the persistent compilation cache (see `jaxfatigue cache`)",
+    )
+    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
+    from ._cache import add_cache_parser
+    from ._fit import add_fit_parser
+    from ._models import add_model_parsers
+    from ._simulate import add_simulate_parser
+    from ._sweep import add_sweep_parser
+
+    add_simulate_parser(sub)
+    add_fit_parser(sub)
+    add_model_parsers(sub)
+    add_sweep_parser(sub)
+    add_cache_parser(sub)
+    return p
+
+
+def _run(args) -> int:
+    if args.command == "cache":
+        from ._cache import run_cache
+
+        return run_cache(args)
+    enable_compilation_cache(args.no_cache)
+    if args.command == "fit":
+        from ._fit import run_fit
+
+        return run_fit(args)
+    if args.command == "sweep":
+        from ._sweep import run_sweep
+
+        return run_sweep(args)
+    if args.command in ("models", "endurance"):
+        from ._models import run_models_command
+
+        return run_models_command(args)
+    from ._simulate import run_simulate
+
+    return run_simulate(args)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `jaxfatigue` console script."""
+    install_interrupt_handler()
+    try:
+        return _run(_parser().parse_args(argv))
+    except (CliError, ValueError, OSError) as e:
+        print(f"jaxfatigue: error: {_one_line(e)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("\njaxfatigue: interrupted (no output file was changed)", file=sys.stderr)
+        return 130

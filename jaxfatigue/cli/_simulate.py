@@ -1,0 +1,121 @@
+"""`jaxfatigue simulate [options]`: one task (default: the paper's 20 cm task), printed as a
+table or, with `--json`, a JSON object; `--plot DIR` writes the figures."""
+
+import json
+import math
+from pathlib import Path
+
+from ._common import (
+    FIELDS,
+    PAIRS,
+    STRINGS,
+    check_output_dir,
+    cli_model,
+    cli_task,
+    defaults,
+    finish_settings,
+    read_task_file,
+)
+
+
+def add_simulate_parser(sub) -> None:
+    s = sub.add_parser("simulate", help="simulate a task (default: the paper's 20 cm task)")
+    s.add_argument("--task", metavar="FILE", help="TOML task file with the fields below")
+    for key, help_ in FIELDS.items():
+        opt = "--" + key.replace("_", "-")
+        if key in PAIRS:
+            s.add_argument(opt, nargs=2, type=float, metavar=("X", "Z"), help=help_)
+        elif key in STRINGS:
+            s.add_argument(opt, help=help_)
+        else:
+            s.add_argument(opt, type=float, help=help_)
+    s.add_argument("--json", action="store_true", help="print only a JSON summary")
+    s.add_argument(
+        "--plot", metavar="DIR", help="write the figures as PNG into DIR (replacing them)"
+    )
+
+
+def settings(args) -> dict:
+    """Defaults, then the task file, then the options given on the command line."""
+    cfg = defaults()
+    if args.task:
+        cfg.update(read_task_file(args.task))
+    for key in FIELDS:
+        value = getattr(args, key)
+        if value is not None:
+            cfg[key] = list(value) if key in PAIRS else value
+    return finish_settings(cfg)
+
+
+def summary_dict(sim) -> dict:
+    """The `--json` object: N·m, minutes, m; `risk_time_min` null when not reached."""
+    from jaxfatigue import GROUPS, JOINTS
+
+    s = sim.summary
+    joints = {}
+    for j, joint in enumerate(JOINTS):
+        joints[joint] = {}
+        for g, group in enumerate(GROUPS):
+            risk = float(s.risk_time[j, g])
+            joints[joint][group] = {
+                "mvc_initial": float(s.mvc_initial[j, g]),
+                "cem_final": float(s.cem_final[j, g]),
+                "torque_peak": float(s.torque_peak[j, g]),
+                "risk_time_min": risk / 60.0 if math.isfinite(risk) else None,
+            }
+    return {"joints": joints, "elbow_displacement": [float(v) for v in s.elbow_displacement]}
+
+
+def _table(cfg: dict, out: dict) -> str:
+    lines = [
+        f"jaxfatigue: push/pull task P0={cfg['p0']} m -> Pf={cfg['pf']} m, "
+        f"{cfg['push_force']:g} N push / {cfg['pull_force']:g} N pull, "
+        f"{cfg['t_push']:g} s + {cfg['t_pull']:g} s, {cfg['minutes']:g} min",
+        f"operator: {cfg['sex']}, {cfg['stature']:g} m, {cfg['mass']:g} kg, tool "
+        f"{cfg['tool_mass']:g} kg; model {cfg['model']}"
+        + (
+            f" k_shoulder={cfg['k_shoulder']:g}, k_elbow={cfg['k_elbow']:g} 1/min"
+            if cfg["model"].startswith("ma")
+            else ""
+        )
+        + f"; assign={cfg['mode']}, mvc={cfg['mvc']}, rest={cfg['rest']}",
+        "",
+        f"{'joint':<9}{'group':<6}{'Γcem(0) N·m':>13}{'Γcem end N·m':>14}{'peak load N·m':>15}"
+        f"{'risk time':>12}",
+    ]
+    for joint, groups in out["joints"].items():
+        for group, v in groups.items():
+            risk = v["risk_time_min"]
+            risk_s = f"{risk:.1f} min" if risk is not None else "not reached"
+            lines.append(
+                f"{joint:<9}{group:<6}{v['mvc_initial']:>13.2f}{v['cem_final']:>14.2f}"
+                f"{v['torque_peak']:>15.2f}{risk_s:>12}"
+            )
+    dx, dz = out["elbow_displacement"]
+    lines += [
+        "",
+        f"elbow displacement P0 -> Pf: {100 * dx:+.1f} cm forward, {100 * dz:+.1f} cm up",
+    ]
+    return "\n".join(lines)
+
+
+def run_simulate(args) -> int:
+    cfg = settings(args)
+    if args.plot:
+        check_output_dir(args.plot, "--plot")
+    import jax
+
+    import jaxfatigue as jf
+
+    with jax.enable_x64(True):  # scoped: the CLI leaves the global JAX config alone
+        task, operator = cli_task(cfg)
+        sim = jf.simulate(task, operator, cli_model(cfg), mode=cfg["mode"], mvc=cfg["mvc"])
+        out = summary_dict(sim)
+        print(json.dumps(out) if args.json else _table(cfg, out))
+        if args.plot:
+            from jaxfatigue.plotting import plot_simulation
+
+            paths = plot_simulation(sim, Path(args.plot), task=task, operator=operator)
+            if not args.json:
+                print(f"wrote {len(paths)} figures to {args.plot}")
+    return 0

@@ -1,0 +1,16 @@
+"""Figures (matplotlib, imported only when a figure is drawn): `import jaxfatigue.plotting`.
+
+Each `figure_*` returns a matplotlib figure; each `plot_*` writes PNG files atomically and
+returns their paths.
+"""
+
+from ._plotting import figure_capacity as figure_capacity
+from ._plotting import figure_joint_motion as figure_joint_motion
+from ._plotting import figure_mvc as figure_mvc
+from ._plotting import figure_posture as figure_posture
+from ._plotting import figure_torques as figure_torques
+from ._plotting import plot_simulation as plot_simulation
+from ._plotting_fit import figure_capacity_fit as figure_capacity_fit
+from ._plotting_fit import figure_endurance_fit as figure_endurance_fit
+from ._plotting_fit import plot_fit as plot_fit
+from ._plotting_sweep import figure_sweep_heatmap as figure_sweep_heatmap
