@@ -1,5 +1,7 @@
 """jaxfatigue: differentiable muscle-fatigue prediction for repetitive push/pull work."""
 
+import importlib.metadata as _metadata
+
 from ._anthropometry import Arm as Arm
 from ._anthropometry import Operator as Operator
 from ._anthropometry import Segment as Segment
@@ -23,6 +25,8 @@ from ._fatigue import MaRecovery as MaRecovery
 from ._fatigue import ma_remaining_fraction as ma_remaining_fraction
 from ._fit import FitResult as FitResult
 from ._fit import fit as fit
+from ._io import OutputError as OutputError
+from ._io import atomic_write as atomic_write
 from ._kinematics import JointState as JointState
 from ._kinematics import dh_forward_kinematics as dh_forward_kinematics
 from ._kinematics import elbow_position as elbow_position
@@ -50,6 +54,8 @@ from ._plotting_fit import figure_capacity_fit as figure_capacity_fit
 from ._plotting_fit import figure_endurance_fit as figure_endurance_fit
 from ._plotting_fit import plot_fit as plot_fit
 from ._plotting_sweep import figure_sweep_heatmap as figure_sweep_heatmap
+from ._range_of_motion import RangeOfMotion as RangeOfMotion
+from ._range_of_motion import RangeOfMotionWarning as RangeOfMotionWarning
 from ._simulate import GROUPS as GROUPS
 from ._simulate import JOINTS as JOINTS
 from ._simulate import PointState as PointState
@@ -79,5 +85,9 @@ from ._trajectory import phase_durations as phase_durations
 from ._trajectory import phase_kind as phase_kind
 from ._trajectory import phase_starts as phase_starts
 from ._trajectory import rest_schedule as rest_schedule
+from ._validation import Float32Warning as Float32Warning
 
-__version__ = "0.1.0"
+try:
+    __version__ = _metadata.version("jaxfatigue")
+except _metadata.PackageNotFoundError:  # a source tree that is not installed
+    __version__ = "0+unknown"

@@ -17,6 +17,7 @@ from ._simulate import (
     _first_problem,
     _options,
     _problem,
+    check_range_of_motion,
     raise_problem,
 )
 from ._strength import AbstractStrength
@@ -59,6 +60,7 @@ def capacity_at(
     atol: float | None = None,
     max_steps: int | None = None,
     adjoint: diffrax.AbstractAdjoint | None = None,
+    range_of_motion=None,
 ) -> Float[Array, "N 2 2"]:
     """Each muscle group's capacity Γcem (N·m) at the wall times `t` of a task: the same
     diffrax solve as [`jaxfatigue.simulate`][], saved exactly at `t` (no interpolation of a
@@ -69,6 +71,7 @@ def capacity_at(
     - `task`, `operator`, `model`: as for `simulate` (`None` for its defaults).
     - `t`: times, s, shape `(N,)`, sorted, in `[0, task.duration]`.
     - `strength`, `mode`, `mvc`, `max_phases`, `rtol`, `atol`, `max_steps`: as for `simulate`.
+    - `range_of_motion`: as for `simulate` (default: warn outside the AAOS ranges).
     - `adjoint`: diffrax adjoint (default `diffrax.RecursiveCheckpointAdjoint()`, for
       reverse mode); pass `diffrax.ForwardMode()` for `jax.jvp`/`jax.jacfwd`.
 
@@ -79,6 +82,7 @@ def capacity_at(
     """
     warn_if_float32()
     o = _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps)
+    check_range_of_motion(o, range_of_motion)
     t = jnp.asarray(t, dtype=float)
     if t.ndim != 1:
         raise ValueError(f"t must be a 1-D array of times in s, got shape {t.shape}")

@@ -150,8 +150,10 @@ def endurance_time(
     f = jnp.asarray(relative_load, dtype=float)
     if not is_traced(f):
         check("relative_load", f, lambda v: (v > 0) & (v <= 1), "in (0, 1]")
-    if not (isinstance(horizon, int | float) and horizon > 0 and math.isfinite(horizon)):
-        raise ValueError(f"horizon must be finite and > 0 s, got {horizon!r}")
+    if not (isinstance(horizon, int | float) and horizon > 0):
+        raise ValueError(f"horizon must be > 0 s, got {horizon!r}")
+    if not math.isfinite(horizon):
+        raise ValueError(f"horizon must be finite (> 0 s), got {horizon!r}")
     for name, tol in (("rtol", rtol), ("atol", atol)):
         if tol is not None and not (isinstance(tol, int | float) and 0 < tol < 1):
             raise ValueError(f"{name} must be a number in (0, 1), got {tol!r}")

@@ -431,20 +431,23 @@ def fit(
         raise TypeError(f"model must be a fatigue model, got {type(model).__name__}")
     check_choice("loss", loss, ("least_squares", "huber"))
     check_choice("optimizer", optimizer, ("lbfgs", "adam"))
-    if params is not None and (isinstance(params, str) or len(tuple(params)) == 0):
-        raise ValueError(
-            f"params must be a non-empty list of the model's field names, got {params!r}"
-        )
+    if isinstance(params, str):
+        raise ValueError(f"params must be a list of the model's field names, got {params!r}")
     if not isinstance(data, EnduranceData | CapacityData):
         raise TypeError(f"data must be EnduranceData or CapacityData, got {type(data).__name__}")
     names = tuple(params) if params is not None else _default_params(model, data)
     _check_params(model, names, data)
-    for name, v in (("huber_delta", huber_delta), ("learning_rate", learning_rate)):
-        if not (v > 0 and math.isfinite(v)):
-            raise ValueError(f"{name} must be finite and > 0, got {v!r}")
-    for name, v in (("gtol", gtol), ("xtol", xtol), ("horizon", horizon)):
-        if not (v > 0 and math.isfinite(v)):
-            raise ValueError(f"{name} must be finite and > 0, got {v!r}")
+    for name, v in (
+        ("huber_delta", huber_delta),
+        ("learning_rate", learning_rate),
+        ("gtol", gtol),
+        ("xtol", xtol),
+        ("horizon", horizon),
+    ):
+        if not v > 0:
+            raise ValueError(f"{name} must be > 0, got {v!r}")
+        if not math.isfinite(v):
+            raise ValueError(f"{name} must be finite (> 0), got {v!r}")
     learning_rate, gtol, xtol = float(learning_rate), float(gtol), float(xtol)
     if int(max_steps) < 1 or int(chunk) < 1:
         raise ValueError(f"max_steps and chunk must be >= 1, got {max_steps}, {chunk}")

@@ -11,8 +11,9 @@ import optax
 
 from ._anthropometry import Operator, winter_operator
 from ._fatigue import Ma2009
-from ._kinematics import reach_bounds
+from ._kinematics import inverse_kinematics, reach_bounds
 from ._periodic import _periodic_summary, path_reachable
+from ._range_of_motion import RangeOfMotion
 from ._simulate import MODES, MVC_MODES
 from ._strength import ChaffinStrength
 from ._trajectory import Task
@@ -43,6 +44,15 @@ class LayoutResult(eqx.Module):
     num_steps: int
 
 
+def _path_inside(task: Task, operator: Operator, rom: RangeOfMotion, samples: int = 33):
+    """Whether every posture on the straight hand path lies inside `rom`."""
+    lam = jnp.linspace(0.0, 1.0, samples)
+    q = jax.vmap(
+        lambda u: inverse_kinematics(task.p0 + u * (task.pf - task.p0), operator.arm, check=False)
+    )(lam)
+    return jnp.all(rom.contains(q))
+
+
 def _layout_task(task: Task, x: dict, direction):
     p0 = jnp.stack([x["p0_x"], x["p0_z"]])
     return eqx.tree_at(lambda t: (t.p0, t.pf), task, (p0, p0 + x["amplitude"] * direction))
@@ -60,6 +70,7 @@ def optimize_layout(
     steps: int = 300,
     learning_rate: float = 0.02,
     reach_margin: float = 0.01,
+    range_of_motion: RangeOfMotion | bool | None = None,
 ) -> LayoutResult:
     """Find the hand start position `p0 = [x, z]` and push amplitude `|pf − p0|` (along the
     task's push direction) that maximise the time until the first muscle group reaches risk,
@@ -81,6 +92,9 @@ def optimize_layout(
     - `steps`, `learning_rate`: Adam steps and initial rate (in units of each bound's
       width), with a cosine decay to 1 % of it.
     - `reach_margin`: keep `p0`, `pf` and the path this far (m) inside the reach.
+    - `range_of_motion`: keep every posture of the path inside the joints'
+      [`jaxfatigue.RangeOfMotion`][] (default `None`: the AAOS ranges; `False`: reach only),
+      so that the layout found is one a person can adopt.
 
     **Returns:** a [`jaxfatigue.LayoutResult`][].
 
@@ -110,6 +124,13 @@ def optimize_layout(
         raise ValueError(f"steps must be an int >= 1, got {steps!r}")
     check_choice("mode", mode, MODES)
     check_choice("mvc", mvc, MVC_MODES)
+    rom = RangeOfMotion.aaos() if range_of_motion in (None, True) else range_of_motion
+    if rom is False:
+        rom = None
+    elif not isinstance(rom, RangeOfMotion):
+        raise TypeError(
+            f"range_of_motion must be a RangeOfMotion, None or False, got {range_of_motion!r}"
+        )
     box = {**DEFAULT_BOUNDS, **(bounds or {})}
     for name in box:
         if name not in LAYOUT_PARAMS:
@@ -141,7 +162,8 @@ def optimize_layout(
         inner = Task(p0=t.p0 * (1 - reach_margin / rmax), pf=t.pf * (1 - reach_margin / rmax))
         in_box = jnp.all(jnp.stack([(z[k] >= 0) & (z[k] <= 1) for k in params]))
         ok_margin = jnp.all(jnp.stack(path_reachable(inner, operator)))
-        return ok0 & okf & ok_path & ok_margin & in_box
+        ok_rom = True if rom is None else _path_inside(t, operator, rom)
+        return ok0 & okf & ok_path & ok_margin & in_box & ok_rom
 
     def objective(z):
         s = _periodic_summary(
@@ -154,7 +176,10 @@ def optimize_layout(
     feasible = jax.jit(feasible)
     z = {k: (x0[k] - lo[k]) / width[k] for k in params}
     if not bool(feasible(z)):
-        raise ValueError("the start layout is not inside the arm's reach (with reach_margin)")
+        raise ValueError(
+            "the start layout is not inside the arm's reach (with reach_margin) or needs a "
+            "posture outside the joints' range of motion"
+        )
 
     @jax.jit
     def step(z, state, scale):

@@ -13,6 +13,7 @@ from ._anthropometry import Operator, winter_operator
 from ._dynamics import inverse_dynamics
 from ._fatigue import AbstractFatigueModel, Ma2009
 from ._kinematics import elbow_position, inverse_kinematics, joint_motion
+from ._range_of_motion import RangeOfMotion, warn_outside_range
 from ._strength import AbstractStrength, ChaffinStrength
 from ._trajectory import (
     PULL,
@@ -432,6 +433,7 @@ def simulate(
     rtol: float | None = None,
     atol: float | None = None,
     max_steps: int | None = None,
+    range_of_motion: RangeOfMotion | bool | None = None,
 ) -> Simulation:
     """Simulate a repetitive push/pull task: hand path → inverse kinematics → Lagrangian
     torques → Chaffin capacities → Ma's fatigue ODE per joint and muscle group, integrated with
@@ -461,6 +463,11 @@ def simulate(
       1e-6 in float32).
     - `max_steps`: solver step budget (default `32 × max_phases + 1024`, plus
       `model.steps_per_second × duration` for stiff models such as the 3CC).
+    - `range_of_motion`: the joints' [`jaxfatigue.RangeOfMotion`][] (default `None`: the
+      AAOS ranges); a hand path that needs a posture outside it raises a
+      `RangeOfMotionWarning` naming the joint, its angle and the limit (the model still
+      computes it; a recommendation should not use it). `False`: no check. Checked for
+      concrete inputs only (not under `jit`).
 
     **Returns:** a [`jaxfatigue.Simulation`][] with the time series and its `summary`.
 
@@ -474,12 +481,13 @@ def simulate(
     """
     warn_if_float32()
     o = _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps)
+    check_range_of_motion(o, range_of_motion)
     if (
         isinstance(samples_per_phase, bool)
         or int(samples_per_phase) != samples_per_phase
         or int(samples_per_phase) < 2
     ):
-        raise ValueError(f"samples_per_phase must be an int >= 2, got {samples_per_phase!r}")
+        raise ValueError(f"samples_per_phase must be >= 2 (an int), got {samples_per_phase!r}")
     sim, problem = _simulate(
         o.task,
         o.operator,
@@ -495,6 +503,18 @@ def simulate(
         o.traced,
     )
     return raise_problem(sim, problem)
+
+
+def check_range_of_motion(o: "_Options", range_of_motion, *, stacklevel: int = 4) -> None:
+    """Warn when the task's hand path leaves the joints' range of motion (concrete inputs)."""
+    if range_of_motion is False or is_traced((o.task.p0, o.task.pf, o.operator)):
+        return
+    rom = RangeOfMotion.aaos() if range_of_motion in (None, True) else range_of_motion
+    if not isinstance(rom, RangeOfMotion):
+        raise TypeError(
+            f"range_of_motion must be a RangeOfMotion, None or False, got {range_of_motion!r}"
+        )
+    warn_outside_range(o.task, o.operator, rom, stacklevel=stacklevel)
 
 
 class _Options(eqx.Module):

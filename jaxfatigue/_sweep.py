@@ -9,9 +9,11 @@ import jax
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from ._anthropometry import winter_operator
 from ._io import atomic_write
 from ._models import get_model
 from ._periodic import FLAG_MVC, FLAG_ROOTS, MAX_ROOTS
+from ._range_of_motion import RangeOfMotion, describe_violation, path_postures
 from ._simulate import GROUPS, JOINTS
 from ._sweep_cases import CHOICES, NUMERIC, build_cases, derived, model_parameters
 from ._sweep_engine import (
@@ -23,12 +25,14 @@ from ._sweep_engine import (
     FLAG_P0,
     FLAG_PATH,
     FLAG_PF,
+    FLAG_ROM,
     FLAG_SOLVE,
     OUTPUTS,
     TASK_KEYS,
     Static,
     evaluate_batch,
 )
+from ._trajectory import Task
 from ._validation import check_choice
 
 METHODS = ("auto", "periodic", "ode")
@@ -157,7 +161,7 @@ def _py(v):
     return v.item() if isinstance(v, np.generic) else v
 
 
-def _reason(flags: int, case: dict, rmin: float, rmax: float, model_keys) -> str:
+def _reason(flags: int, case: dict, rmin: float, rmax: float, model_keys, rom=None) -> str:
     if flags == 0:
         return ""
     parts = []
@@ -199,6 +203,15 @@ def _reason(flags: int, case: dict, rmin: float, rmax: float, model_keys) -> str
         parts.append("must be > 0: " + ", ".join(f"{k}={v!r}" for k, v in bad.items()))
     if flags & FLAG_MVC:
         parts.append("capacity model out of range: Chaffin's Γ_MVC <= 0 on the path")
+    if flags & FLAG_ROM and rom is not None:
+        task = Task(p0=(case["p0_x"], case["p0_z"]), pf=(case["pf_x"], case["pf_z"]))
+        op = winter_operator(case["stature"], case["mass"])
+        q = path_postures(task, op)
+        worst = int(np.argmax(np.sum(np.asarray(rom.excess(np.deg2rad(q))), axis=1)))
+        u = worst / (len(q) - 1)
+        p = np.asarray(task.p0) + u * (np.asarray(task.pf) - np.asarray(task.p0))
+        where = f"hand at {np.round(p, 4).tolist()} m"
+        parts.append(f"range_of_motion: {describe_violation(q[worst], rom, where)}")
     if flags & FLAG_SOLVE:
         parts.append("the ODE solve failed for this case (maximum number of solver steps reached)")
     if flags & FLAG_ROOTS:
@@ -236,6 +249,7 @@ def sweep(
     atol: float = 1e-10,
     part: tuple[int, int] | None = None,
     progress: Callable[[int, int], None] | None = None,
+    range_of_motion: RangeOfMotion | bool | None = None,
 ) -> SweepResult:
     """Evaluate many cases of the task at once: per case, joint and muscle group, the risk
     time, Γcem at the end of the shift and the peak relative load.
@@ -266,6 +280,10 @@ def sweep(
     - `part`: `(i, n)`: evaluate only the i-th of n contiguous slices of the cases (for one
       host of a multi-host run; see the README).
     - `progress`: called as `progress(done, total)` after every chunk.
+    - `range_of_motion`: the joints' [`jaxfatigue.RangeOfMotion`][] (default `None`: the
+      AAOS ranges); a case whose hand path needs a posture outside it is invalid, with a
+      reason starting `range_of_motion:` that names the joint, its angle and the limit.
+      `False`: no check.
 
     **Returns:** a [`jaxfatigue.SweepResult`][]. Invalid cases (unreachable positions,
     non-positive durations or rates, negative forces, Γ_MVC ≤ 0 on the path, NaN) are
@@ -279,6 +297,18 @@ def sweep(
     """
     get_model(model)
     check_choice("method", method, METHODS)
+    rom = RangeOfMotion.aaos() if range_of_motion in (None, True) else range_of_motion
+    if rom is False:
+        rom = None
+    elif not isinstance(rom, RangeOfMotion):
+        raise TypeError(
+            f"range_of_motion must be a RangeOfMotion, None or False, got {range_of_motion!r}"
+        )
+    rom_static = None
+    if rom is not None:
+        rom_static = tuple(
+            float(getattr(rom, f"{j}_{e}")) for j in ("shoulder", "elbow") for e in ("min", "max")
+        )
     if method == "auto":
         method = "periodic" if model == "ma2009" else "ode"
     if method == "periodic" and model != "ma2009":
@@ -358,6 +388,7 @@ def sweep(
                 float(rtol),
                 float(atol),
                 max_steps,
+                rom_static,
             )
             pending = None  # dispatch the next chunk before waiting for this one
             for start in range(0, len(idx) + chunk, chunk):
@@ -384,7 +415,7 @@ def sweep(
     case_keys = (*TASK_KEYS, "stature", "mass", *model_keys)
     for i in np.flatnonzero(flags):
         case = {k: float(num[k][i]) for k in case_keys}
-        reasons[i] = _reason(int(flags[i]), case, rmin[i], rmax[i], model_keys)
+        reasons[i] = _reason(int(flags[i]), case, rmin[i], rmax[i], model_keys, rom)
     names = tuple(axes)
     values = {k: table[k] for k in names}
     return SweepResult(

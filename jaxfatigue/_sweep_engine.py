@@ -6,7 +6,7 @@ import jax
 import jax.numpy as jnp
 
 from ._anthropometry import winter_operator
-from ._kinematics import reach_bounds
+from ._kinematics import inverse_kinematics, reach_bounds
 from ._models import get_model
 from ._periodic import FLAG_MVC, _periodic_summary, path_reachable
 from ._simulate import PROBLEM_SOLVE, _simulate, constant_mvc
@@ -16,6 +16,8 @@ from ._trajectory import Task
 FLAG_P0, FLAG_PF, FLAG_PATH = 1, 2, 4
 FLAG_DURATION, FLAG_FORCE, FLAG_MODEL, FLAG_BODY, FLAG_FINITE = 8, 16, 32, 64, 512
 FLAG_SOLVE = 1024  # the ODE solve failed (step budget): this case only
+FLAG_ROM = 2048  # a posture on the path leaves the joints' range of motion
+ROM_SAMPLES = 33  # postures checked along the straight hand path
 TASK_KEYS = (
     "p0_x",
     "p0_z",
@@ -62,6 +64,22 @@ class Static(eqx.Module):
     rtol: float = eqx.field(static=True)
     atol: float = eqx.field(static=True)
     max_steps: int = eqx.field(static=True)
+    #: `(shoulder_min, shoulder_max, elbow_min, elbow_max)` in degrees, or `None`: no check.
+    rom: tuple[float, float, float, float] | None = eqx.field(static=True, default=None)
+
+
+def _rom_flag(task, operator, rom):
+    """`FLAG_ROM` if a posture on the straight hand path leaves the range of motion."""
+    if rom is None:
+        return 0
+    lam = jnp.linspace(0.0, 1.0, ROM_SAMPLES)
+    q = jax.vmap(
+        lambda u: inverse_kinematics(task.p0 + u * (task.pf - task.p0), operator.arm, check=False)
+    )(lam)
+    deg = jnp.rad2deg(q)
+    lo, hi = jnp.asarray([rom[0], rom[2]]), jnp.asarray([rom[1], rom[3]])
+    inside = jnp.all((deg >= lo) & (deg <= hi))
+    return jnp.where(inside, 0, FLAG_ROM)
 
 
 def _build(p, st: Static, model_keys):
@@ -108,6 +126,7 @@ def _input_flags(p, st: Static, model_keys):
     ok0, okf, ok_path = path_reachable(task, operator)
     flags |= jnp.where(ok0, 0, FLAG_P0) | jnp.where(okf, 0, FLAG_PF)
     flags |= jnp.where(ok0 & okf & ~ok_path, FLAG_PATH, 0)
+    flags |= jnp.where(ok0 & okf & ok_path, _rom_flag(task, operator, st.rom), 0)
     rmin, rmax = reach_bounds(operator.arm)
     return flags, rmin, rmax
 

@@ -48,3 +48,8 @@ def test_differentiable_in_stature_and_mass():
 def test_bad_operator(kwargs, match):
     with pytest.raises(ValueError, match=match):
         jf.winter_operator(**kwargs)
+
+
+def test_infinite_stature_names_stature_not_an_arm_field():
+    with pytest.raises(ValueError, match=r"^stature must be finite \(> 0 m\), got inf"):
+        jf.winter_operator(float("inf"))

@@ -1,4 +1,5 @@
 import json
+import os
 import subprocess
 import sys
 
@@ -111,3 +112,60 @@ def test_console_script_module_entry():
     )
     assert r.returncode == 2
     assert r.stderr.strip() == "jaxfatigue: error: sex must be one of 'male', 'female', got 'x'"
+
+
+@pytest.mark.parametrize(
+    "args, match",
+    [
+        (["--minutes", "inf"], "minutes must be finite (work time, min), got inf"),
+        (["--k-elbow", "inf"], "k_elbow must be finite"),
+        (["--stature", "inf"], "stature must be finite"),
+        (["--push-force", "nan"], "push_force must be finite"),
+        (["--t-push", "1e-4", "--t-pull", "1e-4"], "the task needs 22,200,000 phases"),
+    ],
+)
+def test_non_finite_and_tiny_values_name_the_parameter(capsys, args, match):
+    assert main(["simulate", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and match in err
+
+
+def test_booleans_are_not_numbers_in_a_task_file(capsys, tmp_path):
+    f = tmp_path / "t.toml"
+    f.write_text("p0 = [0.4, false]\n")  # used to run with z = 0
+    assert main(["simulate", "--task", str(f)]) == 2
+    assert "p0 must be [x, z] in m, got [0.4, False]" in capsys.readouterr().err
+
+
+def test_non_utf8_task_file(capsys, tmp_path):
+    f = tmp_path / "t.toml"
+    f.write_bytes("# Müller\nminutes = 5\n".encode("latin-1"))
+    assert main(["simulate", "--task", str(f)]) == 2
+    assert "is not UTF-8 text" in capsys.readouterr().err
+
+
+def test_plot_directory_is_checked_before_the_computation(capsys, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["simulate", "--plot", str(blocker)]) == 2
+    assert "--plot: " in capsys.readouterr().err
+
+
+def test_cache_is_used_by_the_console_script_and_can_be_cleared(tmp_path):
+    env = {**os.environ, "JAXFATIGUE_CACHE_DIR": str(tmp_path / "cache")}
+    cmd = [sys.executable, "-m", "jaxfatigue"]
+    first = subprocess.run(
+        [*cmd, "simulate", "--minutes", "1", "--json"], env=env, capture_output=True, timeout=300
+    )
+    assert first.returncode == 0, first.stderr
+    assert any((tmp_path / "cache").iterdir())
+    second = subprocess.run(
+        [*cmd, "simulate", "--minutes", "1", "--json"], env=env, capture_output=True, timeout=300
+    )
+    assert second.stdout == first.stdout  # the cached programs give the same numbers
+    shown = subprocess.run([*cmd, "cache"], env=env, capture_output=True, text=True, timeout=120)
+    assert str(tmp_path / "cache") in shown.stdout
+    cleared = subprocess.run(
+        [*cmd, "cache", "--clear"], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert cleared.returncode == 0 and not (tmp_path / "cache").exists()

@@ -1,4 +1,5 @@
 import json
+import math
 
 import pytest
 
@@ -59,3 +60,15 @@ def test_simulate_with_model_assign_and_rest(capsys):
     assert main([*base, "--k-shoulder", "5"]) == 0
     worked = json.loads(capsys.readouterr().out)["joints"]["shoulder"]["push"]["cem_final"]
     assert rested > worked  # less work in the same minute: less fatigue
+
+
+def test_endurance_beyond_the_horizon_is_not_held_indefinitely(capsys):
+    # Ma2009 never recovers: at f = 0.001 the closed form gives 2.44e6 s, beyond 24 h.
+    assert main(["endurance", "--joint", "shoulder", "--load", "0.001"]) == 0
+    out = capsys.readouterr().out
+    assert "not reached within the 24-h horizon" in out and "indefinitely" not in out
+    assert main(["endurance", "--joint", "shoulder", "--load", "0.001", "--horizon", "1000"]) == 0
+    want = -math.log(0.001) / (0.17 / 60 * 0.001)
+    assert f"{want:.4g} s" in capsys.readouterr().out
+    assert main(["endurance", "--joint", "shoulder", "--load", "0.5", "--horizon", "inf"]) == 2
+    assert "--horizon must be a finite number of hours" in capsys.readouterr().err

@@ -76,3 +76,97 @@ def test_bad_configs_exit_2_with_a_clear_message(tmp_path, capsys, text, match):
     err = capsys.readouterr().err
     assert err.startswith("jaxfatigue: error:")
     assert pytest.importorskip("re").search(match, err)
+
+
+def test_existing_out_needs_force_and_is_checked_first(tmp_path, capsys):
+    out = tmp_path / "r.csv"
+    out.write_text("previous results\n")
+    cfg = _write(tmp_path, CONFIG)
+    assert main(["sweep", "--config", cfg, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--out: " in err and "exists; pass --force to replace it" in err
+    assert "sweep [" not in err  # refused before any case was computed
+    assert out.read_text() == "previous results\n"
+    assert main(["sweep", "--config", cfg, "--out", str(tmp_path / "no" / "r.csv")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert main(["sweep", "--config", cfg, "--out", str(out), "--force"]) == 0
+    assert "replaced" in capsys.readouterr().err
+    assert out.read_text().startswith("p0_x,p0_z,valid,reason,")
+
+
+def test_plot_axes_are_checked_before_the_computation(tmp_path, capsys):
+    cfg = _write(tmp_path, CONFIG + '\n[plot]\nx = "p0_y"\n')
+    assert main(["sweep", "--config", cfg, "--out", str(tmp_path / "r.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "[plot] x = 'p0_y' is not one of the axes (p0_x, p0_z)" in err
+    assert not (tmp_path / "r.csv").exists()
+
+
+def test_non_finite_minutes_are_flagged_not_fatal(tmp_path, capsys):
+    text = CONFIG.replace("minutes = 480\n", "").replace(
+        "p0_z = [0.0, 0.1]", "p0_z = [0.1]\nminutes = [10.0, nan, inf]"
+    )
+    out = tmp_path / "r.csv"
+    assert main(["sweep", "--config", _write(tmp_path, text), "--out", str(out)]) == 0
+    rows = list(csv.DictReader(out.open()))
+    assert len(rows) == 12
+    by_minutes = {}
+    for r in rows:
+        by_minutes.setdefault(r["minutes"], []).append(r["valid"])
+    assert set(by_minutes["nan"]) == {"False"} and set(by_minutes["inf"]) == {"False"}
+    assert "True" in by_minutes["10.0"]
+
+
+_INTERRUPT = r"""
+import sys, signal, threading, os
+import jaxfatigue as jf
+from jaxfatigue.cli import _sweep as cli_sweep
+
+real = jf.SweepResult.to_csv
+
+def slow_to_csv(self, path):  # the write takes long enough to be interrupted midway
+    def writer(tmp):
+        with open(tmp, "w") as f:
+            f.write("partial,rows\n")
+            f.flush()
+            print("WRITING", flush=True)
+            import time
+            time.sleep(60)
+    jf.atomic_write(path, writer)
+
+jf.SweepResult.to_csv = slow_to_csv
+from jaxfatigue.cli import console_main
+sys.argv = ["jaxfatigue", *sys.argv[1:]]
+sys.exit(console_main())
+"""
+
+
+def test_ctrl_c_while_writing_keeps_the_previous_file(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "r.csv"
+    out.write_text("previous results\n")
+    script = tmp_path / "run.py"
+    script.write_text(_INTERRUPT)
+    cfg = _write(tmp_path, CONFIG)
+    proc = subprocess.Popen(
+        [sys.executable, str(script), "sweep", "--config", cfg, "--out", str(out), "--force"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        line = ""
+        while "WRITING" not in line:
+            line = proc.stdout.readline()
+            assert line, proc.stderr.read()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130
+    assert err.strip().endswith("jaxfatigue: interrupted (no output file was changed)")
+    assert out.read_text() == "previous results\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.csv", "run.py", "sweep.toml"]

@@ -115,3 +115,25 @@ def test_frey_law_avin_data_file_is_the_published_power_curve():
     assert {r["relative_load"] for r in rows} == {f"0.{i}" for i in range(1, 10)}
     shoulder_half = [r for r in rows if r["joint"] == "shoulder" and r["relative_load"] == "0.5"]
     assert round(float(shoulder_half[0]["endurance_time_s"]), 1) == 52.8
+
+
+def test_duplicated_column_is_an_error(tmp_path):
+    # Fitting silently took one of the two columns (k 0.080 instead of 1.704).
+    text = "subject,joint,relative_load,relative_load,endurance_time_s\na,shoulder,0.5,0.9,52.8\n"
+    with pytest.raises(jf.DataFileError, match=r"column 'relative_load' appears more than once"):
+        jf.load_data(write(tmp_path, text))
+
+
+def test_non_utf8_file_is_named(tmp_path):
+    p = tmp_path / "latin1.csv"
+    p.write_bytes((HEADER + "Müller,shoulder,0.5,52.8\n").encode("latin-1"))
+    with pytest.raises(jf.DataFileError, match=r"latin1.csv: not UTF-8 text"):
+        jf.load_endurance(p)
+    with pytest.raises(jf.DataFileError, match=r"not UTF-8 text"):
+        jf.load_data(p)
+
+
+@pytest.mark.parametrize("joint", [[5, 0], [0, -1], [0.5, 1], [True, 0], np.array([0, 2])])
+def test_joint_indices_out_of_range_are_refused(joint):
+    with pytest.raises(ValueError, match=r"joint must be one of 'shoulder' \(0\), 'elbow' \(1\)"):
+        jf.EnduranceData(joint, [0.5, 0.5], [50.0, 60.0])

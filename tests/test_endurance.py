@@ -87,3 +87,67 @@ def test_bad_input(kwargs, match):
 def test_bad_horizon():
     with pytest.raises(ValueError, match="horizon must be > 0"):
         jf.endurance_time(jf.Ma2009(), "elbow", 0.5, horizon=-1.0)
+
+
+def _ma_recovery_et(k, r, f):
+    """Closed form of dC/dt = −k f C + R (1 − C), C(0) = 1 (rates in min⁻¹, t in s): C
+    relaxes to C* = R/(k f + R) at rate k f + R; the hold fails when C = f."""
+    a = (k * f + r) / 60.0
+    c_star = r / (k * f + r)
+    if c_star >= f:
+        return np.inf
+    return -np.log((f - c_star) / (1 - c_star)) / a
+
+
+@pytest.mark.parametrize("f", [0.3, 0.45, 0.59, 0.75, 0.95])
+def test_ma_recovery_while_working_matches_its_closed_form(f):
+    # k 1.19, R 1.0, f 0.59: 180.12 s; a first step of 1 % of the horizon used to fail here.
+    model = jf.MaRecovery(1.19, 1.19, 1.0, 1.0, recover_while_working=True)
+    want = _ma_recovery_et(1.19, 1.0, f)
+    got = float(jf.endurance_time(model, "shoulder", f))
+    if np.isinf(want):
+        assert got == np.inf
+    else:
+        assert got == pytest.approx(want, rel=1e-8)
+
+
+def _three_cc_reference(F, R, f, LD=10.0):
+    from scipy.integrate import solve_ivp
+
+    def rhs(t, y):
+        ma, mr, mf = y
+        c = LD * min(f - ma, mr) if ma < f else LD * (f - ma)
+        return [c - F * ma, -c + R * mf, F * ma - R * mf]
+
+    def failed(t, y):
+        return y[0] + y[1] - f
+
+    failed.terminal = True
+    sol = solve_ivp(rhs, (0, 86400.0), [0, 1, 0], method="LSODA", rtol=1e-11, atol=1e-13,
+                    events=failed)  # fmt: skip
+    return sol.t_events[0][0] if len(sol.t_events[0]) else np.inf
+
+
+def test_three_compartment_just_above_the_ode_threshold_fails_after_hours():
+    # The ODE's threshold is R/(R + F LD/(LD + F)), not R/(F + R): just above it the hold
+    # lasts ~6050 s, which a "state no longer moves" detector called indefinite.
+    F, R, LD = 0.01820, 0.00168, 10.0  # Frey-Law et al. 2012, shoulder
+    threshold = R / (R + F * LD / (LD + F))
+    model = jf.ThreeCompartment()
+    f = threshold + 3e-6
+    want = _three_cc_reference(F, R, f)
+    assert 5000 < want < 7000
+    assert float(jf.endurance_time(model, "shoulder", f)) == pytest.approx(want, rel=1e-5)
+    assert float(jf.endurance_time(model, "shoulder", threshold - 1e-3)) == np.inf
+    eq = model.sustained_capacity(jnp.full((2, 1), threshold))
+    assert float(eq[0, 0]) == pytest.approx(threshold, rel=1e-12)
+
+
+def test_bad_horizon_and_solver_options():
+    for kw, match in [
+        (dict(horizon=float("inf")), r"horizon must be finite \(> 0 s\), got inf"),
+        (dict(rtol=0.0), "rtol must be a number in"),
+        (dict(max_steps=0), "max_steps must be an int >= 1"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            jf.endurance_time(jf.Ma2009(), "shoulder", 0.5, **kw)

@@ -109,3 +109,8 @@ def test_vector_field_is_zero_when_inactive():
     )
     np.testing.assert_allclose(dy[:, 1], 0.0)
     np.testing.assert_allclose(dy[:, 0], [-0.17 / 60 * 10 / 60 * 50, -0.24 / 60 * 10 / 60 * 50])
+
+
+def test_infinite_rate_is_refused():
+    with pytest.raises(ValueError, match=r"^k_shoulder must be finite \(> 0 min⁻¹\), got inf"):
+        jf.Ma2009(k_shoulder=float("inf"))

@@ -155,3 +155,29 @@ def test_closed_form_dynamics_equals_lagrangian(operator):
 def test_bad_quadrature_options(operator, kw, match):
     with pytest.raises(ValueError, match=match):
         jf.periodic_summary(jf.Task(), operator, jf.Ma2009(), STRENGTH, **kw)
+
+
+@pytest.mark.parametrize(
+    "task, kw, match",
+    [
+        (jf.Task(), dict(mode="phased"), r"mode must be one of 'phase'"),
+        (jf.Task(), dict(mvc="constnt"), r"mvc must be one of 'variable', 'constant'"),
+        (jf.Task(p0=(0.9, 0.1)), {}, r"p0 \[0.9, 0.1\] m is out of reach"),
+        (jf.Task(pf=(0.9, 0.1)), {}, r"pf \[0.9, 0.1\] m is out of reach"),
+        (
+            jf.Task(p0=(0.1, 0.0), pf=(-0.1, 0.0)),
+            {},
+            r"passes 0.0000 m from the shoulder, inside the arm's unreachable inner disc",
+        ),
+    ],
+)
+def test_public_fast_path_checks_its_inputs(operator, task, kw, match):
+    with pytest.raises(ValueError, match=match):
+        jf.periodic_summary(task, operator, jf.Ma2009(), STRENGTH, **kw)
+
+
+def test_checks_are_compiled_in_under_jit(operator):
+    far = jnp.array([0.9, 0.1])
+    f = jax.jit(lambda p: jf.periodic_summary(jf.Task(p0=p), operator, jf.Ma2009(), STRENGTH))
+    with pytest.raises(Exception, match="p0 is out of the arm's reach"):
+        jax.block_until_ready(f(far).cem_final)

@@ -212,3 +212,72 @@ def test_torque_direction_assigns_groups_by_torque_sign():
     np.testing.assert_allclose(
         sim.summary.cem_final, mvc * np.exp(-(k[:, None] / 60.0) * 2 * rate), rtol=1e-8
     )
+
+
+# --- hardening: never a wrong number with exit 0 ------------------------------------------
+
+
+def test_max_phases_smaller_than_the_work_is_an_error(operator):
+    with pytest.raises(ValueError, match=r"max_phases=10 is smaller than the 120 phases"):
+        jf.simulate(jf.Task(duration=600.0), operator, max_phases=10)
+    # Traced durations: the same check compiled in.
+    f = jax.jit(lambda d: jf.simulate(jf.Task(duration=d), operator, max_phases=10).summary)
+    with pytest.raises(Exception, match="max_phases is smaller than the number of phases"):
+        jax.block_until_ready(f(600.0))
+    # Enough phases: the traced run equals the eager one.
+    s = f(90.0)
+    np.testing.assert_allclose(s.cem_final, jf.simulate(jf.Task(duration=90.0)).summary.cem_final)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(rtol=0.0), r"rtol must be a number in \(0, 1\), got 0.0"),
+        (dict(rtol=float("nan")), "rtol must be a number in"),
+        (dict(atol=-1e-9), "atol must be a number in"),
+        (dict(max_steps=0), "max_steps must be an int >= 1, got 0"),
+        (dict(max_phases=2.5), "max_phases must be an int >= 1, got 2.5"),
+        (dict(samples_per_phase=1.5), r"samples_per_phase must be >= 2 \(an int\), got 1.5"),
+    ],
+)
+def test_bad_solver_options_name_themselves(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        jf.simulate(SHORT, **kwargs)
+
+
+def test_tiny_phases_are_refused_up_front():
+    with pytest.raises(ValueError, match=r"the task needs 22,200,000 phases"):
+        jf.simulate(jf.Task(t_push=1e-4, t_pull=1e-4))
+
+
+def test_jit_with_closed_over_concrete_inputs(operator):
+    # The most common way to use a library component: concrete task and operator closed over,
+    # the model's rate traced (the reach check used to fail with TracerBoolConversionError).
+    task = jf.Task(duration=60.0)
+    f = jax.jit(lambda k: jf.simulate(task, operator, jf.Ma2009(k, 0.24)).summary.cem_final)
+    want = jf.simulate(task, operator, jf.Ma2009(0.3, 0.24)).summary.cem_final
+    np.testing.assert_allclose(f(0.3), want, rtol=1e-12)
+    # Everything closed over, nothing traced: still works, and still checks.
+    g = jax.jit(lambda: jf.simulate(task, operator).summary.cem_final)
+    np.testing.assert_allclose(g(), jf.simulate(task, operator).summary.cem_final, rtol=1e-12)
+    far = jf.Task(p0=(0.9, 0.1), pf=(0.95, 0.1), duration=60.0)
+    with pytest.raises(ValueError, match=r"p0 \[0.9, 0.1\] m is out of reach"):
+        jax.jit(lambda: jf.simulate(far, operator).summary.cem_final)()
+
+
+def test_float32_warns_once():
+    import subprocess
+    import sys
+
+    code = (
+        "import warnings, jaxfatigue as jf\n"
+        "with warnings.catch_warnings(record=True) as w:\n"
+        "    warnings.simplefilter('always')\n"
+        "    jf.endurance_time(jf.Ma2009(), 'shoulder', 0.5)\n"
+        "    jf.endurance_time(jf.Ma2009(), 'shoulder', 0.4)\n"
+        "print(sum(issubclass(x.category, jf.Float32Warning) for x in w))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True
+    )
+    assert out.stdout.strip() == "1"

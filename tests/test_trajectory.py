@@ -97,3 +97,9 @@ def test_rest_arguments_are_checked():
         jf.Task(rest_every=3)
     with pytest.raises(ValueError, match="rest_every must be an int >= 0"):
         jf.Task(rest_every=-1, rest_duration=3.0)
+
+
+@pytest.mark.parametrize("field", ["duration", "t_push", "t_pull", "push_force", "tool_mass"])
+def test_infinite_values_name_the_parameter(field):
+    with pytest.raises(ValueError, match=rf"^{field} must be finite \(.*\), got inf"):
+        jf.Task(**{field: float("inf")})

@@ -275,6 +275,28 @@ def enable_compilation_cache(disabled: bool) -> None:
     jax.config.update("jax_compilation_cache_dir", str(path))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    # JAX does not cache a program with host callbacks, and Equinox's in-graph checks
+    # (`eqx.error_if`, also inside diffrax) are host callbacks. The CLI's inputs are concrete
+    # and checked eagerly before any compiled code runs, so here a check that fires turns its
+    # output into NaN instead (Equinox's `EQX_ON_ERROR=nan`), and the subcommands refuse a
+    # NaN result with exit 2 (`require_finite`); `--no-cache` restores the callbacks and
+    # their messages.
+    import equinox._errors as eqx_errors
+
+    if getattr(eqx_errors, "EQX_ON_ERROR", None) == "raise":
+        eqx_errors.EQX_ON_ERROR = "nan"
+
+
+def require_finite(name: str, *arrays) -> None:
+    """A `ValueError` if a result holds NaN (a check inside compiled code fired; see
+    `enable_compilation_cache`), never a NaN printed as a number."""
+    import numpy as np
+
+    if any(np.isnan(np.asarray(a, dtype=float)).any() for a in arrays):
+        raise ValueError(
+            f"{name}: an internal check failed (the result holds NaN); run again with "
+            "--no-cache to see which"
+        )
 
 
 # --- errors --------------------------------------------------------------------------------

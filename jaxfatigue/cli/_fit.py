@@ -5,7 +5,13 @@ import math
 import sys
 from pathlib import Path
 
-from ._common import check_output_dir, cli_task, progress_bar, settings_from_file
+from ._common import (
+    check_output_dir,
+    cli_task,
+    progress_bar,
+    require_finite,
+    settings_from_file,
+)
 
 FITTABLE = ("k_shoulder", "k_elbow")
 
@@ -112,6 +118,7 @@ def run_fit(args) -> int:
             mvc=cfg["mvc"],
             progress=progress_bar("fitting", "steps"),
         )
+        require_finite("fit", res.value)
         n = int(res.num_steps.max())
         print(f"\rfitting done after {n} step(s)".ljust(60), file=sys.stderr)
         print(json.dumps(result_dict(res)) if args.json else _table(args.data, data, res, kind))

@@ -37,7 +37,6 @@ def _run(args) -> int:
         from ._cache import run_cache
 
         return run_cache(args)
-    enable_compilation_cache(args.no_cache)
     if args.command == "fit":
         from ._fit import run_fit
 
@@ -55,14 +54,27 @@ def _run(args) -> int:
     return run_simulate(args)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the `jaxfatigue` console script."""
-    install_interrupt_handler()
+def main(argv: list[str] | None = None, *, _process: bool = False) -> int:
+    """Run the command line `argv` (default `sys.argv[1:]`); returns the exit status.
+
+    Called from Python this changes no process-wide state. As the console script
+    (`console_main`) the process is the CLI's own: it also turns on the persistent
+    compilation cache and a Ctrl-C handler that cannot be swallowed."""
     try:
-        return _run(_parser().parse_args(argv))
+        args = _parser().parse_args(argv)
+        if _process:
+            install_interrupt_handler()
+            if args.command != "cache":
+                enable_compilation_cache(args.no_cache)
+        return _run(args)
     except (CliError, ValueError, OSError) as e:
         print(f"jaxfatigue: error: {_one_line(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("\njaxfatigue: interrupted (no output file was changed)", file=sys.stderr)
         return 130
+
+
+def console_main() -> int:
+    """Entry point of the `jaxfatigue` console script and `python -m jaxfatigue`."""
+    return main(_process=True)

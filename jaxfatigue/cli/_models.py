@@ -3,6 +3,8 @@
 import json
 import math
 
+from ._common import require_finite
+
 
 def add_model_parsers(sub) -> None:
     sub.add_parser("models", help="list the fatigue models: parameters, units, defaults, sources")
@@ -60,6 +62,7 @@ def run_models_command(args) -> int:
         model = jf.get_model(args.model).preset()
         horizon = 3600.0 * args.horizon
         et = float(jf.endurance_time(model, args.joint, args.load, horizon=horizon))
+        require_finite("endurance", et)
         j = 0 if args.joint == "shoulder" else 1
         eq = model.sustained_capacity(jnp.full((2, 1), args.load))
         held = eq is not None and float(eq[j, 0]) > args.load

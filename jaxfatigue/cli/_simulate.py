@@ -15,6 +15,7 @@ from ._common import (
     defaults,
     finish_settings,
     read_task_file,
+    require_finite,
 )
 
 
@@ -110,6 +111,8 @@ def run_simulate(args) -> int:
     with jax.enable_x64(True):  # scoped: the CLI leaves the global JAX config alone
         task, operator = cli_task(cfg)
         sim = jf.simulate(task, operator, cli_model(cfg), mode=cfg["mode"], mvc=cfg["mvc"])
+        s = sim.summary
+        require_finite("simulate", s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time)
         out = summary_dict(sim)
         print(json.dumps(out) if args.json else _table(cfg, out))
         if args.plot:
