@@ -25,6 +25,7 @@ from ._fatigue import Ma2009
 from ._kinematics import inverse_kinematics, is_reachable
 from ._pointwise import phase_torque
 from ._quadrature import horner, lobatto_tables, secant_point, sorted_small, torque_zeros
+from ._range_of_motion import RangeOfMotion, warn_outside_range
 from ._simulate import MODES, MVC_MODES, constant_mvc, group_loads, working_groups
 from ._strength import AbstractStrength
 from ._trajectory import PULL, PUSH, REST, Task
@@ -212,6 +213,7 @@ def periodic_summary(
     pieces: int = PIECES,
     nodes: int = NODES,
     max_roots: int = MAX_ROOTS,
+    range_of_motion: RangeOfMotion | bool | None = None,
 ) -> PeriodicSummary:
     """The outcome of a whole shift of Ma's model from one cycle, exactly (no time stepping).
 
@@ -231,6 +233,8 @@ def periodic_summary(
     - `pieces`, `nodes`: uniform pieces per phase (`>= 1`) and Gauss–Lobatto nodes per
       piece (both ends included, `>= 3`); the phase is also cut at every torque zero (up to
       `max_roots` per joint and phase, `>= 0`) and at the shift's end (static).
+    - `range_of_motion`: as in [`jaxfatigue.simulate`][] (default: warn outside the AAOS
+      ranges; `False`: no check).
 
     **Returns:** a [`jaxfatigue.PeriodicSummary`][].
 
@@ -260,6 +264,9 @@ def periodic_summary(
         task = eqx.branched_error_if(task, code > 0, code, _REACH_MESSAGES)
     else:
         _check_path_eagerly(task, operator)
+        if range_of_motion is not False:
+            rom = RangeOfMotion.aaos() if range_of_motion in (None, True) else range_of_motion
+            warn_outside_range(task, operator, rom)
     s = _periodic_summary_jit(
         task,
         operator,

@@ -13,8 +13,6 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Bool, Float
 
-from ._validation import is_traced
-
 AAOS = (
     "American Academy of Orthopaedic Surgeons, Joint Motion: Method of Measuring and "
     "Recording, 1965; average ranges as tabulated by C. C. Norkin, D. J. White, Measurement "
@@ -32,12 +30,9 @@ JOINT_NAMES = ("shoulder", "elbow")
 MOTIONS = (("extension", "flexion"), ("extension", "flexion"))
 
 
-def _deg(x):
-    return jnp.asarray(x, dtype=float)
-
-
 class RangeOfMotion(eqx.Module):
-    """Limits of the two joints' sagittal motion, in **degrees** (MODEL.md's angles):
+    """Limits of the two joints' sagittal motion, in **degrees** (MODEL.md's angles; static
+    floats, not differentiated):
 
     - `shoulder_min`, `shoulder_max`: `theta_s` limits, i.e. −(shoulder extension) and
       shoulder flexion (default −60° and 180°, AAOS).
@@ -57,18 +52,15 @@ class RangeOfMotion(eqx.Module):
     both as tabulated in Norkin & White, *Measurement of Joint Motion*, Table A.1.
     """
 
-    shoulder_min: Float[Array, ""] = eqx.field(converter=_deg, default=-60.0)
-    shoulder_max: Float[Array, ""] = eqx.field(converter=_deg, default=180.0)
-    elbow_min: Float[Array, ""] = eqx.field(converter=_deg, default=0.0)
-    elbow_max: Float[Array, ""] = eqx.field(converter=_deg, default=150.0)
+    shoulder_min: float = eqx.field(static=True, converter=float, default=-60.0)
+    shoulder_max: float = eqx.field(static=True, converter=float, default=180.0)
+    elbow_min: float = eqx.field(static=True, converter=float, default=0.0)
+    elbow_max: float = eqx.field(static=True, converter=float, default=150.0)
     citation: str = eqx.field(static=True, default=AAOS)
 
     def __check_init__(self):
         for joint in JOINT_NAMES:
             lo, hi = getattr(self, f"{joint}_min"), getattr(self, f"{joint}_max")
-            if is_traced((lo, hi)):
-                continue
-            lo, hi = float(lo), float(hi)
             if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
                 raise ValueError(
                     f"{joint} range of motion must be finite with min < max (degrees), got "
@@ -88,13 +80,8 @@ class RangeOfMotion(eqx.Module):
     @property
     def limits(self) -> Float[Array, "2 2"]:
         """`[[shoulder_min, shoulder_max], [elbow_min, elbow_max]]`, rad."""
-        deg = jnp.stack(
-            [
-                jnp.stack([self.shoulder_min, self.shoulder_max]),
-                jnp.stack([self.elbow_min, self.elbow_max]),
-            ]
-        )
-        return jnp.deg2rad(deg)
+        deg = [[self.shoulder_min, self.shoulder_max], [self.elbow_min, self.elbow_max]]
+        return jnp.deg2rad(jnp.asarray(deg))
 
     def excess(self, q: Float[ArrayLike, "*batch 2"]) -> Float[Array, "*batch 2"]:
         """How far (rad, ≥ 0) each joint angle of `q = [theta_s, theta_e]` lies outside its
@@ -144,12 +131,21 @@ def path_postures(task, operator, samples: int = 33) -> np.ndarray:
     return np.rad2deg(np.stack([theta_s, theta_e], axis=1))
 
 
+def worst_posture(q_deg: np.ndarray, rom: RangeOfMotion) -> int:
+    """Index of the posture (rows of `q_deg`, degrees) farthest outside `rom` (NumPy, so
+    that it also works while a caller's function is traced)."""
+    lo = np.array([float(rom.shoulder_min), float(rom.elbow_min)])
+    hi = np.array([float(rom.shoulder_max), float(rom.elbow_max)])
+    excess = np.maximum(lo - q_deg, 0.0) + np.maximum(q_deg - hi, 0.0)
+    return int(np.argmax(np.sum(excess, axis=1)))
+
+
 def warn_outside_range(task, operator, rom: RangeOfMotion | None, *, stacklevel: int = 3):
     """Warn (`RangeOfMotionWarning`) when the hand path asks for a posture outside `rom`."""
     if rom is None:
         return
     q = path_postures(task, operator)
-    worst = int(np.argmax(np.sum(np.asarray(rom.excess(np.deg2rad(q))), axis=1)))
+    worst = worst_posture(q, rom)
     p = np.asarray(task.p0) + np.linspace(0, 1, len(q))[worst] * (
         np.asarray(task.pf) - np.asarray(task.p0)
     )

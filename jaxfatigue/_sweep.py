@@ -13,7 +13,7 @@ from ._anthropometry import winter_operator
 from ._io import atomic_write
 from ._models import get_model
 from ._periodic import FLAG_MVC, FLAG_ROOTS, MAX_ROOTS
-from ._range_of_motion import RangeOfMotion, describe_violation, path_postures
+from ._range_of_motion import RangeOfMotion, describe_violation, path_postures, worst_posture
 from ._simulate import GROUPS, JOINTS
 from ._sweep_cases import CHOICES, NUMERIC, build_cases, derived, model_parameters
 from ._sweep_engine import (
@@ -207,7 +207,7 @@ def _reason(flags: int, case: dict, rmin: float, rmax: float, model_keys, rom=No
         task = Task(p0=(case["p0_x"], case["p0_z"]), pf=(case["pf_x"], case["pf_z"]))
         op = winter_operator(case["stature"], case["mass"])
         q = path_postures(task, op)
-        worst = int(np.argmax(np.sum(np.asarray(rom.excess(np.deg2rad(q))), axis=1)))
+        worst = worst_posture(q, rom)
         u = worst / (len(q) - 1)
         p = np.asarray(task.p0) + u * (np.asarray(task.pf) - np.asarray(task.p0))
         where = f"hand at {np.round(p, 4).tolist()} m"

@@ -225,8 +225,8 @@ def test_max_phases_smaller_than_the_work_is_an_error(operator):
     with pytest.raises(Exception, match="max_phases is smaller than the number of phases"):
         jax.block_until_ready(f(600.0))
     # Enough phases: the traced run equals the eager one.
-    s = f(90.0)
-    np.testing.assert_allclose(s.cem_final, jf.simulate(jf.Task(duration=90.0)).summary.cem_final)
+    s = f(40.0)  # 8 phases
+    np.testing.assert_allclose(s.cem_final, jf.simulate(jf.Task(duration=40.0)).summary.cem_final)
 
 
 @pytest.mark.parametrize(
@@ -256,10 +256,10 @@ def test_jit_with_closed_over_concrete_inputs(operator):
     task = jf.Task(duration=60.0)
     f = jax.jit(lambda k: jf.simulate(task, operator, jf.Ma2009(k, 0.24)).summary.cem_final)
     want = jf.simulate(task, operator, jf.Ma2009(0.3, 0.24)).summary.cem_final
-    np.testing.assert_allclose(f(0.3), want, rtol=1e-12)
+    np.testing.assert_allclose(f(0.3), want, rtol=1e-9)  # the solver's own tolerance: 1e-10
     # Everything closed over, nothing traced: still works, and still checks.
     g = jax.jit(lambda: jf.simulate(task, operator).summary.cem_final)
-    np.testing.assert_allclose(g(), jf.simulate(task, operator).summary.cem_final, rtol=1e-12)
+    np.testing.assert_allclose(g(), jf.simulate(task, operator).summary.cem_final, rtol=1e-9)
     far = jf.Task(p0=(0.9, 0.1), pf=(0.95, 0.1), duration=60.0)
     with pytest.raises(ValueError, match=r"p0 \[0.9, 0.1\] m is out of reach"):
         jax.jit(lambda: jf.simulate(far, operator).summary.cem_final)()

@@ -1,41 +1,65 @@
-"""Cold (trace + compile + run) vs warm (run only) cost of `simulate` for the paper's task,
-measured in one process, and the cost of the `jaxfatigue simulate` command as a whole.
+"""Start-up cost of the command line, measured as whole processes (what a user waits for):
+`python -c "import jaxfatigue"` as the baseline, then each command with an empty compilation
+cache (first call), again with the cache filled by that call (second call), and with
+`--no-cache`. Medians of `--repeat` runs; a fresh cache directory per first call.
 
-    python experiments/benchmarks/simulate_timing.py
+    python experiments/benchmarks/simulate_timing.py [--repeat 3]
+
+Prints a Markdown table (the README's "Start-up time" section is a copy of it).
 """
 
+import argparse
+import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
-import jax
+ROOT = Path(__file__).resolve().parents[2]
+COMMANDS = {
+    "simulate": ["simulate"],
+    "simulate --minutes 480": ["simulate", "--minutes", "480"],
+    "fit data/frey_law_avin_2010_endurance.csv": [
+        "fit",
+        str(ROOT / "data" / "frey_law_avin_2010_endurance.csv"),
+    ],
+}
 
-import jaxfatigue as jf
 
-
-def timed(f):
+def run(args, env) -> float:
     t = time.perf_counter()
-    jax.block_until_ready(f())
+    subprocess.run(args, env=env, check=True, capture_output=True, cwd=ROOT)
     return time.perf_counter() - t
 
 
 def main():
-    with jax.enable_x64(True):
-        cold = timed(lambda: jf.simulate().summary)
-        warm = [timed(lambda: jf.simulate().summary) for _ in range(5)]
-        k = [timed(lambda: jf.simulate(model=jf.Ma2009(0.2, 0.3)).summary) for _ in range(3)]
-    t = time.perf_counter()
-    subprocess.run(
-        [sys.executable, "-m", "jaxfatigue", "simulate"], check=True, capture_output=True
-    )
-    cli = time.perf_counter() - t
-    w = statistics.median(warm)
-    print("simulate, paper 20 cm task (37 min, 444 phases, 28,860 samples), this machine:")
-    print(f"  cold (first call: trace + compile + run): {cold:.2f} s")
-    print(f"  warm (same inputs, median of 5):          {w:.3f} s   cold/warm = {cold / w:.0f}x")
-    print(f"  warm, new k values (median of 3):         {statistics.median(k):.3f} s")
-    print(f"  `python -m jaxfatigue simulate` process:  {cli:.2f} s (imports + cold call)")
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeat", type=int, default=3)
+    n = ap.parse_args().repeat
+    py = [sys.executable]
+    base_env = {**os.environ}
+    base_env.pop("JAXFATIGUE_NO_CACHE", None)
+    imp = statistics.median(run([*py, "-c", "import jaxfatigue"], base_env) for _ in range(n))
+    rows = []
+    for name, cmd in COMMANDS.items():
+        first, second, off = [], [], []
+        for _ in range(n):
+            with tempfile.TemporaryDirectory() as cache:
+                env = {**base_env, "JAXFATIGUE_CACHE_DIR": cache}
+                full = [*py, "-m", "jaxfatigue", *cmd]
+                first.append(run(full, env))
+                second.append(run(full, env))
+                off.append(run([*py, "-m", "jaxfatigue", "--no-cache", *cmd], env))
+        rows.append((name, *(statistics.median(v) for v in (first, second, off))))
+    print(f"Whole processes on this machine ({os.cpu_count()} cores), medians of {n} runs;")
+    print(f'`python -c "import jaxfatigue"`: **{imp:.2f} s**.\n')
+    print("| command | first call (empty cache) | second call (cached) | second / import | "
+          "`--no-cache` |")  # fmt: skip
+    print("|---|---|---|---|---|")
+    for name, a, b, c in rows:
+        print(f"| `jaxfatigue {name}` | {a:.2f} s | {b:.2f} s | {b / imp:.2f}x | {c:.2f} s |")
 
 
 if __name__ == "__main__":
