@@ -61,6 +61,7 @@ from ._simulate import JOINTS as JOINTS
 from ._simulate import PointState as PointState
 from ._simulate import Simulation as Simulation
 from ._simulate import Summary as Summary
+from ._simulate import check_inputs as check_inputs
 from ._simulate import constant_mvc as constant_mvc
 from ._simulate import group_loads as group_loads
 from ._simulate import point_state as point_state

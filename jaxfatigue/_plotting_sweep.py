@@ -3,6 +3,17 @@
 import numpy as np
 
 from ._sweep import SweepResult
+from ._sweep_cases import NUMERIC
+from ._sweep_engine import FLAG_ROM
+
+
+def _label(name: str) -> str:
+    """An axis label with its unit, e.g. `p0_x: hand start x (m)`."""
+    if name not in NUMERIC:
+        return name
+    text = NUMERIC[name][1].split(" (")[0]
+    what, _, unit = text.rpartition(", ")
+    return f"{name}: {what} ({unit})" if what else f"{name} ({text})"
 
 
 def figure_sweep_heatmap(result: SweepResult, x: str | None = None, y: str | None = None):
@@ -47,15 +58,23 @@ def figure_sweep_heatmap(result: SweepResult, x: str | None = None, y: str | Non
     fig.colorbar(mesh, ax=ax, label="earliest risk time (min)")
     never = np.where(valid & ~np.isfinite(t), 1.0, np.nan)
     ax.pcolormesh(xs, ys, never, shading="nearest", cmap=ListedColormap(["#9be29b"]))
-    bad = np.where(~valid, 1.0, np.nan)
+    rom_only = np.moveaxis(result.grid("flags") == FLAG_ROM, (iy, ix), (0, 1))
+    if others:  # a cell with no valid case, and one that fails only on the range of motion
+        rom_only = np.any(rom_only, axis=tuple(range(2, rom_only.ndim)))
+    bad = np.where(~valid & ~rom_only, 1.0, np.nan)
     ax.pcolormesh(xs, ys, bad, shading="nearest", cmap=ListedColormap(["#bbbbbb"]))
+    outside = np.where(~valid & rom_only, 1.0, np.nan)
+    ax.pcolormesh(xs, ys, outside, shading="nearest", cmap=ListedColormap(["#f2b6a0"]))
     if np.any(reached):
         i = np.unravel_index(np.nanargmax(np.where(reached, t, np.nan)), t.shape)
         ax.plot(xs[i[1]], ys[i[0]], "r*", ms=12, label="latest risk (reached)")
         ax.legend(loc="best", fontsize=8)
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
-    title = "earliest risk time; green: not reached, grey: invalid"
+    ax.set_xlabel(_label(x))
+    ax.set_ylabel(_label(y))
+    title = (
+        "earliest risk time; green: not reached; salmon: outside the joints' range of "
+        "motion;\ngrey: other invalid cases (out of reach, bad inputs)"
+    )
     if others:
         title += "\n(worst case over " + ", ".join(result.names[i] for i in others) + ")"
     ax.set_title(title, fontsize=9)

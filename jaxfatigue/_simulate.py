@@ -505,6 +505,36 @@ def simulate(
     return raise_problem(sim, problem)
 
 
+def check_inputs(
+    task: Task | None = None,
+    operator: Operator | None = None,
+    model: AbstractFatigueModel | None = None,
+    *,
+    strength: AbstractStrength | None = None,
+    mode: Mode = "phase",
+    mvc: MvcMode = "variable",
+    max_phases: int | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+    max_steps: int | None = None,
+    range_of_motion: RangeOfMotion | bool | None = None,
+) -> dict:
+    """Check the inputs of [`jaxfatigue.simulate`][] without simulating: every eager check
+    it makes (reach, durations, phase count, options, range of motion), for example before
+    a long computation or before calling `simulate` under your own `jit`.
+
+    **Arguments:** as for `simulate` (concrete values).
+
+    **Returns:** the options `simulate` would use, `{"max_phases", "max_steps", "rtol",
+    "atol"}`: pass them on when calling it with traced inputs.
+
+    **Raises:** the `ValueError`s of `simulate`; warns as it does.
+    """
+    o = _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps)
+    check_range_of_motion(o, range_of_motion)
+    return {"max_phases": o.n, "max_steps": o.max_steps, "rtol": o.rtol, "atol": o.atol}
+
+
 def check_range_of_motion(o: "_Options", range_of_motion, *, stacklevel: int = 4) -> None:
     """Warn when the task's hand path leaves the joints' range of motion (concrete inputs)."""
     if range_of_motion is False or is_traced((o.task.p0, o.task.pf, o.operator)):

@@ -7,6 +7,7 @@ TASK = jf.Task(duration=25.0)
 MODEL = jf.Ma2009(1.5, 2.5)
 
 
+@pytest.mark.slow
 def test_equals_the_simulation_at_its_samples():
     sim = jf.simulate(TASK, model=MODEL, samples_per_phase=9)
     valid = np.asarray(sim.valid)

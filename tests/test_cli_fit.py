@@ -34,6 +34,7 @@ def test_fit_json_one_subject(capsys, tmp_path):
     assert "fitting" in cap.err  # the progress bar
 
 
+@pytest.mark.slow
 def test_fit_json_several_subjects_and_params(capsys, tmp_path):
     path = write_endurance(tmp_path / "d.csv", {"a": (1.2, 0.8), "b": (0.5, 2.0)})
     assert main(["fit", str(path), "--json", "--params", "k_elbow"]) == 0
@@ -42,6 +43,7 @@ def test_fit_json_several_subjects_and_params(capsys, tmp_path):
     assert set(out["subjects"]["b"]["params"]) == {"k_elbow"}
 
 
+@pytest.mark.slow
 def test_fit_table_and_plot(capsys, tmp_path):
     path = write_endurance(tmp_path / "d.csv", {"a": (1.2, 0.8)})
     assert main(["fit", str(path), "--plot", str(tmp_path / "figs")]) == 0

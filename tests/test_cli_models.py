@@ -50,6 +50,7 @@ def test_model_options_errors(capsys, args, match):
     assert match in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_simulate_with_model_assign_and_rest(capsys):
     base = ["simulate", "--json", "--minutes", "1"]
     assert main([*base, "--model", "ma-recovery", "--assign", "torque_direction"]) == 0

@@ -22,6 +22,7 @@ def test_matches_the_closed_form(joint, j, f):
     np.testing.assert_allclose(jf.endurance_time(model, j, f), met(k[j], f), rtol=1e-8)
 
 
+@pytest.mark.slow
 def test_derivatives_match_the_closed_form():
     """dMET/dk = −MET/k; dMET/df = (ln f − 1)/(k f²) (×60 for s and min⁻¹)."""
     k, f = 1.1, 0.35

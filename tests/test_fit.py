@@ -30,6 +30,7 @@ def endurance_data(ks, loads, sigma=0.0, seed=0):
 LOADS = np.linspace(0.1, 0.9, 9)
 
 
+@pytest.mark.slow
 def test_noise_free_data_are_recovered():
     data = endurance_data([K_TRUE], LOADS)
     for kwargs in (dict(), dict(loss="huber")):
@@ -65,6 +66,7 @@ def test_standard_errors_rmse_and_r2_match_the_closed_form():
     )
 
 
+@pytest.mark.slow
 def test_two_standard_errors_cover_the_truth_in_90_percent_of_50_repetitions():
     """50 seeded noisy data sets (log-normal, SD 0.25, 20 loads per joint), fitted as one
     cohort: k ± 2·SE must contain the true k in at least 45 of 50 for each joint."""
@@ -76,6 +78,7 @@ def test_two_standard_errors_cover_the_truth_in_90_percent_of_50_repetitions():
     assert np.all(covered.sum(axis=0) >= 45), covered.sum(axis=0)
 
 
+@pytest.mark.slow
 def test_cohort_fit_equals_per_subject_fits():
     ks = [(0.8, 1.9), (1.5, 0.4), (2.2, 1.1)]
     data = endurance_data(ks, LOADS, sigma=0.2, seed=5)
@@ -93,6 +96,7 @@ def test_cohort_fit_equals_per_subject_fits():
         np.testing.assert_allclose(cohort.stderr[s], single.stderr[0], rtol=1e-5)
 
 
+@pytest.mark.slow
 def test_loss_gradient_through_diffrax_matches_finite_differences():
     data = endurance_data([K_TRUE], LOADS, sigma=0.2, seed=1)
     stacked, _ = _stack(data)
@@ -111,6 +115,7 @@ def test_loss_gradient_through_diffrax_matches_finite_differences():
     np.testing.assert_allclose(g, fd, rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_fixed_parameters_and_adam():
     data = endurance_data([K_TRUE], LOADS)
     res = jf.fit(jf.Ma2009(k_elbow=K_TRUE[1]), data, params=["k_shoulder"])
@@ -134,6 +139,7 @@ def test_progress_is_reported_per_chunk():
     assert seen and seen[0] == (1, 200) and all(b == 200 for _, b in seen)
 
 
+@pytest.mark.slow
 def test_capacity_series_are_recovered():
     """Synthetic Γcem series from `capacity_at` at known k, refitted from k = 0.17 / 0.24."""
     task = jf.Task(duration=40.0)

@@ -6,6 +6,7 @@ import pytest
 import jaxfatigue as jf
 
 
+@pytest.mark.slow
 def test_optimizer_improves_the_paper_layout_within_bounds():
     bounds = {"p0_x": (0.25, 0.5), "p0_z": (-0.2, 0.2), "amplitude": (0.15, 0.25)}
     task = jf.Task(duration=8 * 3600.0)
@@ -48,6 +49,7 @@ def test_bad_options(kw, match):
         jf.optimize_layout(jf.Task(), **kw)
 
 
+@pytest.mark.slow
 def test_optimum_stays_inside_the_range_of_motion(operator):
     # Without the limits the optimum moves towards p0 = [0.10, -0.02] m (elbow flexed 164°);
     # with them every posture of the path stays inside the AAOS ranges.

@@ -64,6 +64,7 @@ def test_fast_path_equals_diffrax_on_random_cases(operator, mode):
     assert reached >= 3  # the comparison covered actual crossings
 
 
+@pytest.mark.slow
 def test_fast_path_with_rests_and_a_partial_last_cycle(operator):
     task = jf.Task(duration=437.3, rest_duration=20.0, rest_every=4, t_push=4.0, t_pull=3.0)
     model = jf.Ma2009(4.0, 5.0)
@@ -82,6 +83,7 @@ def test_shift_shorter_than_one_cycle(operator):
     np.testing.assert_allclose(ps.cem_final, sim.summary.cem_final, rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_quadrature_converged_at_defaults(operator):
     """The default rule (4 pieces + torque zeros, 6 Gauss–Lobatto nodes) against 64 pieces ×
     16 nodes: the per-cycle integrals agree to 1e-8 relative on random layouts and both
@@ -115,6 +117,7 @@ def test_vmap_equals_loop(operator):
         np.testing.assert_allclose(batched.risk_time[i], one.risk_time, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_gradients_match_finite_differences(operator):
     """Γcem at the end and the objective of `optimize_layout` (risk cycles) are
     differentiable in the layout; checked against central differences."""

@@ -53,12 +53,14 @@ def final_capacity(k_shoulder, p0x, push_force):
     return sim.summary.cem_final[0, 0] + sim.summary.cem_final[1, 1]
 
 
+@pytest.mark.slow
 def test_check_grads_final_capacity():
     check_grads(
         final_capacity, (2.0, 0.4, 20.0), order=1, modes=["rev"], eps=1e-4, atol=1e-6, rtol=1e-6
     )
 
 
+@pytest.mark.slow
 def test_gradient_wrt_k_matches_closed_form_at_static_posture():
     task = jf.Task(p0=(0.4, 0.1), pf=(0.4, 0.1), duration=20.0)
 
@@ -75,6 +77,7 @@ def test_gradient_wrt_k_matches_closed_form_at_static_posture():
     )
 
 
+@pytest.mark.slow
 def test_traced_durations_need_and_accept_max_phases():
     def f(t_push, max_phases):
         return jf.simulate(
@@ -95,6 +98,7 @@ def test_traced_durations_need_and_accept_max_phases():
     np.testing.assert_allclose(f(4.3, 6), f(4.3, None), rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_vmap_equals_loop():
     ks = jnp.array([0.5, 1.0, 2.0])
     p0x = jnp.array([0.38, 0.4, 0.42])
@@ -197,6 +201,7 @@ def test_rest_breaks_stop_fatigue_closed_form():
     assert set(np.asarray(sim.phase).tolist()) == {0, 1, 2}
 
 
+@pytest.mark.slow
 def test_torque_direction_assigns_groups_by_torque_sign():
     """Fixed posture: in each phase the group producing each joint's torque works, with |Γ|."""
     task = jf.Task(p0=(0.4, 0.1), pf=(0.4, 0.1), duration=20.0)

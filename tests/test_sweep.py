@@ -38,6 +38,7 @@ def _simulate_loop(cases, operator, **kw):
     return out
 
 
+@pytest.mark.slow
 def test_sweep_equals_a_loop_of_simulate(operator):
     ode = jf.sweep(CASES, fixed=FIXED, grid=False, method="ode")
     fast = jf.sweep(CASES, fixed=FIXED, grid=False)
@@ -156,6 +157,7 @@ def test_bad_options():
         jf.sweep({"p0_x": [0.3, 0.4], "p0_z": [0.1]}, grid=False)
 
 
+@pytest.mark.slow
 def test_other_models_use_the_ode_engine():
     r = jf.sweep({"R_shoulder": [0.1, 0.5]}, fixed={"minutes": 1.0}, model="ma-recovery")
     assert r.method == "ode" and r.valid.all()
@@ -175,6 +177,7 @@ print(json.dumps({"cem": np.nan_to_num(r.cem_final, nan=-1.0).tolist(),
 """
 
 
+@pytest.mark.slow
 def test_sharded_equals_single_device():
     env = {
         **os.environ,
@@ -207,6 +210,7 @@ def test_part_splits_the_cases():
         jf.sweep(axes, part=(2, 2))
 
 
+@pytest.mark.slow
 def test_rest_schedules_per_case(operator):
     """Cases with different rest specs and cycle periods each get their own schedule
     (`rest_schedule` with that case's period), as a loop of `simulate` shows."""

@@ -41,6 +41,7 @@ def test_endurance_matches_the_closed_form(joint):
     assert float(jf.endurance_time(model, joint, low, horizon=6 * 3600.0)) == np.inf
 
 
+@pytest.mark.slow
 def test_endurance_gradient_is_finite_and_matches_finite_differences():
     def et(F):
         return jf.endurance_time(jf.ThreeCompartment(F_shoulder=F), "shoulder", 0.5)
@@ -67,6 +68,7 @@ def _integrate(model, tl, t_end, y0=None):
     return solve_ivp(rhs, (0, t_end), y0, method="LSODA", rtol=1e-8, atol=1e-10, dense_output=True)
 
 
+@pytest.mark.slow
 @settings(max_examples=12, deadline=None)
 @given(
     tl=st.floats(0.05, 0.95),
@@ -134,6 +136,7 @@ def test_bad_parameters(kwargs, match):
         jf.ThreeCompartment(**kwargs)
 
 
+@pytest.mark.slow
 def test_simulate_accepts_the_model():
     sim = jf.simulate(
         jf.Task(duration=30.0), model=jf.ThreeCompartment.looft_2018(), samples_per_phase=9
@@ -177,6 +180,7 @@ def test_ma_recovery_vector_field_closed_forms():
         jf.MaRecovery(R_elbow=0.0)
 
 
+@pytest.mark.slow
 def test_fit_recovers_three_compartment_rates():
     """Noise-free endurance times from known F, R (shoulder), refitted from the defaults."""
     truth = jf.ThreeCompartment(F_shoulder=0.025, R_shoulder=0.003)

@@ -9,6 +9,7 @@ from ._common import (
     FIELDS,
     PAIRS,
     STRINGS,
+    cached_program,
     check_output_dir,
     cli_model,
     cli_task,
@@ -48,23 +49,22 @@ def settings(args) -> dict:
     return finish_settings(cfg)
 
 
-def summary_dict(sim) -> dict:
+def summary_dict(mvc_initial, cem_final, torque_peak, risk_time, elbow_displacement) -> dict:
     """The `--json` object: N·m, minutes, m; `risk_time_min` null when not reached."""
     from jaxfatigue import GROUPS, JOINTS
 
-    s = sim.summary
     joints = {}
     for j, joint in enumerate(JOINTS):
         joints[joint] = {}
         for g, group in enumerate(GROUPS):
-            risk = float(s.risk_time[j, g])
+            risk = float(risk_time[j, g])
             joints[joint][group] = {
-                "mvc_initial": float(s.mvc_initial[j, g]),
-                "cem_final": float(s.cem_final[j, g]),
-                "torque_peak": float(s.torque_peak[j, g]),
+                "mvc_initial": float(mvc_initial[j, g]),
+                "cem_final": float(cem_final[j, g]),
+                "torque_peak": float(torque_peak[j, g]),
                 "risk_time_min": risk / 60.0 if math.isfinite(risk) else None,
             }
-    return {"joints": joints, "elbow_displacement": [float(v) for v in s.elbow_displacement]}
+    return {"joints": joints, "elbow_displacement": [float(v) for v in elbow_displacement]}
 
 
 def _table(cfg: dict, out: dict) -> str:
@@ -100,6 +100,21 @@ def _table(cfg: dict, out: dict) -> str:
     return "\n".join(lines)
 
 
+def _summary_arrays(cfg: dict, options: dict):
+    """The summary's arrays as a function of (task, operator, model): what `cached_program`
+    traces once and keeps."""
+    import jaxfatigue as jf
+
+    def summary(task, operator, model):
+        s = jf.simulate(
+            task, operator, model, mode=cfg["mode"], mvc=cfg["mvc"], range_of_motion=False,
+            **options,
+        ).summary  # fmt: skip
+        return (s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time, s.elbow_displacement)
+
+    return summary
+
+
 def run_simulate(args) -> int:
     cfg = settings(args)
     if args.plot:
@@ -110,10 +125,19 @@ def run_simulate(args) -> int:
 
     with jax.enable_x64(True):  # scoped: the CLI leaves the global JAX config alone
         task, operator = cli_task(cfg)
-        sim = jf.simulate(task, operator, cli_model(cfg), mode=cfg["mode"], mvc=cfg["mvc"])
-        s = sim.summary
-        require_finite("simulate", s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time)
-        out = summary_dict(sim)
+        model = cli_model(cfg)
+        options = jf.check_inputs(task, operator, model, mode=cfg["mode"], mvc=cfg["mvc"])
+        if args.plot:
+            sim = jf.simulate(task, operator, model, mode=cfg["mode"], mvc=cfg["mvc"])
+            s = sim.summary
+            arrays = (s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time)
+            arrays += (s.elbow_displacement,)
+        else:  # the summary alone, through a program kept between runs
+            static = f"{cfg['mode']}|{cfg['mvc']}|{sorted(options.items())}"
+            summary = _summary_arrays(cfg, options)
+            arrays = cached_program("simulate", summary, (task, operator, model), static)
+        require_finite("simulate", *arrays)
+        out = summary_dict(*arrays)
         print(json.dumps(out) if args.json else _table(cfg, out))
         if args.plot:
             from jaxfatigue.plotting import plot_simulation
