@@ -3,10 +3,12 @@
 from typing import Literal
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import ArrayLike, Float, Real
 
-from ._validation import check, check_choice, non_negative, positive
+from ._validation import check, check_choice, is_traced, non_negative, positive
 
 Sex = Literal["male", "female"]
 SEXES: tuple[str, ...] = ("male", "female")
@@ -146,12 +148,17 @@ def winter_operator(
     stature = check("stature", stature, positive, "> 0 m")
     mass = check("mass", mass, positive, "> 0 kg")
     check_choice("sex", sex, SEXES)
-    stature = jnp.asarray(stature, dtype=float)
-    mass = jnp.asarray(mass, dtype=float)
+    concrete = not is_traced((stature, mass))
+    # Concrete values are combined in NumPy (no JAX op to dispatch), then become arrays.
+    xp = np if concrete else jnp
+    stature = xp.asarray(stature, dtype=float)
+    mass = xp.asarray(mass, dtype=float)
 
     def seg(row):
         lf, mf, cf, gf = row
         return Segment(lf * stature, mf * mass, cf, gf)
 
     arm = Arm.from_segments(seg(WINTER_UPPER_ARM), seg(WINTER_FOREARM), seg(WINTER_HAND))
+    if concrete:
+        arm = jax.tree_util.tree_map(jnp.asarray, arm)
     return Operator(arm, sex=sex)

@@ -98,13 +98,19 @@ def is_reachable(p: Float[ArrayLike, "2"], arm: Arm) -> Array:
     return jnp.abs(c) < 1.0
 
 
-def _unreachable_np(p, arm) -> bool:
-    """The reach test on concrete values, in NumPy (no JAX op, so it also works while a
-    caller's function is being traced)."""
+def check_reachable(p, arm: Arm, *, name: str = "hand position") -> None:
+    """`ValueError` naming `name` when the concrete position `p = [x, z]` (m) is not strictly
+    inside the arm's reach. Pure NumPy: no JAX op, so it is cheap and works while a caller's
+    function is being traced."""
     x, z = np.asarray(p, dtype=float)
     lu, lf = float(arm.upper_length), float(arm.fore_length)
     c = (x * x + z * z - lu * lu - lf * lf) / (2 * lu * lf)
-    return not abs(c) < 1.0
+    if not abs(c) < 1.0:
+        raise ValueError(
+            f"{name} {np.round(np.asarray(p), 6).tolist()} m is out of reach: its distance from "
+            f"the shoulder is {float(np.hypot(x, z)):.4f} m, the arm reaches strictly "
+            f"between {abs(lu - lf):.4f} and {lu + lf:.4f} m"
+        )
 
 
 def inverse_kinematics(
@@ -134,14 +140,8 @@ def inverse_kinematics(
         pass
     elif is_traced((p, arm)):
         c = eqx.error_if(c, bad, f"{name} is out of the arm's reach")
-    elif _unreachable_np(p, arm):  # NumPy: also inside a caller's jit (closed-over values)
-        lu, lf = float(arm.upper_length), float(arm.fore_length)
-        rmin, rmax = abs(lu - lf), lu + lf
-        raise ValueError(
-            f"{name} {np.round(np.asarray(p), 6).tolist()} m is out of reach: its distance from "
-            f"the shoulder is {float(np.hypot(*np.asarray(p))):.4f} m, the arm reaches strictly "
-            f"between {rmin:.4f} and {rmax:.4f} m"
-        )
+    else:  # NumPy: also inside a caller's jit (closed-over values)
+        check_reachable(p, arm, name=name)
     c = jnp.clip(c, -1.0 + 1e-15, 1.0 - 1e-15)  # keeps a NaN-free graph if errors are off
     theta_e = jnp.arctan2(jnp.sqrt(1.0 - c * c), c)  # arccos(c), at half the cost
     lu, lf = arm.upper_length, arm.fore_length

@@ -22,7 +22,7 @@ from jaxtyping import Array, Bool, Float, Int
 
 from ._anthropometry import Operator
 from ._fatigue import Ma2009
-from ._kinematics import inverse_kinematics, is_reachable
+from ._kinematics import check_reachable, is_reachable
 from ._pointwise import phase_torque
 from ._quadrature import horner, lobatto_tables, secant_point, sorted_small, torque_zeros
 from ._range_of_motion import RangeOfMotion, warn_outside_range
@@ -317,7 +317,7 @@ def _check_path_eagerly(task: Task, operator: Operator) -> None:
     """`ValueError` naming p0, pf or the path when the hand leaves the arm's reach (NumPy,
     for concrete inputs)."""
     for name, p in (("p0", task.p0), ("pf", task.pf)):
-        inverse_kinematics(p, operator.arm, name=name)
+        check_reachable(p, operator.arm, name=name)
     p0, pf = np.asarray(task.p0, dtype=float), np.asarray(task.pf, dtype=float)
     lu, lf = float(operator.arm.upper_length), float(operator.arm.fore_length)
     r_in = abs(lu - lf)

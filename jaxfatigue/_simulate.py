@@ -12,7 +12,7 @@ from jaxtyping import Array, Bool, Float, Int
 from ._anthropometry import Operator, winter_operator
 from ._dynamics import inverse_dynamics
 from ._fatigue import AbstractFatigueModel, Ma2009
-from ._kinematics import elbow_position, inverse_kinematics, joint_motion
+from ._kinematics import check_reachable, elbow_position, inverse_kinematics, joint_motion
 from ._range_of_motion import RangeOfMotion, warn_outside_range
 from ._strength import AbstractStrength, ChaffinStrength
 from ._trajectory import (
@@ -434,6 +434,7 @@ def simulate(
     atol: float | None = None,
     max_steps: int | None = None,
     range_of_motion: RangeOfMotion | bool | None = None,
+    in_graph_checks: bool | None = None,
 ) -> Simulation:
     """Simulate a repetitive push/pull task: hand path → inverse kinematics → Lagrangian
     torques → Chaffin capacities → Ma's fatigue ODE per joint and muscle group, integrated with
@@ -468,6 +469,11 @@ def simulate(
       `RangeOfMotionWarning` naming the joint, its angle and the limit (the model still
       computes it; a recommendation should not use it). `False`: no check. Checked for
       concrete inputs only (not under `jit`).
+    - `in_graph_checks`: whether the input checks are compiled into the program
+      (`eqx.error_if`). Default `None`: when an input is traced. `False` is for callers that
+      validated concrete inputs with [`jaxfatigue.check_inputs`][] and then trace
+      `simulate` themselves (e.g. to export it): the program is then the one an eager call
+      compiles. A problem found inside (Γ_MVC ≤ 0, a failed solve) is still reported.
 
     **Returns:** a [`jaxfatigue.Simulation`][] with the time series and its `summary`.
 
@@ -500,7 +506,7 @@ def simulate(
         o.rtol,
         o.atol,
         o.max_steps,
-        o.traced,
+        o.traced if in_graph_checks is None else bool(in_graph_checks),
     )
     return raise_problem(sim, problem)
 
@@ -582,9 +588,11 @@ def _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol,
                 f"max_phases={n} is smaller than the {needed} phases the work needs "
                 f"(duration {float(task.duration):g} s): pass max_phases >= {needed}"
             )
-    # Reachability of the path is checked eagerly where values are concrete.
-    for name, p in (("p0", task.p0), ("pf", task.pf)):
-        inverse_kinematics(p, operator.arm, name=name)
+    # Reachability of the path is checked eagerly where values are concrete (traced ones are
+    # checked inside the compiled program).
+    if not is_traced((task.p0, task.pf, operator.arm)):
+        for name, p in (("p0", task.p0), ("pf", task.pf)):
+            check_reachable(p, operator.arm, name=name)
     for name, tol in (("rtol", rtol), ("atol", atol)):
         if tol is not None and not (isinstance(tol, int | float) and 0 < tol < 1):
             raise ValueError(f"{name} must be a number in (0, 1), got {tol!r}")

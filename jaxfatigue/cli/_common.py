@@ -273,7 +273,7 @@ def enable_compilation_cache(disabled: bool) -> None:
     except OSError:
         return  # no cache rather than no result
     jax.config.update("jax_compilation_cache_dir", str(path))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.1)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
     # JAX does not cache a program with host callbacks, and Equinox's in-graph checks
     # (`eqx.error_if`, also inside diffrax) are host callbacks. The CLI's inputs are concrete

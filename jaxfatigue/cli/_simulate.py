@@ -107,9 +107,15 @@ def _summary_arrays(cfg: dict, options: dict):
 
     def summary(task, operator, model):
         s = jf.simulate(
-            task, operator, model, mode=cfg["mode"], mvc=cfg["mvc"], range_of_motion=False,
+            task,
+            operator,
+            model,
+            mode=cfg["mode"],
+            mvc=cfg["mvc"],
+            range_of_motion=False,
+            in_graph_checks=False,
             **options,
-        ).summary  # fmt: skip
+        ).summary  # fmt: skip  (checked by jf.check_inputs before)
         return (s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time, s.elbow_displacement)
 
     return summary
@@ -120,6 +126,7 @@ def run_simulate(args) -> int:
     if args.plot:
         check_output_dir(args.plot, "--plot")
     import jax
+    import numpy as np
 
     import jaxfatigue as jf
 
@@ -136,6 +143,7 @@ def run_simulate(args) -> int:
             static = f"{cfg['mode']}|{cfg['mvc']}|{sorted(options.items())}"
             summary = _summary_arrays(cfg, options)
             arrays = cached_program("simulate", summary, (task, operator, model), static)
+        arrays = [np.asarray(a) for a in arrays]  # one transfer, not one per element
         require_finite("simulate", *arrays)
         out = summary_dict(*arrays)
         print(json.dumps(out) if args.json else _table(cfg, out))
