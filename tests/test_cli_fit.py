@@ -20,6 +20,7 @@ def write_endurance(path, ks):
     return path
 
 
+@pytest.mark.slow
 def test_fit_json_one_subject(capsys, tmp_path):
     path = write_endurance(tmp_path / "d.csv", {"a": (1.2, 0.8)})
     assert main(["fit", str(path), "--json"]) == 0

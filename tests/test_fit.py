@@ -45,6 +45,7 @@ def test_noise_free_data_are_recovered():
     assert res.params()["k_elbow"][0] == pytest.approx(K_TRUE[1], rel=1e-4)
 
 
+@pytest.mark.slow
 def test_standard_errors_rmse_and_r2_match_the_closed_form():
     """For Ma's model log MET = log(−ln f / f) − log(k/60): least squares in log time gives
     log k̂ = mean(log(−ln f/f) + log 60 − log ET) per joint, and the Laplace standard error
@@ -170,6 +171,7 @@ def test_bad_options(kwargs, match):
         jf.fit(jf.Ma2009(), endurance_data([K_TRUE], LOADS), **kwargs)
 
 
+@pytest.mark.slow
 def test_bad_data():
     shoulder_only = jf.EnduranceData(["shoulder"] * 3, [0.2, 0.5, 0.8], [300.0, 80.0, 20.0])
     with pytest.raises(ValueError, match="k_elbow cannot be identified: the data have no elbow"):

@@ -35,6 +35,7 @@ def _random_cases(seed, n):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["phase", "torque_direction"])
 def test_fast_path_equals_diffrax_on_random_cases(operator, mode):
     """Γcem at the end, the risk times and Γcem(0) agree with diffrax to 1e-6 relative."""
