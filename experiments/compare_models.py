@@ -39,8 +39,9 @@ PARAGRAPHS = {
     "3cc": (
         "**3cc** (Frey-Law 2012 F, R): motor units fatigue in proportion to the active pool "
         "and recover slowly (R ≈ F/10) while the group rests in the other phase. The "
-        "sustainable load of a continuous hold, TL = R/(F+R), is only 0.085 (shoulder) and "
-        "0.093 (elbow); the shoulder loads of these tasks (up to 0.28 of MVC) are well above "
+        "sustainable load of a continuous hold, TL = R/(F+R) in the closed form "
+        "(R/(R + F·LD/(LD+F)) for the ODE, a little higher), is only about 0.085 (shoulder) "
+        "and 0.093 (elbow); the shoulder loads of these tasks (up to 0.28 of MVC) are well above "
         "it even at a 50 % duty cycle, so the shoulder groups reach risk within minutes, "
         "while the lighter elbow loads are sustained."
     ),

@@ -189,7 +189,11 @@ class ThreeCompartment(AbstractFatigueModel):
 def three_compartment_endurance_time(F, R, relative_load):
     """Closed form of the 3CC endurance time of a sustained load (MA held at TL):
     `ET = −ln(1 − R (1 − TL) / (F TL)) / R` (s, for F and R in s⁻¹); `inf` below
-    `TL = R / (F + R)`, where the load can be held indefinitely (Frey-Law et al. 2012)."""
+    `TL = R / (F + R)` (Frey-Law et al. 2012). This closed form assumes MA = TL throughout;
+    the ODE (finite controller gain LD) holds MA a little below TL, so its threshold is
+    slightly higher, `R / (R + F LD / (LD + F))` (see
+    [`jaxfatigue.ThreeCompartment.sustained_capacity`][]): between the two, the closed form
+    says indefinite while the ODE fails after hours."""
     F, R, tl = (jnp.asarray(x, dtype=float) for x in (F, R, relative_load))
     x = R * (1 - tl) / (F * tl)
     return jnp.where(x < 1, -jnp.log1p(-jnp.minimum(x, 1 - 1e-300)) / R, jnp.inf)
