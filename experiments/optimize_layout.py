@@ -40,6 +40,12 @@ def main():
     model = jf.Ma2009(*K)
     opt2 = jf.optimize_layout(task, model=model, params=("p0_x", "p0_z"), bounds=BOUNDS)
     opt3 = jf.optimize_layout(task, model=model, bounds=BOUNDS)
+    from_grid = jf.optimize_layout(
+        jf.Task(p0=(gx, gz), pf=(gx + 0.2, gz), duration=480 * 60.0),
+        model=model,
+        params=("p0_x", "p0_z"),
+        bounds=BOUNDS,
+    )
     free = jf.optimize_layout(
         task, model=model, params=("p0_x", "p0_z"), bounds=BOUNDS, range_of_motion=False
     )
@@ -88,6 +94,12 @@ def main():
             "optimize_layout (p0 + amplitude)", opt3.params, opt3.risk_time / 60, opt3.risk_cycles
         ),
         row(
+            "optimize_layout (p0) from the grid optimum",
+            from_grid.params,
+            from_grid.risk_time / 60,
+            from_grid.risk_cycles,
+        ),
+        row(
             "without the range of motion (p0; not adoptable)",
             free.params,
             free.risk_time / 60,
@@ -100,7 +112,11 @@ def main():
         "elbow would have to flex beyond 150°. The sweep marks them invalid and "
         "`optimize_layout` stays inside the range. The last row is the optimum the search "
         "finds without that constraint (`range_of_motion=False`), as the previous version of "
-        "this report recommended it: it needs more elbow flexion than a person has.",
+        "this report recommended it: it needs more elbow flexion than a person has. From "
+        "the paper's layout the projected gradient search now stops on the range's boundary "
+        "(elbow at 150°), a local optimum; the grid finds a better region lower and closer to "
+        "the body, which the search refines when started there. Start the search from a "
+        "coarse sweep's best case.",
         "",
         f"Bounds: {BOUNDS} (m). The optimiser's objective is the real-valued number of "
         "cycles to the first risk (smooth); the risk time moves in whole cycles. "
