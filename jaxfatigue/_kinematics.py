@@ -113,6 +113,26 @@ def check_reachable(p, arm: Arm, *, name: str = "hand position") -> None:
         )
 
 
+def check_path_reachable(p0, pf, arm: Arm) -> None:
+    """`ValueError` naming `p0`, `pf` or the path when the straight hand path between the
+    concrete positions `p0` and `pf` (m) leaves the arm's reach. The outer circle is convex,
+    so only the path's closest point to the shoulder can enter the inner unreachable disc.
+    Pure NumPy, like [`check_reachable`][]."""
+    check_reachable(p0, arm, name="p0")
+    check_reachable(pf, arm, name="pf")
+    p0, pf = np.asarray(p0, dtype=float), np.asarray(pf, dtype=float)
+    r_in = abs(float(arm.upper_length) - float(arm.fore_length))
+    d = pf - p0
+    lam = float(np.clip(-np.dot(p0, d) / max(float(np.dot(d, d)), 1e-300), 0.0, 1.0))
+    closest = float(np.hypot(*(p0 + lam * d)))
+    if not closest > r_in:
+        raise ValueError(
+            f"the path from p0 {p0.round(6).tolist()} to pf {pf.round(6).tolist()} m passes "
+            f"{closest:.4f} m from the shoulder, inside the arm's unreachable inner disc "
+            f"(radius {r_in:.4f} m)"
+        )
+
+
 def inverse_kinematics(
     p: Float[ArrayLike, "2"], arm: Arm, *, name: str = "hand position", check: bool = True
 ) -> Float[Array, "2"]:

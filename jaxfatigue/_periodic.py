@@ -22,7 +22,7 @@ from jaxtyping import Array, Bool, Float, Int
 
 from ._anthropometry import Operator
 from ._fatigue import Ma2009
-from ._kinematics import check_reachable, is_reachable
+from ._kinematics import check_path_reachable, is_reachable
 from ._pointwise import phase_torque
 from ._quadrature import horner, lobatto_tables, secant_point, sorted_small, torque_zeros
 from ._range_of_motion import RangeOfMotion, warn_outside_range
@@ -263,7 +263,7 @@ def periodic_summary(
         code = jnp.where(~ok0, 1, jnp.where(~okf, 2, jnp.where(~ok_path, 3, 0)))
         task = eqx.branched_error_if(task, code > 0, code, _REACH_MESSAGES)
     else:
-        _check_path_eagerly(task, operator)
+        check_path_reachable(task.p0, task.pf, operator.arm)
         if range_of_motion is not False:
             rom = RangeOfMotion.aaos() if range_of_motion in (None, True) else range_of_motion
             warn_outside_range(task, operator, rom)
@@ -311,25 +311,6 @@ def _check_quadrature(pieces, nodes, max_roots):
     ):
         if not isinstance(value, int) or isinstance(value, bool) or value < low:
             raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
-
-
-def _check_path_eagerly(task: Task, operator: Operator) -> None:
-    """`ValueError` naming p0, pf or the path when the hand leaves the arm's reach (NumPy,
-    for concrete inputs)."""
-    for name, p in (("p0", task.p0), ("pf", task.pf)):
-        check_reachable(p, operator.arm, name=name)
-    p0, pf = np.asarray(task.p0, dtype=float), np.asarray(task.pf, dtype=float)
-    lu, lf = float(operator.arm.upper_length), float(operator.arm.fore_length)
-    r_in = abs(lu - lf)
-    d = pf - p0
-    lam = float(np.clip(-np.dot(p0, d) / max(float(np.dot(d, d)), 1e-300), 0.0, 1.0))
-    closest = float(np.hypot(*(p0 + lam * d)))
-    if not closest > r_in:
-        raise ValueError(
-            f"the path from p0 {p0.round(6).tolist()} to pf {pf.round(6).tolist()} m passes "
-            f"{closest:.4f} m from the shoulder, inside the arm's unreachable inner disc "
-            f"(radius {r_in:.4f} m)"
-        )
 
 
 def _periodic_summary(

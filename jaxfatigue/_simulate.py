@@ -12,7 +12,12 @@ from jaxtyping import Array, Bool, Float, Int
 from ._anthropometry import Operator, winter_operator
 from ._dynamics import inverse_dynamics
 from ._fatigue import AbstractFatigueModel, Ma2009
-from ._kinematics import check_reachable, elbow_position, inverse_kinematics, joint_motion
+from ._kinematics import (
+    check_path_reachable,
+    elbow_position,
+    inverse_kinematics,
+    joint_motion,
+)
 from ._range_of_motion import RangeOfMotion, warn_outside_range
 from ._strength import AbstractStrength, ChaffinStrength
 from ._trajectory import (
@@ -591,8 +596,7 @@ def _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol,
     # Reachability of the path is checked eagerly where values are concrete (traced ones are
     # checked inside the compiled program).
     if not is_traced((task.p0, task.pf, operator.arm)):
-        for name, p in (("p0", task.p0), ("pf", task.pf)):
-            check_reachable(p, operator.arm, name=name)
+        check_path_reachable(task.p0, task.pf, operator.arm)
     for name, tol in (("rtol", rtol), ("atol", atol)):
         if tol is not None and not (isinstance(tol, int | float) and 0 < tol < 1):
             raise ValueError(f"{name} must be a number in (0, 1), got {tol!r}")

@@ -286,3 +286,11 @@ def test_float32_warns_once():
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True
     )
     assert out.stdout.strip() == "1"
+
+
+def test_path_through_the_inner_disc_is_named(operator):
+    # p0 and pf are reachable, the straight path between them is not (it passes the shoulder).
+    with pytest.raises(ValueError, match=r"passes 0.0000 m from the shoulder, inside the arm's"):
+        jf.simulate(jf.Task(p0=(0.1, 0.0), pf=(-0.1, 0.0), duration=20.0), operator)
+    with pytest.raises(ValueError, match="unreachable inner disc"):
+        jf.check_inputs(jf.Task(p0=(0.1, 0.0), pf=(-0.1, 0.0)), operator)
