@@ -170,3 +170,21 @@ def test_cache_is_used_by_the_console_script_and_can_be_cleared(tmp_path):
         [*cmd, "cache", "--clear"], env=env, capture_output=True, text=True, timeout=120
     )
     assert cleared.returncode == 0 and not (tmp_path / "cache").exists()
+
+
+def test_ma_summary_agrees_with_a_tight_simulation(capsys):
+    # The CLI's Ma2009 summary comes from the exact periodic path: it must equal the ODE at a
+    # tight tolerance (the ODE at its default 1e-10 is off by ~3e-6 at torque zeros).
+    import numpy as np
+
+    import jaxfatigue as jf
+
+    out = run_json(capsys, "--minutes", "5", "--k-shoulder", "1.19", "--k-elbow", "0.7")
+    task = jf.Task(duration=300.0)
+    ref = jf.simulate(task, model=jf.Ma2009(1.19, 0.7), rtol=1e-12, atol=1e-12).summary
+    for j, joint in enumerate(jf.JOINTS):
+        for g, group in enumerate(jf.GROUPS):
+            got = out["joints"][joint][group]
+            assert got["cem_final"] == pytest.approx(float(ref.cem_final[j, g]), rel=1e-7)
+            assert got["mvc_initial"] == pytest.approx(float(ref.mvc_initial[j, g]), rel=1e-12)
+    np.testing.assert_allclose(out["elbow_displacement"], ref.elbow_displacement, rtol=1e-12)

@@ -102,8 +102,25 @@ def _table(cfg: dict, out: dict) -> str:
 
 def _summary_arrays(cfg: dict, options: dict):
     """The summary's arrays as a function of (task, operator, model): what `cached_program`
-    traces once and keeps."""
+    traces once and keeps. For Ma2009 from the exact periodic path (`jf.periodic_summary`:
+    its cost does not grow with the shift, and it is more accurate than the ODE at its
+    default tolerance, which loses up to ~3e-6 relative in Γcem where a torque changes sign
+    inside a phase); for the other models from `jf.simulate`."""
     import jaxfatigue as jf
+
+    if cfg["model"] == "ma2009":
+
+        def periodic(task, operator, model):
+            s = jf.periodic_summary(
+                task, operator, model, jf.ChaffinStrength(operator.sex), mode=cfg["mode"],
+                mvc=cfg["mvc"], range_of_motion=False,
+            )  # fmt: skip
+            q0 = jf.inverse_kinematics(task.p0, operator.arm, check=False)
+            qf = jf.inverse_kinematics(task.pf, operator.arm, check=False)
+            moved = jf.elbow_position(qf, operator.arm) - jf.elbow_position(q0, operator.arm)
+            return (s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time, moved)
+
+        return periodic
 
     def summary(task, operator, model):
         s = jf.simulate(
