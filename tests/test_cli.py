@@ -188,3 +188,15 @@ def test_ma_summary_agrees_with_a_tight_simulation(capsys):
             assert got["cem_final"] == pytest.approx(float(ref.cem_final[j, g]), rel=1e-7)
             assert got["mvc_initial"] == pytest.approx(float(ref.mvc_initial[j, g]), rel=1e-12)
     np.testing.assert_allclose(out["elbow_displacement"], ref.elbow_displacement, rtol=1e-12)
+
+
+def test_console_warning_is_one_line():
+    r = subprocess.run(
+        [sys.executable, "-m", "jaxfatigue", "--no-cache", "simulate", "--json", "--minutes",
+         "0.5", "--p0", "0.1", "-0.02", "--pf", "0.3", "-0.02"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0
+    assert r.stderr.startswith("jaxfatigue: warning: the task's posture leaves the joints' range")
+    assert r.stderr.count("\n") == 1
+    json.loads(r.stdout)

@@ -75,6 +75,14 @@ def main(argv: list[str] | None = None, *, _process: bool = False) -> int:
         return 130
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"jaxfatigue: warning: {message}", file=sys.stderr if file is None else file)
+
+
 def console_main() -> int:
-    """Entry point of the `jaxfatigue` console script and `python -m jaxfatigue`."""
+    """Entry point of the `jaxfatigue` console script and `python -m jaxfatigue`: warnings
+    (e.g. a posture outside the range of motion) print as one line, not as Python source."""
+    import warnings
+
+    warnings.showwarning = _show_warning
     return main(_process=True)
