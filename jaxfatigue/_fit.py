@@ -12,6 +12,7 @@ import numpy as np
 import optax
 from jaxtyping import Array, Bool, Float, Int
 
+from . import _programs
 from ._anthropometry import Operator
 from ._capacity import _capacity_at
 from ._data import CapacityData, EnduranceData
@@ -472,7 +473,8 @@ def fit(
     S = len(data.subjects)
     theta0 = jnp.stack([jnp.asarray(getattr(model, n), dtype=float) for n in names])
     u0 = jnp.broadcast_to(jnp.log(theta0), (S, len(names)))
-    v0, g0 = _init(pb, u0, stacked)
+    pair, four = jax.tree_util.tree_structure((0, 0)), jax.tree_util.tree_structure((0,) * 4)
+    v0, g0 = _programs.call("fit_init", _init, (pb, u0, stacked), pair)
     bad = ~(jnp.isfinite(v0) & jnp.all(jnp.isfinite(g0), axis=-1))
     if bool(jnp.any(bad)):
         s = data.subjects[int(jnp.argmax(bad))]
@@ -489,7 +491,9 @@ def fit(
     done_steps = 0
     while done_steps < int(max_steps) and not bool(jnp.all(carry.done)):
         length = min(int(chunk), int(max_steps) - done_steps)
-        carry, values = _chunk(pb, optimizer, learning_rate, gtol, xtol, carry, stacked, length)
+        args = (pb, optimizer, learning_rate, gtol, xtol, carry, stacked, length)
+        out = jax.tree_util.tree_structure((carry, 0))
+        carry, values = _programs.call("fit_chunk", _chunk, args, out)
         history.append(values)
         done_steps += length
         if progress is not None:
@@ -498,7 +502,7 @@ def fit(
     hist = jnp.concatenate(
         [hist, jnp.repeat(hist[:, -1:], int(max_steps) + 1 - hist.shape[1], axis=1)], axis=1
     )
-    cov, se, rmse, r2 = _statistics(pb, carry.u, stacked)
+    cov, se, rmse, r2 = _programs.call("fit_statistics", _statistics, (pb, carry.u, stacked), four)
     theta = jnp.exp(carry.u)
     fitted = eqx.tree_at(
         lambda m: tuple(getattr(m, n) for n in names),

@@ -77,3 +77,28 @@ def test_fit_bad_file(capsys, tmp_path):
     assert "bad.csv, line 2, column 'endurance_time_s': NaN" in capsys.readouterr().err
     assert main(["fit", str(tmp_path / "none.csv")]) == 2
     assert "cannot read" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_fit_with_kept_programs_equals_a_fresh_fit(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    path = write_endurance(tmp_path / "d.csv", {"a": (1.2, 0.8)})
+    env = {**os.environ, "JAXFATIGUE_CACHE_DIR": str(tmp_path / "cache")}
+    cmd = [sys.executable, "-m", "jaxfatigue"]
+    runs = [
+        subprocess.run(
+            [*cmd, *extra, "fit", str(path), "--json"],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+            check=True,
+        ).stdout  # fmt: skip
+        for extra in ([], [], ["--no-cache"])
+    ]
+    assert runs[0] == runs[1] == runs[2]
+    kept = sorted(p.name.split("-")[0] for p in (tmp_path / "cache" / "programs").iterdir())
+    assert kept == ["fit_chunk", "fit_init", "fit_statistics"]

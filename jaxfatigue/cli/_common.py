@@ -285,75 +285,21 @@ def enable_compilation_cache(disabled: bool) -> None:
 
     if getattr(eqx_errors, "EQX_ON_ERROR", None) == "raise":
         eqx_errors.EQX_ON_ERROR = "nan"
-    global _programs_dir
-    _programs_dir = path / "programs"
+    from .. import _programs
+
+    _programs.set_program_dir(path / "programs")
 
 
-_programs_dir: Path | None = None  # set by enable_compilation_cache
-
-
-def _source_hash() -> str:
-    """A hash of the library's own source, so that a program traced from older code is
-    never reused."""
-    import hashlib
-
-    root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        h.update(path.relative_to(root).as_posix().encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()[:16]
-
-
-def cached_program(name: str, fn, args, static: str = ""):
-    """`fn(*args)` for a pytree `args` of concrete arrays, where `fn` returns a tuple of
-    arrays; with the cache on, through a traced and serialized program (`jax.export`) kept
-    in the cache directory, so that a second process with the same options and shapes skips
-    tracing (and, with JAX's compilation cache, compiling). Keyed by `name`, `static`, the
-    arguments' structure, shapes and dtypes, and the versions of JAX and of this library's
-    source."""
-    import hashlib
-
+def cached_program(name: str, fn, args, n_out: int, static: str = ""):
+    """`fn(*args)`, where `fn` returns a tuple of `n_out` arrays; with the cache on, through a
+    traced and serialized program kept in the cache directory (`jaxfatigue._programs`), so
+    that a second process skips tracing."""
     import jax
 
-    leaves, treedef = jax.tree_util.tree_flatten(args)
-    if _programs_dir is None:
-        return fn(*args)
-    from jax import export
+    from .. import _programs
 
-    from .._io import atomic_write
-
-    spec = [(tuple(x.shape), str(x.dtype)) for x in leaves]
-    text = "|".join(
-        [
-            name,
-            static,
-            str(treedef),
-            repr(spec),
-            jax.__version__,
-            _source_hash(),
-            str(jax.config.jax_enable_x64),
-        ]
-    )
-    path = _programs_dir / f"{name}-{hashlib.sha256(text.encode()).hexdigest()[:24]}.jaxexport"
-    if path.is_file():
-        try:
-            exported = export.deserialize(bytearray(path.read_bytes()))
-            return tuple(exported.call(*leaves))
-        except Exception:  # a damaged or incompatible file: trace again below
-            path.unlink(missing_ok=True)
-
-    def flat(*xs):
-        return tuple(fn(*jax.tree_util.tree_unflatten(treedef, xs)))
-
-    exported = export.export(jax.jit(flat))(*leaves)
-    try:
-        _programs_dir.mkdir(parents=True, exist_ok=True)
-        data = exported.serialize()
-        atomic_write(path, lambda tmp: tmp.write_bytes(data))
-    except OSError:
-        pass  # no cache rather than no result
-    return tuple(exported.call(*leaves))
+    out = jax.tree_util.tree_structure((0,) * n_out)
+    return _programs.call(name, fn, tuple(args), out, static)
 
 
 def require_finite(name: str, *arrays) -> None:

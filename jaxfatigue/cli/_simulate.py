@@ -159,7 +159,7 @@ def run_simulate(args) -> int:
         else:  # the summary alone, through a program kept between runs
             static = f"{cfg['mode']}|{cfg['mvc']}|{sorted(options.items())}"
             summary = _summary_arrays(cfg, options)
-            arrays = cached_program("simulate", summary, (task, operator, model), static)
+            arrays = cached_program("simulate", summary, (task, operator, model), 5, static)
         arrays = [np.asarray(a) for a in arrays]  # one transfer, not one per element
         require_finite("simulate", *arrays)
         out = summary_dict(*arrays)
