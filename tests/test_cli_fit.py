@@ -96,7 +96,7 @@ def test_fit_with_kept_programs_equals_a_fresh_fit(tmp_path):
             text=True,
             timeout=600,
             check=True,
-        ).stdout  # fmt: skip
+        ).stdout
         for extra in ([], [], ["--no-cache"])
     ]
     assert runs[0] == runs[1] == runs[2]
