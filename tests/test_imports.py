@@ -32,7 +32,9 @@ def _imports(path: Path, name: str, modules: set[str]) -> set[str]:
                 mod = ".".join(base + ([node.module] if node.module else []))
             else:
                 mod = node.module or ""
-            targets = [mod] + [f"{mod}.{a.name}" for a in node.names]
+            # `from pkg import submodule` imports the submodule; anything else, the module.
+            subs = [f"{mod}.{a.name}" for a in node.names]
+            targets = [t if t in modules else mod for t in subs]
         for t in targets:
             # The deepest package module named by the import.
             while t and t not in modules:
