@@ -88,7 +88,9 @@ def run_fit(args) -> int:
     cfg = settings_from_file(args.task)
     if args.plot:
         check_output_dir(args.plot, "--plot")
+    import equinox as eqx
     import jax
+    import numpy as np
 
     with jax.enable_x64(True):
         import jaxfatigue as jf
@@ -118,6 +120,8 @@ def run_fit(args) -> int:
             mvc=cfg["mvc"],
             progress=progress_bar("fitting", "steps"),
         )
+        # One transfer of the results, not one JAX op per printed number.
+        res = jax.tree_util.tree_map(lambda x: np.asarray(x) if eqx.is_array(x) else x, res)
         require_finite("fit", res.value)
         n = int(res.num_steps.max())
         print(f"\rfitting done after {n} step(s)".ljust(60), file=sys.stderr)
