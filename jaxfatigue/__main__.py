@@ -1,5 +1,5 @@
 import sys
 
-from .cli import console_main
+from jaxfatigue_launcher import main
 
-sys.exit(console_main())
+sys.exit(main())  # `python -m jaxfatigue`: JAX is imported already, so no cache

@@ -154,7 +154,7 @@ def test_plot_directory_is_checked_before_the_computation(capsys, tmp_path):
 @pytest.mark.slow
 def test_cache_is_used_by_the_console_script_and_can_be_cleared(tmp_path):
     env = {**os.environ, "JAXFATIGUE_CACHE_DIR": str(tmp_path / "cache")}
-    cmd = [sys.executable, "-m", "jaxfatigue"]
+    cmd = [sys.executable, "-m", "jaxfatigue_launcher"]  # the console script
     first = subprocess.run(
         [*cmd, "simulate", "--minutes", "1", "--json"], env=env, capture_output=True, timeout=300
     )

@@ -87,7 +87,7 @@ def test_fit_with_kept_programs_equals_a_fresh_fit(tmp_path):
 
     path = write_endurance(tmp_path / "d.csv", {"a": (1.2, 0.8)})
     env = {**os.environ, "JAXFATIGUE_CACHE_DIR": str(tmp_path / "cache")}
-    cmd = [sys.executable, "-m", "jaxfatigue"]
+    cmd = [sys.executable, "-m", "jaxfatigue_launcher"]  # the console script
     runs = [
         subprocess.run(
             [*cmd, *extra, "fit", str(path), "--json"],

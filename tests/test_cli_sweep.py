@@ -137,7 +137,7 @@ def slow_to_csv(self, path):  # the write takes long enough to be interrupted mi
 jf.SweepResult.to_csv = slow_to_csv
 from jaxfatigue.cli import console_main
 sys.argv = ["jaxfatigue", *sys.argv[1:]]
-sys.exit(console_main())
+sys.exit(console_main(sys.argv[1:]))
 """
 
 

@@ -48,10 +48,10 @@ def main():
         for _ in range(n):
             with tempfile.TemporaryDirectory() as cache:
                 env = {**base_env, "JAXFATIGUE_CACHE_DIR": cache}
-                full = [*py, "-m", "jaxfatigue", *cmd]
+                full = [*py, "-m", "jaxfatigue_launcher", *cmd]  # the console script
                 first.append(run(full, env))
                 second.append(run(full, env))
-                off.append(run([*py, "-m", "jaxfatigue", "--no-cache", *cmd], env))
+                off.append(run([*py, "-m", "jaxfatigue_launcher", "--no-cache", *cmd], env))
         rows.append((name, *(statistics.median(v) for v in (first, second, off))))
     print(f"Whole processes on this machine ({os.cpu_count()} cores), medians of {n} runs;")
     print(f'`python -c "import jaxfatigue"`: **{imp:.2f} s**.\n')

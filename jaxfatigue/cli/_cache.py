@@ -2,7 +2,7 @@
 
 import shutil
 
-from ._common import CACHE_ENV, NO_CACHE_ENV, cache_dir
+from jaxfatigue_launcher import CACHE_ENV, NO_CACHE_ENV, cache_dir
 
 
 def add_cache_parser(sub) -> None:

@@ -33,9 +33,6 @@ FIELDS = {
 STRINGS = {"sex", "mode", "mvc", "model", "assign", "rest"}
 PAIRS = {"p0", "pf"}
 
-#: Environment variables: the compilation cache's directory, and "1" to switch it off.
-CACHE_ENV, NO_CACHE_ENV = "JAXFATIGUE_CACHE_DIR", "JAXFATIGUE_NO_CACHE"
-
 
 class CliError(Exception):
     """A user error: printed as one line, exit status 2."""
@@ -247,47 +244,7 @@ def progress_bar(label: str, unit: str):
     return bar
 
 
-# --- the compilation cache -----------------------------------------------------------------
-
-
-def cache_dir() -> Path:
-    """Where compiled programs are kept: `$JAXFATIGUE_CACHE_DIR`, else
-    `$XDG_CACHE_HOME/jaxfatigue/jax`, else `~/.cache/jaxfatigue/jax`."""
-    if os.environ.get(CACHE_ENV):
-        return Path(os.environ[CACHE_ENV])
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "jaxfatigue" / "jax"
-
-
-def enable_compilation_cache(disabled: bool) -> None:
-    """Turn on JAX's persistent compilation cache for this process (the CLI is an
-    application: this never happens on `import jaxfatigue`), so that a second run of a
-    command loads its compiled programs instead of compiling them again."""
-    if disabled or os.environ.get(NO_CACHE_ENV, "") not in ("", "0"):
-        return
-    import jax
-
-    path = cache_dir()
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        return  # no cache rather than no result
-    jax.config.update("jax_compilation_cache_dir", str(path))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.1)
-    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
-    # JAX does not cache a program with host callbacks, and Equinox's in-graph checks
-    # (`eqx.error_if`, also inside diffrax) are host callbacks. The CLI's inputs are concrete
-    # and checked eagerly before any compiled code runs, so here a check that fires turns its
-    # output into NaN instead (Equinox's `EQX_ON_ERROR=nan`), and the subcommands refuse a
-    # NaN result with exit 2 (`require_finite`); `--no-cache` restores the callbacks and
-    # their messages.
-    import equinox._errors as eqx_errors
-
-    if getattr(eqx_errors, "EQX_ON_ERROR", None) == "raise":
-        eqx_errors.EQX_ON_ERROR = "nan"
-    from .. import _programs
-
-    _programs.set_program_dir(path / "programs")
+# --- kept programs --------------------------------------------------------------------
 
 
 def cached_program(name: str, fn, args, n_out: int, static: str = ""):
@@ -304,7 +261,7 @@ def cached_program(name: str, fn, args, n_out: int, static: str = ""):
 
 def require_finite(name: str, *arrays) -> None:
     """A `ValueError` if a result holds NaN (a check inside compiled code fired; see
-    `enable_compilation_cache`), never a NaN printed as a number."""
+    `jaxfatigue_launcher`), never a NaN printed as a number."""
     import numpy as np
 
     if any(np.isnan(np.asarray(a, dtype=float)).any() for a in arrays):

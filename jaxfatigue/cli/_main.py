@@ -6,7 +6,7 @@ Exit status: 0 on success, 2 for a user error (a one-line message naming the par
 
 import sys
 
-from ._common import CliError, Parser, enable_compilation_cache, install_interrupt_handler
+from ._common import CliError, Parser, install_interrupt_handler
 from ._common import one_line as _one_line
 
 
@@ -54,19 +54,11 @@ def _run(args) -> int:
     return run_simulate(args)
 
 
-def main(argv: list[str] | None = None, *, _process: bool = False) -> int:
-    """Run the command line `argv` (default `sys.argv[1:]`); returns the exit status.
-
-    Called from Python this changes no process-wide state. As the console script
-    (`console_main`) the process is the CLI's own: it also turns on the persistent
-    compilation cache and a Ctrl-C handler that cannot be swallowed."""
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line `argv` (default `sys.argv[1:]`); returns the exit status. Changes
+    no process-wide state (see `console_main`)."""
     try:
-        args = _parser().parse_args(argv)
-        if _process:
-            install_interrupt_handler()
-            if args.command != "cache":
-                enable_compilation_cache(args.no_cache)
-        return _run(args)
+        return _run(_parser().parse_args(argv))
     except (CliError, ValueError, OSError) as e:
         print(f"jaxfatigue: error: {_one_line(e)}", file=sys.stderr)
         return 2
@@ -79,10 +71,15 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     print(f"jaxfatigue: warning: {message}", file=sys.stderr if file is None else file)
 
 
-def console_main() -> int:
-    """Entry point of the `jaxfatigue` console script and `python -m jaxfatigue`: warnings
-    (e.g. a posture outside the range of motion) print as one line, not as Python source."""
+def console_main(argv: list[str] | None = None, *, programs=None) -> int:
+    """`main` as its own process (from `jaxfatigue_launcher`, which has set up the cache):
+    a Ctrl-C handler that cannot be swallowed, warnings as one line, and traced programs
+    kept in the directory `programs` (`None`: not kept)."""
     import warnings
 
+    from .. import _programs
+
+    install_interrupt_handler()
     warnings.showwarning = _show_warning
-    return main(_process=True)
+    _programs.set_program_dir(programs)
+    return main(argv)

@@ -1,0 +1,69 @@
+"""The `jaxfatigue` command's entry point: sets the process up, then runs `jaxfatigue.cli`.
+
+It lives outside the `jaxfatigue` package on purpose. The process-wide options it sets (JAX's
+persistent compilation cache, Equinox's on-error mode) are read by JAX and Equinox when they
+are imported, so they go into the environment before `import jaxfatigue`; the library itself
+never changes a global setting.
+"""
+
+import os
+import sys
+from pathlib import Path
+
+#: Environment variables: the cache's directory, and "1" to switch the cache off.
+CACHE_ENV, NO_CACHE_ENV = "JAXFATIGUE_CACHE_DIR", "JAXFATIGUE_NO_CACHE"
+
+
+def cache_dir() -> Path:
+    """Where compiled and traced programs are kept: `$JAXFATIGUE_CACHE_DIR`, else
+    `$XDG_CACHE_HOME/jaxfatigue/jax`, else `~/.cache/jaxfatigue/jax`."""
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "jaxfatigue" / "jax"
+
+
+def _cache_wanted(argv: list[str]) -> bool:
+    if os.environ.get(NO_CACHE_ENV, "") not in ("", "0"):
+        return False
+    if "jax" in sys.modules or "equinox" in sys.modules:
+        return False  # imported already: their options can no longer be set
+    for arg in argv:
+        if arg == "--no-cache":
+            return False
+        if not arg.startswith("-"):
+            return arg != "cache"  # the subcommand
+    return False
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line `argv` (default `sys.argv[1:]`) as its own process.
+
+    With the cache on (the default), JAX keeps compiled programs in `cache_dir()` and the CLI
+    its traced ones. JAX cannot cache a program with host callbacks, which is what Equinox's
+    in-graph checks are; the CLI checks its concrete inputs eagerly before any compiled code
+    runs, so here a check that would fire inside compiled code yields NaN instead (Equinox's
+    documented `EQX_ON_ERROR=nan`), which the CLI refuses with exit 2.
+    """
+    argv = sys.argv[1:] if argv is None else list(argv)
+    cache = None
+    if _cache_wanted(argv):
+        try:
+            cache_dir().mkdir(parents=True, exist_ok=True)
+            cache = cache_dir()
+        except OSError:
+            cache = None  # no cache rather than no result
+    if cache is not None:
+        os.environ["JAX_COMPILATION_CACHE_DIR"] = str(cache)
+        os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0.1"
+        os.environ["JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES"] = "0"
+        os.environ.setdefault("EQX_ON_ERROR", "nan")
+        if os.environ["EQX_ON_ERROR"] != "nan":
+            cache = None  # the user's own Equinox mode wins; programs then are not kept
+    from jaxfatigue.cli import console_main
+
+    return console_main(argv, programs=None if cache is None else cache / "programs")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
