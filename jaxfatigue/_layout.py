@@ -14,6 +14,7 @@ from ._fatigue import Ma2009
 from ._kinematics import inverse_kinematics, reach_bounds
 from ._periodic import _periodic_summary, path_reachable
 from ._range_of_motion import RangeOfMotion
+from ._range_of_motion import resolve as resolve_range_of_motion
 from ._simulate import MODES, MVC_MODES
 from ._strength import ChaffinStrength
 from ._trajectory import Task
@@ -124,13 +125,7 @@ def optimize_layout(
         raise ValueError(f"steps must be an int >= 1, got {steps!r}")
     check_choice("mode", mode, MODES)
     check_choice("mvc", mvc, MVC_MODES)
-    rom = RangeOfMotion.aaos() if range_of_motion in (None, True) else range_of_motion
-    if rom is False:
-        rom = None
-    elif not isinstance(rom, RangeOfMotion):
-        raise TypeError(
-            f"range_of_motion must be a RangeOfMotion, None or False, got {range_of_motion!r}"
-        )
+    rom = resolve_range_of_motion(range_of_motion)
     box = {**DEFAULT_BOUNDS, **(bounds or {})}
     for name in box:
         if name not in LAYOUT_PARAMS:

@@ -26,6 +26,7 @@ from ._kinematics import check_path_reachable, is_reachable
 from ._pointwise import phase_torque
 from ._quadrature import horner, lobatto_tables, secant_point, sorted_small, torque_zeros
 from ._range_of_motion import RangeOfMotion, warn_outside_range
+from ._range_of_motion import resolve as resolve_range_of_motion
 from ._simulate import MODES, MVC_MODES, constant_mvc, group_loads, working_groups
 from ._strength import AbstractStrength
 from ._trajectory import PULL, PUSH, REST, Task
@@ -264,9 +265,7 @@ def periodic_summary(
         task = eqx.branched_error_if(task, code > 0, code, _REACH_MESSAGES)
     else:
         check_path_reachable(task.p0, task.pf, operator.arm)
-        if range_of_motion is not False:
-            rom = RangeOfMotion.aaos() if range_of_motion in (None, True) else range_of_motion
-            warn_outside_range(task, operator, rom)
+        warn_outside_range(task, operator, resolve_range_of_motion(range_of_motion))
     s = _periodic_summary_jit(
         task,
         operator,

@@ -95,6 +95,20 @@ class RangeOfMotion(eqx.Module):
         return jnp.all(self.excess(q) <= 0.0, axis=-1)
 
 
+def resolve(range_of_motion) -> RangeOfMotion | None:
+    """The `range_of_motion=` option of the public functions: `None` or `True` → the AAOS
+    ranges, `False` → `None` (no check), a `RangeOfMotion` → itself."""
+    if range_of_motion is None or range_of_motion is True:
+        return RangeOfMotion.aaos()
+    if range_of_motion is False:
+        return None
+    if not isinstance(range_of_motion, RangeOfMotion):
+        raise TypeError(
+            f"range_of_motion must be a RangeOfMotion, None or False, got {range_of_motion!r}"
+        )
+    return range_of_motion
+
+
 class RangeOfMotionWarning(UserWarning):
     """A posture of the task lies outside the joints' range of motion."""
 

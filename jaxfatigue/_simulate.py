@@ -19,6 +19,7 @@ from ._kinematics import (
     joint_motion,
 )
 from ._range_of_motion import RangeOfMotion, warn_outside_range
+from ._range_of_motion import resolve as resolve_range_of_motion
 from ._strength import AbstractStrength, ChaffinStrength
 from ._trajectory import (
     PULL,
@@ -550,12 +551,9 @@ def check_range_of_motion(o: "_Options", range_of_motion, *, stacklevel: int = 4
     """Warn when the task's hand path leaves the joints' range of motion (concrete inputs)."""
     if range_of_motion is False or is_traced((o.task.p0, o.task.pf, o.operator)):
         return
-    rom = RangeOfMotion.aaos() if range_of_motion in (None, True) else range_of_motion
-    if not isinstance(rom, RangeOfMotion):
-        raise TypeError(
-            f"range_of_motion must be a RangeOfMotion, None or False, got {range_of_motion!r}"
-        )
-    warn_outside_range(o.task, o.operator, rom, stacklevel=stacklevel)
+    warn_outside_range(
+        o.task, o.operator, resolve_range_of_motion(range_of_motion), stacklevel=stacklevel
+    )
 
 
 class _Options(eqx.Module):
@@ -581,7 +579,7 @@ def _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol,
     durations_known = not is_traced((task.t_push, task.t_pull, task.duration, task.rest_duration))
     needed = check_phase_count(task) if durations_known else None
     if max_phases is None:
-        n = num_phases(task)
+        n = needed if needed is not None else num_phases(task)  # traced: a clear error
     else:
         if isinstance(max_phases, bool) or int(max_phases) != max_phases:
             raise ValueError(f"max_phases must be an int >= 1, got {max_phases!r}")

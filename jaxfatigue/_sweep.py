@@ -14,6 +14,7 @@ from ._io import atomic_write
 from ._models import get_model
 from ._periodic import FLAG_MVC, FLAG_ROOTS, MAX_ROOTS
 from ._range_of_motion import RangeOfMotion, describe_violation, path_postures, worst_posture
+from ._range_of_motion import resolve as resolve_range_of_motion
 from ._simulate import GROUPS, JOINTS
 from ._sweep_cases import CHOICES, NUMERIC, build_cases, derived, model_parameters
 from ._sweep_engine import (
@@ -297,13 +298,7 @@ def sweep(
     """
     get_model(model)
     check_choice("method", method, METHODS)
-    rom = RangeOfMotion.aaos() if range_of_motion in (None, True) else range_of_motion
-    if rom is False:
-        rom = None
-    elif not isinstance(rom, RangeOfMotion):
-        raise TypeError(
-            f"range_of_motion must be a RangeOfMotion, None or False, got {range_of_motion!r}"
-        )
+    rom = resolve_range_of_motion(range_of_motion)
     rom_static = None
     if rom is not None:
         rom_static = tuple(
