@@ -60,6 +60,13 @@ def main(argv: list[str] | None = None) -> int:
         os.environ.setdefault("EQX_ON_ERROR", "nan")
         if os.environ["EQX_ON_ERROR"] != "nan":
             cache = None  # the user's own Equinox mode wins; programs then are not kept
+    if "--population" in argv and "jax" not in sys.modules:
+        # The hierarchical fit adapts a dense mass matrix (LAPACK Cholesky): rule out the
+        # XLA CPU deadlock of concurrent LAPACK calls (MODEL.md, numerical notes).
+        flag = "--xla_cpu_enable_concurrency_optimized_scheduler=false"
+        flags = os.environ.get("XLA_FLAGS", "")
+        if flag.split("=")[0] not in flags:
+            os.environ["XLA_FLAGS"] = f"{flags} {flag}".strip()
     from jaxfatigue.cli import console_main
 
     return console_main(argv, programs=None if cache is None else cache / "programs")

@@ -25,6 +25,11 @@ from ._fatigue import MaRecovery as MaRecovery
 from ._fatigue import ma_remaining_fraction as ma_remaining_fraction
 from ._fit import FitResult as FitResult
 from ._fit import fit as fit
+from ._hierarchical._fit_population import fit_population as fit_population
+from ._hierarchical._result import EnduranceCurves as EnduranceCurves
+from ._hierarchical._result import PopulationFit as PopulationFit
+from ._hierarchical._result import Posterior as Posterior
+from ._hierarchical._result import load_posterior as load_posterior
 from ._io import OutputError as OutputError
 from ._io import atomic_write as atomic_write
 from ._kinematics import JointState as JointState
@@ -57,6 +62,7 @@ from ._plotting_sweep import figure_sweep_heatmap as figure_sweep_heatmap
 from ._population._distributions import AbstractDistribution as AbstractDistribution
 from ._population._distributions import LogNormal as LogNormal
 from ._population._distributions import Normal as Normal
+from ._population._distributions import PosteriorPredictive as PosteriorPredictive
 from ._population._distributions import Uniform as Uniform
 from ._population._population import Population as Population
 from ._population._population import PopulationMix as PopulationMix

@@ -1,6 +1,7 @@
 """`endurance_time`: how long a sustained isometric hold can last, integrated with diffrax."""
 
 import math
+from typing import Literal
 
 import diffrax
 import equinox as eqx
@@ -10,7 +11,7 @@ import optimistix as optx
 from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._fatigue import AbstractFatigueModel
-from ._validation import check, is_traced, warn_if_float32
+from ._validation import check, check_choice, is_traced, warn_if_float32
 
 JOINT_INDEX = {"shoulder": 0, "elbow": 1}
 
@@ -108,6 +109,7 @@ def endurance_time(
     atol: float | None = None,
     max_steps: int = 100_000,
     adjoint: diffrax.AbstractAdjoint | None = None,
+    method: Literal["ode", "exact"] = "ode",
 ) -> Float[Array, ""]:
     """Endurance time of a sustained isometric hold at a fraction `relative_load` of the MVC:
     the first time the joint's capacity Γcem falls to the load. Integrated with diffrax (Tsit5,
@@ -127,6 +129,10 @@ def endurance_time(
     - `max_steps`: solver step budget.
     - `adjoint`: diffrax adjoint (default `RecursiveCheckpointAdjoint` for `jax.grad`); pass
       `diffrax.ForwardMode()` for `jax.jvp`, `jax.jacfwd` and Hessians.
+    - `method`: `"ode"` (default) integrates as above; `"exact"` uses the model's closed
+      form ([`jaxfatigue.AbstractFatigueModel.hold_endurance_time`][]: Ma2009, MaRecovery,
+      ThreeCompartment), much cheaper (no solve; what `fit_population` samples with) and
+      equal to the ODE's time to the solver's tolerance; `horizon` then does not apply.
 
     **Returns:** the endurance time, s (scalar); `0` for `f = 1` where the model fails at once;
     `inf` when the load is held indefinitely (it lies below the capacity of the model's
@@ -137,8 +143,9 @@ def endurance_time(
     24 h). Models without a known equilibrium are watched for a numerical one (every state
     rate below 1e-7 s⁻¹).
 
-    **Raises:** `ValueError` if `relative_load` is not in (0, 1] or `joint` is unknown, and for
-    the model's own invalid parameters.
+    **Raises:** `ValueError` if `relative_load` is not in (0, 1] or `joint` is unknown, for
+    the model's own invalid parameters, and for `method="exact"` with a model that has no
+    closed form.
 
     **References:** L. Ma, D. Chablat, F. Bennis, W. Zhang, Int. J. Ind. Ergon.
     39(1):211-220, 2009, doi:10.1016/j.ergon.2008.04.004.
@@ -159,6 +166,18 @@ def endurance_time(
             raise ValueError(f"{name} must be a number in (0, 1), got {tol!r}")
     if isinstance(max_steps, bool) or int(max_steps) != max_steps or int(max_steps) < 1:
         raise ValueError(f"max_steps must be an int >= 1, got {max_steps!r}")
+    check_choice("method", method, ("ode", "exact"))
+    if method == "exact":
+        if is_traced(j):
+            raise ValueError("endurance_time(method='exact') needs a concrete joint (0 or 1)")
+        f = check("relative_load", f, lambda v: (v > 0) & (v <= 1), "in (0, 1]")
+        et = model.validated().hold_endurance_time(int(j), f)
+        if et is None:
+            raise ValueError(
+                f"endurance_time(method='exact'): {type(model).__name__} has no closed-form "
+                "hold endurance time; use method='ode'"
+            )
+        return et
     default_tol = 1e-10 if jax.config.jax_enable_x64 else 1e-6
     rtol = default_tol if rtol is None else float(rtol)
     atol = default_tol if atol is None else float(atol)

@@ -54,6 +54,19 @@ class AbstractFatigueModel(eqx.Module):
         just above the threshold."""
         return None
 
+    def hold_endurance_time(
+        self, joint: int, relative_load: Float[ArrayLike, ""]
+    ) -> Float[Array, ""] | None:
+        """The exact endurance time (s) of a sustained isometric hold at `relative_load`
+        (fraction of the MVC, in (0, 1]) for joint `joint` (0 shoulder, 1 elbow, a Python
+        int), written in closed form or as a root of one, or `None` when the model has
+        none (then [`jaxfatigue.endurance_time`][] integrates the ODE). `0` at
+        `relative_load = 1` where the model fails at once, `inf` where the load is held
+        indefinitely. Differentiable in the load and the parameters (first order).
+
+        Default `None`."""
+        return None
+
     #: Solver steps per simulated second to budget for (a stiff model needs small explicit
     #: steps); `simulate` adds `steps_per_second × duration` to its default `max_steps`.
     steps_per_second: ClassVar[float] = 0.0
@@ -126,6 +139,12 @@ class Ma2009(AbstractFatigueModel):
     def sustained_capacity(self, relative_load):
         # No recovery: log Γcem falls linearly under any load > 0, which always fails.
         return jnp.full(jnp.shape(relative_load), -jnp.inf)
+
+    def hold_endurance_time(self, joint, relative_load):
+        """Ma's maximum endurance time `MET = −ln f / (k f)` (s, with k in s⁻¹)."""
+        k = (self.k_shoulder, self.k_elbow)[joint] / 60.0
+        f = jnp.asarray(relative_load, dtype=jnp.result_type(k))
+        return jnp.log(1.0 / f) / (k * f)
 
 
 class MaRecovery(AbstractFatigueModel):
@@ -200,6 +219,21 @@ class MaRecovery(AbstractFatigueModel):
         k = jnp.stack([self.k_shoulder, self.k_elbow])[:, None]
         r = jnp.stack([self.R_shoulder, self.R_elbow])[:, None]
         return r / (k * relative_load + r)
+
+    def hold_endurance_time(self, joint, relative_load):
+        """Without recovery while working, Ma's `−ln f / (k f)`. With it, the relative
+        capacity `C(t) = C* + (1 − C*) e^{−(k f + R) t}`, `C* = R / (k f + R)`, reaches `f`
+        at `t = ln((1 − C*) / (f − C*)) / (k f + R)` (s, rates in s⁻¹), `inf` if `C* ≥ f`."""
+        k = (self.k_shoulder, self.k_elbow)[joint] / 60.0
+        f = jnp.asarray(relative_load, dtype=jnp.result_type(k))
+        if not self.recover_while_working:
+            return jnp.log(1.0 / f) / (k * f)
+        r = (self.R_shoulder, self.R_elbow)[joint] / 60.0
+        rate = k * f + r
+        c_star = r / rate
+        held = c_star >= f
+        gap = jnp.where(held, 1.0, f - c_star)
+        return jnp.where(held, jnp.inf, jnp.log((1.0 - c_star) / gap) / rate)
 
 
 def ma_remaining_fraction(

@@ -4,6 +4,7 @@
 from typing import ClassVar, Literal
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
@@ -184,6 +185,53 @@ class ThreeCompartment(AbstractFatigueModel):
         ma_b = 1.0 / (1.0 + f / ld + f / r)
         drive_limited = (tl - ma_a) <= mr_a
         return jnp.where(drive_limited, 1.0 - mf_a, ma_b * (1.0 + f / ld))
+
+    def hold_endurance_time(self, joint, relative_load):
+        """The ODE's own endurance time, not the closed form that assumes MA = TL
+        ([`jaxfatigue.three_compartment_endurance_time`][]). Until failure the controller is
+        drive-limited (`TL − MA ≤ MR` is exactly `MA + MR ≥ TL`), so the hold is the linear
+        system `MA' = LD (TL − MA) − F MA`, `MF' = F MA − R MF` from `MA = MF = 0`:
+
+        `MA(t) = A (1 − e^{−a t})`, `A = LD TL / a`, `a = LD + F`;
+        `MF(t) = F A [(1 − e^{−R t}) / R − e^{−R t} (1 − e^{−(a − R) t}) / (a − R)]`,
+
+        and the hold fails when `MF(t) = 1 − TL`. `MF` rises monotonically to `F A / R`: the
+        load is held indefinitely if that is `≤ 1 − TL`, else the root is located by
+        bisection in `log t` on [1e-9 s, 1e9 s] (to rounding) and differentiated by the
+        implicit-function theorem (first derivatives exact)."""
+        f_rate = (self.F_shoulder, self.F_elbow)[joint]
+        r = (self.R_shoulder, self.R_elbow)[joint]
+        ld = self.LD
+        tl = jnp.clip(jnp.asarray(relative_load, dtype=jnp.result_type(f_rate)), 0.0, 1.0)
+        a = ld + f_rate
+        amp = ld * tl / a
+        target = 1.0 - tl
+
+        def mf(t, f_rate, r, amp):
+            slow = -jnp.expm1(-r * t) / r
+            fast = jnp.exp(-r * t) * -jnp.expm1(-(a - r) * t) / (a - r)
+            return f_rate * amp * (slow - fast) - target
+
+        held = f_rate * amp / r <= target
+        lo, hi = jnp.log(1e-9), jnp.log(1e9)
+        stopped = jax.lax.stop_gradient((f_rate, r, amp))
+
+        def bisect(_, bounds):
+            lo, hi = bounds
+            mid = 0.5 * (lo + hi)
+            above = mf(jnp.exp(mid), *stopped) >= 0
+            return jnp.where(above, lo, mid), jnp.where(above, mid, hi)
+
+        lo, hi = jax.lax.fori_loop(0, 100, bisect, (lo, hi))
+        t_star = jax.lax.stop_gradient(jnp.exp(0.5 * (lo + hi)))
+        # One Newton step whose slope is held constant: the value stays the root, and its
+        # derivative in the parameters is −(∂MF/∂θ) / (∂MF/∂t), the implicit function's.
+        beyond = mf(jnp.asarray(1e9), *stopped) < 0  # (almost) held: past 1e9 s
+        no_root = held | beyond | (tl >= 1.0)
+        slope = jax.lax.stop_gradient(jax.grad(mf)(t_star, *stopped))
+        slope = jnp.where(no_root | ~(slope > 0), 1.0, slope)  # no 0/0 in unused branches
+        t = t_star - mf(t_star, f_rate, r, amp) / slope
+        return jnp.where(tl >= 1.0, 0.0, jnp.where(held | beyond, jnp.inf, t))
 
 
 def three_compartment_endurance_time(F, R, relative_load):

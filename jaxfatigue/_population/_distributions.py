@@ -182,6 +182,66 @@ class Uniform(AbstractDistribution):
         return f"uniform({self.low:g}, {self.high:g})"
 
 
+class PosteriorPredictive(AbstractDistribution):
+    """The posterior-predictive distribution of a new subject's positive parameter from a
+    hierarchical fit: draw the population's `(μ, σ)` from the posterior, then
+    `ln X ~ N(μ, σ²)`, a mixture of lognormals over the posterior draws, so the uncertainty of
+    the population's median and spread widens the distribution.
+
+    Built by [`jaxfatigue.Population.from_posterior`][]. The CDF (the mean of the draws'
+    lognormal CDFs) is tabulated on 4,097 points of `ln x` spanning every draw's ±9σ, and the
+    quantile function interpolates it linearly (relative error in x below 1e-3).
+
+    **Arguments:** `mu`, `sigma`: the posterior draws of the log-mean and log-SD (equal
+    length, σ > 0); keyword-only `name` for messages.
+    """
+
+    grid: tuple[float, ...] = eqx.field(static=True)
+    cdf: tuple[float, ...] = eqx.field(static=True)
+    median: float = eqx.field(static=True)
+    gsd: float = eqx.field(static=True)
+    num_draws: int = eqx.field(static=True)
+    low: float = eqx.field(static=True)
+    high: float = eqx.field(static=True)
+
+    def __init__(self, mu, sigma, *, name: str = "parameter"):
+        mu = np.asarray(mu, dtype=float).ravel()
+        sigma = np.asarray(sigma, dtype=float).ravel()
+        if mu.shape != sigma.shape or mu.size == 0:
+            raise ValueError(f"{name}: mu and sigma need the same number (>= 1) of draws")
+        if not (np.all(np.isfinite(mu)) and np.all(np.isfinite(sigma)) and np.all(sigma > 0)):
+            raise ValueError(f"{name}: posterior draws must be finite, with sigma > 0")
+        lo = float(np.min(mu - 9 * sigma))
+        hi = float(np.max(mu + 9 * sigma))
+        grid = np.linspace(lo, hi, 4097)
+        cdf = np.zeros_like(grid)
+        for start in range(0, mu.size, 256):  # memory: 4097 × 256 at a time
+            m, s = mu[start : start + 256], sigma[start : start + 256]
+            cdf += ndtr((grid[:, None] - m) / s).sum(axis=1)
+        cdf /= mu.size
+        cdf[0], cdf[-1] = 0.0, 1.0
+        self.grid = tuple(map(float, grid))
+        self.cdf = tuple(map(float, np.maximum.accumulate(cdf)))
+        self.median = float(np.exp(np.median(mu)))
+        self.gsd = float(np.exp(np.median(sigma)))
+        self.num_draws = int(mu.size)
+        self.low, self.high = 0.0, math.inf
+
+    def _cdf(self, x):
+        if x <= 0:
+            return 0.0
+        return float(np.interp(math.log(x), self.grid, self.cdf))
+
+    def _ppf(self, u):
+        return np.exp(np.interp(np.asarray(u, dtype=float), self.cdf, self.grid))
+
+    def describe(self):
+        return (
+            f"posterior predictive (median {self.median:.4g}, gsd {self.gsd:.4g}, "
+            f"{self.num_draws} draws)"
+        )
+
+
 DISTRIBUTIONS = {"normal": Normal, "lognormal": LogNormal, "uniform": Uniform}
 
 

@@ -14,6 +14,7 @@ from ._distributions import (
     AbstractDistribution,
     LogNormal,
     Normal,
+    PosteriorPredictive,
     _number,
     distribution_from_table,
 )
@@ -193,6 +194,43 @@ class Population(eqx.Module):
             source="; ".join((ANSUR2, K_SHOULDER, K_ELBOW, STRENGTH_CV)),
         )
 
+    @classmethod
+    def from_posterior(
+        cls, result, sex: str = "male", *, base: "Population | None" = None, **params
+    ) -> "Population":
+        """A population whose fitted parameters follow the posterior predictive of a
+        hierarchical fit ([`jaxfatigue.fit_population`][]): for each operator the
+        population's `(μ, σ)` is a posterior draw and the parameter `exp(μ + σ z)`
+        ([`jaxfatigue.PosteriorPredictive`][]), so the fit's uncertainty flows into
+        [`jaxfatigue.population_risk`][]. Each fitted parameter is sampled independently of
+        the others (the posterior correlation of their hyperparameters is not carried).
+
+        **Arguments:**
+
+        - `result`: a [`jaxfatigue.PopulationFit`][] or a [`jaxfatigue.Posterior`][] read by
+          [`jaxfatigue.load_posterior`][].
+        - `sex`: of a new population (ignored with `base`).
+        - `base`: a population to start from (e.g. `Population.preset("female")`): its fitted
+          parameters are replaced, the rest kept.
+        - keyword parameters: further parameters, as in `Population(...)`.
+        """
+        from .._hierarchical._result import posterior_draws
+
+        post = posterior_draws(result)
+        pop = base if base is not None else cls(sex)
+        if not isinstance(pop, Population):
+            raise TypeError(f"base must be a Population, got {type(pop).__name__}")
+        fitted = {n: PosteriorPredictive(post.mu[n], post.sigma[n], name=n) for n in post.names}
+        source = "; ".join(s for s in (pop.source, f"posterior: {post.source}") if s)
+        merged = {**dict(pop.params), **fitted, **params}
+        corr = {
+            k: r
+            for k, r in pop.correlation
+            if all(isinstance(merged.get(p), AbstractDistribution) for p in k)
+            and not any(p in fitted for p in k)
+        }
+        return Population(pop.sex, correlation=corr, name=pop.name, source=source, **merged)
+
     def sample(self, n: int, key) -> dict[str, np.ndarray]:
         """`n` operators: `{parameter: (n,) array}` for every named parameter.
 
@@ -306,7 +344,10 @@ def population_from_table(
     - `preset = "survey"`: start from [`jaxfatigue.Population.preset`][] of each sex;
     - any parameter: a number, or a table such as `{dist = "lognormal", mean = 1.02,
       sd = 0.49}` (`dist`: `normal`, `lognormal`, `uniform`; `low`/`high` truncate);
-    - `correlation = [["stature", "mass", 0.5], ...]`; `name`: a label.
+    - `correlation = [["stature", "mass", 0.5], ...]`; `name`: a label;
+    - `from_fit = "posterior.nc"`: the fitted parameters follow the posterior predictive of
+      that hierarchical fit ([`jaxfatigue.Population.from_posterior`][]; a relative path is
+      taken from the working directory).
 
     `defaults`: fixed values for the parameters the table does not name (e.g. the task
     file's stature and k).
@@ -318,6 +359,20 @@ def population_from_table(
     preset = table.pop("preset", None)
     corr_list = table.pop("correlation", [])
     name = table.pop("name", "")
+    from_fit = table.pop("from_fit", None)
+    posterior = None
+    if from_fit is not None:
+        from .._hierarchical._result import load_posterior
+
+        if not isinstance(from_fit, str):
+            raise ValueError(f"[population] from_fit must be a file name, got {from_fit!r}")
+        posterior = load_posterior(from_fit)
+        clash = [n for n in posterior.names if n in table]
+        if clash:
+            raise ValueError(
+                f"[population] {', '.join(clash)} is given both as a value and by from_fit "
+                f"({from_fit}): remove one"
+            )
     if preset not in (None, "survey"):
         raise ValueError(f"[population] preset must be 'survey', got {preset!r}")
     if not isinstance(corr_list, list):
@@ -362,6 +417,8 @@ def population_from_table(
         for k, v in (defaults or {}).items():
             merged.setdefault(k, v)
         pop = Population(s, correlation=merged_corr, name=label, source=source, **merged)
+        if posterior is not None:
+            pop = Population.from_posterior(posterior, base=pop)
         members.append((w, pop))
     return members[0][1] if len(members) == 1 else PopulationMix(members)
 

@@ -1,0 +1,1 @@
+"""Hierarchical (Bayesian, NumPyro) identification of fatigue rates across subjects."""

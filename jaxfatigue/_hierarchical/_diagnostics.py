@@ -1,0 +1,71 @@
+"""MCMC convergence diagnostics: rank-normalised split R-hat and bulk effective sample size
+(Vehtari, Gelman, Simpson, Carpenter & Bürkner 2021), in NumPy.
+
+The autocorrelation-based ESS of the normal scores is NumPyro's
+(`numpyro.diagnostics.effective_sample_size`, Geyer's initial monotone sequence); the rank
+normalisation and the chain splitting are written here, as the paper defines them.
+"""
+
+import numpy as np
+from scipy.special import ndtri
+from scipy.stats import rankdata
+
+REFERENCE = (
+    "A. Vehtari, A. Gelman, D. Simpson, B. Carpenter, P.-C. Bürkner, Rank-normalization, "
+    "folding, and localization: an improved R-hat for assessing convergence of MCMC, "
+    "Bayesian Analysis 16(2):667-718, 2021, doi:10.1214/20-BA1221"
+)
+
+
+def _split(x: np.ndarray) -> np.ndarray:
+    """`(chains, draws, ...)` → `(2 chains, draws // 2, ...)`: each chain's halves."""
+    n = x.shape[1] // 2
+    return np.concatenate([x[:, :n], x[:, x.shape[1] - n :]], axis=0)
+
+
+def _normal_scores(x: np.ndarray) -> np.ndarray:
+    """Ranks over all chains and draws (average ties) mapped to normal quantiles,
+    `Φ⁻¹((r − 3/8) / (S + 1/4))`."""
+    shape = x.shape
+    flat = x.reshape(shape[0] * shape[1], -1)
+    r = rankdata(flat, axis=0, method="average")
+    z = ndtri((r - 0.375) / (flat.shape[0] + 0.25))
+    return z.reshape(shape)
+
+
+def _rhat_of(x: np.ndarray) -> np.ndarray:
+    """Gelman-Rubin R-hat of `(chains, draws, ...)` (no further splitting)."""
+    n = x.shape[1]
+    means = x.mean(axis=1)
+    b = n * means.var(axis=0, ddof=1)
+    w = x.var(axis=1, ddof=1).mean(axis=0)
+    var = (n - 1) / n * w + b / n
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.sqrt(var / w)
+    return np.where(w > 0, out, np.where(b > 0, np.inf, 1.0))
+
+
+def split_rhat(x) -> np.ndarray:
+    """Rank-normalised split R-hat of draws `(chains, draws, ...)`, per trailing element:
+    the larger of the R-hat of the normal scores and of their folded version (Vehtari et
+    al. 2021, eq. 4.2 ff.). Near 1 when the chains agree; > 1.01 is their warning level."""
+    x = np.asarray(x, dtype=float)
+    if x.ndim < 2 or x.shape[1] < 4:
+        raise ValueError(f"split_rhat needs draws (chains, draws >= 4, ...), got {x.shape}")
+    s = _split(x)
+    bulk = _rhat_of(_normal_scores(s))
+    folded = np.abs(s - np.median(s.reshape(-1, *s.shape[2:]), axis=0))
+    tail = _rhat_of(_normal_scores(folded))
+    return np.maximum(bulk, tail)
+
+
+def ess_bulk(x) -> np.ndarray:
+    """Bulk effective sample size of draws `(chains, draws, ...)`: the ESS of the split
+    chains' normal scores (Vehtari et al. 2021)."""
+    from numpyro.diagnostics import effective_sample_size
+
+    x = np.asarray(x, dtype=float)
+    if x.ndim < 2 or x.shape[1] < 4:
+        raise ValueError(f"ess_bulk needs draws (chains, draws >= 4, ...), got {x.shape}")
+    z = _normal_scores(_split(x))
+    return np.asarray(effective_sample_size(z), dtype=float)

@@ -1,0 +1,324 @@
+"""`fit_population`: hierarchical Bayesian identification of fatigue parameters (NumPyro NUTS),
+every subject's rate drawn from a lognormal population distribution."""
+
+import math
+from collections.abc import Mapping, Sequence
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .._anthropometry import Operator
+from .._data import CapacityData, EnduranceData
+from .._endurance import DEFAULT_HORIZON
+from .._fatigue import AbstractFatigueModel
+from .._fit import _check_params, _default_params, _stack
+from .._simulate import Mode, MvcMode, _options
+from .._strength import AbstractStrength
+from .._three_compartment import ThreeCompartment
+from .._trajectory import Task
+from .._validation import warn_if_float32
+from ._diagnostics import ess_bulk, split_rhat
+from ._likelihood import Predictor, has_exact_hold, numpyro_model
+from ._result import QUANTILES, EnduranceCurves, PopulationFit
+
+#: Compiled samplers, by everything that fixes their program (NumPyro re-uses an MCMC's
+#: compiled chain for new data of the same shapes when `jit_model_args=True`).
+_SAMPLERS: dict = {}
+_CURVE_DRAWS = 1000
+_CURVE_LOADS = np.linspace(0.05, 0.95, 37)
+
+
+def _units(model, names) -> tuple[str, ...]:
+    if isinstance(model, ThreeCompartment):
+        return tuple("1" if n.startswith("r_") else "1/s" for n in names)
+    return tuple("1/min" for _ in names)
+
+
+def default_priors(model, names, kind, observed) -> dict:
+    """The weakly-informative hyperpriors (NumPyro distributions) by site name."""
+    import numpyro.distributions as dist
+
+    out = {}
+    for n in names:
+        out[f"mu_{n}"] = dist.Normal(float(np.log(float(getattr(model, n)))), 2.0)
+        out[f"sigma_{n}"] = dist.HalfNormal(1.0)
+    scale = 1.0 if kind != "capacity" else 0.2 * float(np.mean(np.abs(observed)))
+    out["tau"] = dist.HalfNormal(scale)
+    return out
+
+
+def _describe(d) -> str:
+    params = ", ".join(
+        f"{k}={float(v):.4g}" for k, v in vars(d).items() if k in ("loc", "scale", "rate")
+    )
+    return f"{type(d).__name__}({params})"
+
+
+def _positive_int(name, value, minimum) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise ValueError(f"{name} must be an int >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _key(key):
+    if isinstance(key, int | np.integer) and not isinstance(key, bool):
+        return jax.random.PRNGKey(int(key))
+    key = jnp.asarray(key) if not isinstance(key, jax.Array) else key
+    if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
+        return jax.random.key_data(key)
+    return key
+
+
+def _sampler(
+    predictor, num_warmup, num_samples, num_chains, target_accept, max_tree_depth, dense_mass
+):
+    from numpyro.infer import MCMC, NUTS, init_to_median
+
+    cache_key = (
+        predictor, num_warmup, num_samples, num_chains, target_accept, max_tree_depth,
+        dense_mass,
+    )  # fmt: skip
+    if cache_key not in _SAMPLERS:
+        kernel = NUTS(
+            lambda base, d, priors, context: numpyro_model(predictor, base, d, priors, context),
+            target_accept_prob=target_accept,
+            max_tree_depth=max_tree_depth,
+            init_strategy=init_to_median(num_samples=15),
+            dense_mass=dense_mass,
+        )
+        _SAMPLERS[cache_key] = MCMC(
+            kernel,
+            num_warmup=num_warmup,
+            num_samples=num_samples,
+            num_chains=num_chains,
+            chain_method="vectorized",
+            progress_bar=False,
+            jit_model_args=True,
+        )
+    return _SAMPLERS[cache_key]
+
+
+@eqx.filter_jit
+def _curves(predictor, base, mu, sigma, tau, eps, joints, loads):
+    """ET quantile curves over draws: `(J, 3, F)` for the median subject and a new one."""
+
+    def et(theta, j):
+        d = {"joint": jnp.full(loads.shape, j), "f": loads}
+        return jnp.exp(predictor(base, theta, d))
+
+    def per_draw(mu, sigma, tau, e):
+        med = jnp.stack([et(jnp.exp(mu), j) for j in joints])
+        new = jnp.stack([et(jnp.exp(mu + sigma * e[:-1]), j) for j in joints])
+        return med, new * jnp.exp(tau * e[-1])
+
+    med, new = jax.vmap(per_draw)(mu, sigma, tau, eps)
+    q = jnp.asarray(QUANTILES)
+    return (
+        jnp.moveaxis(jnp.quantile(med, q, axis=0), 0, 1),
+        jnp.moveaxis(jnp.quantile(new, q, axis=0), 0, 1),
+    )
+
+
+def fit_population(
+    model: AbstractFatigueModel,
+    data: EnduranceData | CapacityData,
+    *,
+    params: Sequence[str] | None = None,
+    num_warmup: int = 1000,
+    num_samples: int = 1000,
+    num_chains: int = 4,
+    key=0,
+    priors: Mapping | None = None,
+    target_accept_prob: float = 0.9,
+    max_tree_depth: int = 8,
+    dense_mass: bool = True,
+    task: Task | None = None,
+    operator: Operator | None = None,
+    strength: AbstractStrength | None = None,
+    mode: Mode = "phase",
+    mvc: MvcMode = "variable",
+    rtol: float | None = None,
+    atol: float | None = None,
+    horizon: float = DEFAULT_HORIZON,
+) -> PopulationFit:
+    """Fit a fatigue model's parameters to every subject at once, hierarchically: each
+    subject's parameters drawn from a lognormal population distribution, sampled with
+    NumPyro's NUTS, so that thin subjects borrow strength from the others.
+
+    The model (non-centred, for every free parameter θ and subject i):
+
+    - `log θ_i = μ_θ + σ_θ z_i`, `z_i ~ Normal(0, 1)`;
+    - endurance data: `log ET_obs ~ Normal(log ET_model(θ_i, joint, f), τ)`;
+      capacity series: `Γcem_obs ~ Normal(Γcem_model(θ_i, t), τ)` (N·m, the task's
+      simulation, [`jaxfatigue.capacity_at`][]);
+    - hyperpriors (weakly informative; override any by site name with `priors`):
+      `μ_θ ~ Normal(log θ₀, 2)` with θ₀ the value in `model` (a factor e² ≈ 7 either way
+      at one SD), `σ_θ ~ HalfNormal(1)` (log scale: a geometric SD up to ≈ e²),
+      `τ ~ HalfNormal(1)` in log endurance time, or `HalfNormal(0.2 × mean Γcem_obs)` N·m.
+
+    Endurance times come from the model's closed form where it has one
+    ([`jaxfatigue.AbstractFatigueModel.hold_endurance_time`][]: Ma2009, MaRecovery, the
+    3CC), else from the diffrax solve with forward-mode derivatives, as do capacity series.
+    The chains run vectorised (`chain_method="vectorized"`) on one device; each starts at
+    the median of 15 prior draws (so chains start apart).
+
+    **Arguments:**
+
+    - `model`: the fatigue model (e.g. [`jaxfatigue.Ma2009`][]`()`): the prior centre of the
+      fitted parameters and the fixed values of the others.
+    - `data`: [`jaxfatigue.EnduranceData`][] or [`jaxfatigue.CapacityData`][], ≥ 2 subjects.
+    - `params`: the model's scalar fields to fit (default: `k_shoulder`/`k_elbow` of the
+      joints present; for the 3CC name them, e.g. `["F_elbow", "R_elbow"]`).
+    - `num_warmup`, `num_samples`: NUTS warm-up and kept draws per chain; `num_chains`.
+    - `key`: an int seed or a `jax.random` key (the same key gives the same draws).
+    - `priors`: `{site: numpyro distribution}` for `mu_<name>`, `sigma_<name>`, `tau`.
+    - `target_accept_prob`, `max_tree_depth`: NUTS settings; `dense_mass`: adapt a dense
+      mass matrix (default; the population means and the subjects' z are correlated a
+      posteriori, and a diagonal one mixed them 5× slower in our 40-subject benchmark). Its
+      adaptation runs one Cholesky factorisation and a triangular solve per window, in
+      sequence (never two LAPACK calls at once: MODEL.md's XLA deadlock needs concurrent
+      ones; the `jaxfatigue` command also sets the XLA flag that rules it out).
+    - `task`, `operator`, `strength`, `mode`, `mvc`, `rtol`, `atol`, `horizon`: as in
+      [`jaxfatigue.fit`][] (the task of capacity data; the solves without a closed form).
+
+    **Returns:** a [`jaxfatigue.PopulationFit`][]: draws, the population median `exp(μ)` and
+    geometric SD `exp(σ)` with 95 % credible intervals (`.population()`), per-subject
+    posterior means and SDs, diagnostics (split R-hat, bulk ESS, divergences; `.warnings()`)
+    and posterior-predictive endurance curves.
+
+    **Raises:** `ValueError` for fewer than two subjects, `num_samples < 4`, `num_warmup < 1`,
+    `num_chains < 1`, an unknown or unidentifiable parameter, an unknown prior site, or data
+    the model cannot predict at its starting values; `TypeError` for a model given by name.
+
+    **References:** M. D. Hoffman, A. Gelman, JMLR 15:1593-1623, 2014 (NUTS); D. Phan,
+    N. Pradhan, M. Jankowiak, arXiv:1912.11554, 2019 (NumPyro); A. Vehtari et al.,
+    Bayesian Anal. 16(2):667-718, 2021, doi:10.1214/20-BA1221 (R-hat, ESS); L. Ma et al.,
+    Int. J. Ind. Ergon. 39(1):211-220, 2009, doi:10.1016/j.ergon.2008.04.004.
+    """
+    import numpyro.distributions as dist
+
+    warn_if_float32()
+    if isinstance(model, str):
+        raise TypeError(
+            f"model must be a fatigue model object, got the string {model!r}: pass e.g. "
+            f"jf.Ma2009() or jf.get_model({model!r}).preset()"
+        )
+    if not isinstance(model, AbstractFatigueModel):
+        raise TypeError(f"model must be a fatigue model, got {type(model).__name__}")
+    if not isinstance(data, EnduranceData | CapacityData):
+        raise TypeError(f"data must be EnduranceData or CapacityData, got {type(data).__name__}")
+    if len(data.subjects) < 2:
+        raise ValueError(
+            f"fit_population needs at least 2 subjects to estimate a population, got "
+            f"{len(data.subjects)} ({', '.join(data.subjects)}); for one subject use jf.fit"
+        )
+    num_warmup = _positive_int("num_warmup", num_warmup, 1)
+    num_samples = _positive_int("num_samples", num_samples, 4)
+    num_chains = _positive_int("num_chains", num_chains, 1)
+    max_tree_depth = _positive_int("max_tree_depth", max_tree_depth, 1)
+    if not 0 < target_accept_prob < 1:
+        raise ValueError(f"target_accept_prob must be in (0, 1), got {target_accept_prob!r}")
+    if isinstance(params, str):
+        raise ValueError(f"params must be a list of the model's field names, got {params!r}")
+    names = tuple(params) if params is not None else _default_params(model, data)
+    _check_params(model, names, data)
+    for n in names:
+        v = float(getattr(model, n))
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"params: {n} must start > 0 (the prior's centre), got {v!r}")
+    if not (isinstance(horizon, int | float) and 0 < horizon < math.inf):
+        raise ValueError(f"horizon must be a finite number > 0 s, got {horizon!r}")
+
+    stacked, _ = _stack(data)
+    kind = "endurance" if isinstance(data, EnduranceData) else "capacity"
+    default_tol = 1e-10 if jax.config.jax_enable_x64 else 1e-6
+    rtol = default_tol if rtol is None else float(rtol)
+    atol = default_tol if atol is None else float(atol)
+    context = None
+    if kind == "capacity":
+        o = _options(task, operator, model, strength, mode, mvc, None, rtol, atol, None)
+        predictor = Predictor(names, "capacity", (mode, mvc, o.n, rtol, atol, o.max_steps))
+        context = (o.task, o.operator, o.strength)
+    elif has_exact_hold(model):
+        predictor = Predictor(names, "exact", ())
+    else:
+        predictor = Predictor(names, "ode", (float(horizon), rtol, atol, 100_000))
+
+    all_priors = default_priors(model, names, kind, np.asarray(stacked["obs"]))
+    for site, d in dict(priors or {}).items():
+        if site not in all_priors:
+            raise ValueError(f"priors: unknown site {site!r} (sites: {', '.join(all_priors)})")
+        if not isinstance(d, dist.Distribution):
+            raise TypeError(f"priors[{site!r}] must be a numpyro distribution, got {d!r}")
+        all_priors[site] = d
+
+    # The model must predict every observation at its starting values.
+    theta0 = jnp.asarray([float(getattr(model, n)) for n in names])
+    pred0 = np.asarray(jax.jit(jax.vmap(lambda d: predictor(model, theta0, d, context)))(stacked))
+    w = np.asarray(stacked["w"]) > 0
+    bad = w & ~np.isfinite(pred0)
+    if bad.any():
+        s = data.subjects[int(np.argwhere(bad)[0][0])]
+        raise ValueError(
+            f"the model cannot predict subject {s!r}'s data at its starting values "
+            f"{dict(zip(names, map(float, theta0), strict=True))} (e.g. Ma2009's endurance "
+            "time is 0 at relative_load = 1)"
+        )
+
+    mcmc = _sampler(
+        predictor, num_warmup, num_samples, num_chains, float(target_accept_prob),
+        max_tree_depth, bool(dense_mass),
+    )  # fmt: skip
+    mcmc.run(_key(key), model, stacked, all_priors, context, extra_fields=("diverging",))
+    draws = {k: np.asarray(v) for k, v in mcmc.get_samples(group_by_chain=True).items()}
+    diverging = np.asarray(mcmc.get_extra_fields(group_by_chain=True)["diverging"])
+
+    mu = np.stack([draws[f"mu_{n}"] for n in names], axis=-1)
+    sigma = np.stack([draws[f"sigma_{n}"] for n in names], axis=-1)
+    tau = draws["tau"]
+    theta = np.exp(mu[:, :, None, :] + sigma[:, :, None, :] * draws["z"])
+    sites = {"tau": tau}
+    for k, n in enumerate(names):
+        sites[f"mu_{n}"] = mu[..., k]
+        sites[f"sigma_{n}"] = sigma[..., k]
+        sites[f"theta_{n}"] = theta[..., k]
+    r_hat = {k: split_rhat(v) for k, v in sites.items()}
+    ess = {k: ess_bulk(v) for k, v in sites.items()}
+
+    curves = None
+    if kind == "endurance":
+        joints = tuple(int(j) for j in np.unique(np.asarray(data.joint)))
+        flat = mu.shape[0] * mu.shape[1]
+        most = _CURVE_DRAWS if predictor.kind == "exact" else _CURVE_DRAWS // 5
+        pick = np.linspace(0, flat - 1, min(flat, most)).astype(int)
+        eps = np.asarray(
+            jax.random.normal(jax.random.fold_in(_key(key), 1), (len(pick), len(names) + 1))
+        )
+        med, new = _curves(
+            predictor, model, mu.reshape(flat, -1)[pick], sigma.reshape(flat, -1)[pick],
+            tau.ravel()[pick], eps, joints, jnp.asarray(_CURVE_LOADS),
+        )  # fmt: skip
+        curves = EnduranceCurves(
+            tuple(("shoulder", "elbow")[j] for j in joints),
+            _CURVE_LOADS.copy(),
+            np.asarray(med),
+            np.asarray(new),
+        )
+    return PopulationFit(
+        names=names,
+        units=_units(model, names),
+        subjects=data.subjects,
+        kind=kind,
+        model=model,
+        mu=mu,
+        sigma=sigma,
+        tau=tau,
+        theta=theta,
+        divergences=int(diverging.sum()),
+        r_hat=r_hat,
+        ess_bulk=ess,
+        curves=curves,
+        priors=tuple((k, _describe(v)) for k, v in all_priors.items()),
+    )

@@ -1,0 +1,122 @@
+"""The hierarchical model's pieces: the per-subject prediction on the likelihood's scale, its
+gradient, and the NumPyro model (non-centred)."""
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from .._capacity import _capacity_at
+
+
+def with_params(base, names, theta):
+    """`base` with the fields `names` set to `theta[0], theta[1], …`."""
+    return eqx.tree_at(
+        lambda m: tuple(getattr(m, n) for n in names),
+        base,
+        tuple(theta[i] for i in range(len(names))),
+    )
+
+
+def has_exact_hold(model) -> bool:
+    """Whether the model writes its hold endurance time in closed form."""
+    return model.hold_endurance_time(0, jnp.asarray(0.5)) is not None
+
+
+def _forward_mode_vjp(fn):
+    """`fn(theta, d)` with its reverse-mode derivative in `theta` computed by forward mode
+    (`jax.jacfwd`, a few parameters): diffrax solves differentiate cheaply forwards, and
+    NumPyro's NUTS asks for `jax.grad`. `d` gets no cotangent."""
+
+    @jax.custom_vjp
+    def wrapped(theta, d):
+        return fn(theta, d)
+
+    def fwd(theta, d):
+        def both(t):
+            v = fn(t, d)
+            return v, v
+
+        jac, value = jax.jacfwd(both, has_aux=True)(theta)
+        return value, jac
+
+    def bwd(jac, ct):
+        return jnp.tensordot(ct, jac, axes=ct.ndim), None
+
+    wrapped.defvjp(fwd, bwd)
+    return wrapped
+
+
+class Predictor(eqx.Module):
+    """One subject's predictions on the likelihood's scale, `(m,)`, from its parameters
+    `theta (p,)` and its stacked data `d` (see `jaxfatigue._fit._stack`): `log ET` (s) for
+    endurance data, Γcem (N·m) for capacity series."""
+
+    names: tuple[str, ...] = eqx.field(static=True)
+    kind: str = eqx.field(static=True)  # "exact" | "ode" | "capacity"
+    static: tuple = eqx.field(static=True)
+
+    def _exact(self, model, d):
+        def one(j, f):
+            return jnp.where(
+                j == 0, model.hold_endurance_time(0, f), model.hold_endurance_time(1, f)
+            )
+
+        return jnp.log(jax.vmap(one)(d["joint"], d["f"]))
+
+    def _ode(self, model, d):
+        from .._endurance import _endurance_time
+
+        horizon, rtol, atol, steps = self.static
+        et = jax.vmap(
+            lambda j, f: _endurance_time(
+                model, j, f, horizon, rtol, atol, steps, diffrax.ForwardMode(), False
+            )
+        )(d["joint"], d["f"])
+        return jnp.log(et)
+
+    def _capacity(self, model, d, context):
+        mode, mvc, n, rtol, atol, steps = self.static
+        task, operator, strength = context
+        cem, _ = _capacity_at(
+            task, operator, model, strength, d["t"], mode, mvc, n, rtol, atol, steps,
+            diffrax.ForwardMode(),
+        )  # fmt: skip
+        return cem[jnp.arange(cem.shape[0]), d["joint"], d["group"]]
+
+    def __call__(self, base, theta, d, context=None):
+        if self.kind == "exact":
+            return self._exact(with_params(base, self.names, theta), d)
+
+        def fn(theta, d):
+            model = with_params(base, self.names, theta)
+            if self.kind == "ode":
+                return self._ode(model, d)
+            return self._capacity(model, d, context)
+
+        return _forward_mode_vjp(fn)(theta, d)
+
+    def observed(self, d):
+        """The observations on the likelihood's scale."""
+        return d["obs"] if self.kind == "capacity" else jnp.log(d["obs"])
+
+
+def numpyro_model(predictor: Predictor, base, d, priors, context):
+    """`log θ_ik = μ_k + σ_k z_ik`, `z_ik ~ N(0, 1)` (non-centred), observations
+    `y ~ N(prediction(θ_i), τ)`; `priors` holds the hyperpriors by site name."""
+    import numpyro
+    import numpyro.distributions as dist
+
+    names = predictor.names
+    mu = jnp.stack([numpyro.sample(f"mu_{n}", priors[f"mu_{n}"]) for n in names])
+    sigma = jnp.stack([numpyro.sample(f"sigma_{n}", priors[f"sigma_{n}"]) for n in names])
+    tau = numpyro.sample("tau", priors["tau"])
+    num_subjects = d["w"].shape[0]
+    with numpyro.plate("subject", num_subjects):
+        z = numpyro.sample("z", dist.Normal(0.0, 1.0).expand([len(names)]).to_event(1))
+    theta = jnp.exp(mu + sigma * z)
+    pred = jax.vmap(lambda t, di: predictor(base, t, di, context))(theta, d)
+    y = predictor.observed(d)
+    ll = dist.Normal(pred, tau).log_prob(y)
+    ll = jnp.where(jnp.isfinite(pred), ll, -jnp.inf)  # a hold the model says is held forever
+    numpyro.factor("obs", jnp.sum(jnp.where(d["w"] > 0, ll, 0.0)))
