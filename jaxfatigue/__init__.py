@@ -26,6 +26,7 @@ from ._fatigue import ma_remaining_fraction as ma_remaining_fraction
 from ._fit import FitResult as FitResult
 from ._fit import fit as fit
 from ._hierarchical._fit_population import fit_population as fit_population
+from ._hierarchical._independent import independent_fits as independent_fits
 from ._hierarchical._result import EnduranceCurves as EnduranceCurves
 from ._hierarchical._result import PopulationFit as PopulationFit
 from ._hierarchical._result import Posterior as Posterior

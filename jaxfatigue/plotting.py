@@ -13,6 +13,9 @@ from ._plotting import plot_simulation as plot_simulation
 from ._plotting_fit import figure_capacity_fit as figure_capacity_fit
 from ._plotting_fit import figure_endurance_fit as figure_endurance_fit
 from ._plotting_fit import plot_fit as plot_fit
+from ._plotting_hierarchical import figure_population_endurance as figure_population_endurance
+from ._plotting_hierarchical import figure_shrinkage as figure_shrinkage
+from ._plotting_hierarchical import plot_population_fit as plot_population_fit
 from ._plotting_population import figure_percent_capable as figure_percent_capable
 from ._plotting_population import figure_risk_times as figure_risk_times
 from ._plotting_population import plot_population as plot_population

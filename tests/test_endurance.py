@@ -152,3 +152,114 @@ def test_bad_horizon_and_solver_options():
     ]:
         with pytest.raises(ValueError, match=match):
             jf.endurance_time(jf.Ma2009(), "shoulder", 0.5, **kw)
+
+
+# --- the models' exact hold endurance times (method="exact") -----------------------------
+
+
+def _rk4_hold_3cc(model, j, tl, dt=2e-3, t_max=5000.0):
+    """An independent fixed-step RK4 integration of the 3CC ODE (NumPy) under a sustained
+    target load, stepping until MA + MR < TL; the crossing interpolated linearly."""
+    F = float((model.F_shoulder, model.F_elbow)[j])
+    R = float((model.R_shoulder, model.R_elbow)[j])
+    LD, LR = float(model.LD), float(model.LR)
+
+    def rhs(y):
+        ma, mr, mf = y
+        c = LD * min(tl - ma, mr) if ma < tl else LR * (tl - ma)
+        return np.array([c - F * ma, -c + R * mf, F * ma - R * mf])
+
+    y, t = np.array([0.0, 1.0, 0.0]), 0.0
+    while t < t_max:
+        k1 = rhs(y)
+        k2 = rhs(y + 0.5 * dt * k1)
+        k3 = rhs(y + 0.5 * dt * k2)
+        k4 = rhs(y + dt * k3)
+        y_new = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        g0, g1 = y[0] + y[1] - tl, y_new[0] + y_new[1] - tl
+        if g1 < 0:
+            return t + dt * g0 / (g0 - g1)
+        y, t = y_new, t + dt
+    return np.inf
+
+
+@pytest.mark.parametrize("tl", [0.3, 0.7])
+def test_three_compartment_hold_matches_an_independent_rk4(tl):
+    model = jf.ThreeCompartment()
+    exact = float(model.hold_endurance_time(1, tl))
+    assert exact == pytest.approx(_rk4_hold_3cc(model, 1, tl), rel=1e-6)
+
+
+MODELS_WITH_HOLDS = [
+    jf.Ma2009(1.3, 0.7),
+    jf.MaRecovery(k_shoulder=1.1, R_elbow=0.2),
+    jf.MaRecovery(recover_while_working=True),
+    jf.ThreeCompartment(),
+    jf.ThreeCompartment.rakshit_2021(),
+]
+
+
+@pytest.mark.parametrize("model", MODELS_WITH_HOLDS, ids=lambda m: type(m).__name__)
+@pytest.mark.parametrize("j", [0, 1])
+def test_exact_hold_equals_the_ode(model, j):
+    for f in (0.12, 0.35, 0.6, 0.9, 1.0):
+        exact = float(jf.endurance_time(model, j, f, method="exact"))
+        ode = float(jf.endurance_time(model, j, f))
+        if np.isinf(ode):
+            assert np.isinf(exact), (f, exact)
+        else:
+            assert exact == pytest.approx(ode, rel=1e-8, abs=1e-9), f
+
+
+def test_exact_hold_is_held_where_the_equilibrium_says_so():
+    model = jf.ThreeCompartment()
+    threshold = float(model.sustained_capacity(jnp.full((2, 1), 0.5))[0, 0])
+    # Loads a little below / above the ODE's threshold TL* (where TL = capacity at rest).
+    lo, hi = 0.0, 1.0
+    for _ in range(60):  # TL* solves TL = sustained_capacity(TL)
+        mid = 0.5 * (lo + hi)
+        cap = float(model.sustained_capacity(jnp.full((2, 1), mid))[0, 0])
+        lo, hi = (mid, hi) if cap > mid else (lo, mid)
+    assert threshold > 0
+    assert np.isinf(float(model.hold_endurance_time(0, lo * (1 - 1e-6))))
+    assert np.isfinite(float(model.hold_endurance_time(0, hi * (1 + 1e-3))))
+
+
+def test_exact_hold_gradients_match_finite_differences():
+    def et_3cc(F, R, tl):
+        return jf.ThreeCompartment(F_elbow=F, R_elbow=R).hold_endurance_time(1, tl)
+
+    check_grads(et_3cc, (0.01, 0.0012, 0.3), order=1, modes=["fwd", "rev"], eps=1e-7, rtol=1e-5)
+
+    def et_rec(k, R, f):
+        m = jf.MaRecovery(k_shoulder=k, R_shoulder=R, recover_while_working=True)
+        return m.hold_endurance_time(0, f)
+
+    check_grads(et_rec, (1.0, 0.3, 0.6), order=1, modes=["fwd", "rev"], eps=1e-6, rtol=1e-5)
+
+
+def test_exact_hold_under_jit_and_vmap_equals_a_loop():
+    model = jf.ThreeCompartment()
+    fs = jnp.array([0.2, 0.4, 0.8])
+    batched = jax.jit(jax.vmap(lambda f: model.hold_endurance_time(0, f)))(fs)
+    loop = [float(model.hold_endurance_time(0, f)) for f in fs]
+    np.testing.assert_allclose(np.asarray(batched), loop, rtol=1e-14)
+
+
+def test_exact_method_errors():
+    class NoClosedForm(jf.AbstractFatigueModel):
+        def initial_state(self, mvc0):
+            return mvc0
+
+        def vector_field(self, state, load, mvc, active):
+            return -state
+
+        def capacity(self, state, mvc):
+            return state
+
+    with pytest.raises(ValueError, match="NoClosedForm has no closed-form"):
+        jf.endurance_time(NoClosedForm(), 0, 0.5, method="exact")
+    with pytest.raises(ValueError, match="method must be one of"):
+        jf.endurance_time(jf.Ma2009(), 0, 0.5, method="closed")
+    with pytest.raises(ValueError, match="relative_load"):
+        jf.endurance_time(jf.Ma2009(), 0, 1.5, method="exact")

@@ -117,6 +117,9 @@ def numpyro_model(predictor: Predictor, base, d, priors, context):
     theta = jnp.exp(mu + sigma * z)
     pred = jax.vmap(lambda t, di: predictor(base, t, di, context))(theta, d)
     y = predictor.observed(d)
-    ll = dist.Normal(pred, tau).log_prob(y)
-    ll = jnp.where(jnp.isfinite(pred), ll, -jnp.inf)  # a hold the model says is held forever
+    # Normal(pred, τ) log-density, written out: a prediction of inf (a hold the model says
+    # lasts forever, against a measured failure) has likelihood 0, i.e. log-density -inf.
+    finite = jnp.isfinite(pred)
+    r = (y - jnp.where(finite, pred, 0.0)) / tau
+    ll = jnp.where(finite, -0.5 * r**2 - jnp.log(tau) - 0.5 * jnp.log(2 * jnp.pi), -jnp.inf)
     numpyro.factor("obs", jnp.sum(jnp.where(d["w"] > 0, ll, 0.0)))
