@@ -197,8 +197,8 @@ class ThreeCompartment(AbstractFatigueModel):
 
         and the hold fails when `MF(t) = 1 − TL`. `MF` rises monotonically to `F A / R`: the
         load is held indefinitely if that is `≤ 1 − TL`, else the root is located by
-        bisection in `log t` on [1e-9 s, 1e9 s] (to rounding) and differentiated by the
-        implicit-function theorem (first derivatives exact)."""
+        bisection in `log t` on [1e-9 s, 1e9 s] (64 halvings: to rounding) and
+        differentiated by the implicit-function theorem (first derivatives exact)."""
         f_rate = (self.F_shoulder, self.F_elbow)[joint]
         r = (self.R_shoulder, self.R_elbow)[joint]
         ld = self.LD
@@ -222,7 +222,7 @@ class ThreeCompartment(AbstractFatigueModel):
             above = mf(jnp.exp(mid), *stopped) >= 0
             return jnp.where(above, lo, mid), jnp.where(above, mid, hi)
 
-        lo, hi = jax.lax.fori_loop(0, 100, bisect, (lo, hi))
+        lo, hi = jax.lax.fori_loop(0, 64, bisect, (lo, hi))  # 41 / 2⁶⁴: rounding
         t_star = jax.lax.stop_gradient(jnp.exp(0.5 * (lo + hi)))
         # One Newton step whose slope is held constant: the value stays the root, and its
         # derivative in the parameters is −(∂MF/∂θ) / (∂MF/∂t), the implicit function's.

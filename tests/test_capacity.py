@@ -17,6 +17,7 @@ def test_equals_the_simulation_at_its_samples():
     np.testing.assert_allclose(cem, np.asarray(sim.cem)[valid][::5], rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_between_samples_it_matches_the_static_closed_form():
     """Fixed posture: Γcem = Γ_MVC exp(−k f t_active) at any time, not only on a grid."""
     task = jf.Task(p0=(0.4, 0.1), pf=(0.4, 0.1), duration=23.0)

@@ -192,14 +192,14 @@ def test_three_compartment_hold_matches_an_independent_rk4(tl):
 
 MODELS_WITH_HOLDS = [
     jf.Ma2009(1.3, 0.7),
-    jf.MaRecovery(k_shoulder=1.1, R_elbow=0.2),
+    pytest.param(jf.MaRecovery(k_shoulder=1.1, R_elbow=0.2), marks=pytest.mark.slow),
     jf.MaRecovery(recover_while_working=True),
     jf.ThreeCompartment(),
-    jf.ThreeCompartment.rakshit_2021(),
+    pytest.param(jf.ThreeCompartment.rakshit_2021(), marks=pytest.mark.slow),
 ]
 
 
-@pytest.mark.parametrize("model", MODELS_WITH_HOLDS, ids=lambda m: type(m).__name__)
+@pytest.mark.parametrize("model", MODELS_WITH_HOLDS, ids=["ma", "marec", "rww", "3cc", "3ccr"])
 @pytest.mark.parametrize("j", [0, 1])
 def test_exact_hold_equals_the_ode(model, j):
     for f in (0.12, 0.35, 0.6, 0.9, 1.0):

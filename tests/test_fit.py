@@ -129,6 +129,7 @@ def test_fixed_parameters_and_adam():
     np.testing.assert_allclose(adam.value[0], K_TRUE, rtol=1e-2)
 
 
+@pytest.mark.slow
 def test_progress_is_reported_per_chunk():
     seen = []
     jf.fit(

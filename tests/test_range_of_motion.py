@@ -58,6 +58,7 @@ def test_simulate_warns_outside_and_not_inside(operator):
         jf.simulate(task, operator, range_of_motion=False)  # switched off
 
 
+@pytest.mark.slow
 def test_sweep_flags_postures_outside_the_range():
     res = jf.sweep(
         {"p0_x": [0.10, 0.40]},

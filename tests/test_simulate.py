@@ -34,6 +34,7 @@ def test_summary_is_consistent_with_the_series():
     np.testing.assert_allclose(s.mvc_initial[:, 1], jf.ChaffinStrength()(qf)[:, 1])
 
 
+@pytest.mark.slow
 def test_constant_mvc_fatigues_more():
     var = jf.simulate(SHORT, samples_per_phase=17)
     const = jf.simulate(SHORT, mvc="constant", samples_per_phase=17)
@@ -255,6 +256,7 @@ def test_tiny_phases_are_refused_up_front():
         jf.simulate(jf.Task(t_push=1e-4, t_pull=1e-4))
 
 
+@pytest.mark.slow
 def test_jit_with_closed_over_concrete_inputs(operator):
     # The most common way to use a library component: concrete task and operator closed over,
     # the model's rate traced (the reach check used to fail with TracerBoolConversionError).

@@ -176,7 +176,8 @@ def fit_population(
     - `priors`: `{site: numpyro distribution}` for `mu_<name>`, `sigma_<name>`, `tau`.
     - `target_accept_prob`, `max_tree_depth`: NUTS settings; `dense_mass`: adapt a dense
       mass matrix (default; the population means and the subjects' z are correlated a
-      posteriori, and a diagonal one mixed them 5× slower in our 40-subject benchmark). Its
+      posteriori: a diagonal one gave a 5× smaller least bulk ESS, 348 against 1,705, in
+      the 40-subject benchmark, FIT_POPULATION_BENCHMARK.md). Its
       adaptation runs one Cholesky factorisation and a triangular solve per window, in
       sequence (never two LAPACK calls at once: MODEL.md's XLA deadlock needs concurrent
       ones; the `jaxfatigue` command also sets the XLA flag that rules it out).
