@@ -190,6 +190,7 @@ def test_ma_summary_agrees_with_a_tight_simulation(capsys):
     np.testing.assert_allclose(out["elbow_displacement"], ref.elbow_displacement, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_console_warning_is_one_line():
     r = subprocess.run(
         [sys.executable, "-m", "jaxfatigue", "--no-cache", "simulate", "--json", "--minutes",

@@ -124,14 +124,21 @@ from jaxfatigue.cli import _sweep as cli_sweep
 
 real = jf.SweepResult.to_csv
 
+import time
+from jaxfatigue.cli._common import raise_if_interrupted
+
 def slow_to_csv(self, path):  # the write takes long enough to be interrupted midway
     def writer(tmp):
         with open(tmp, "w") as f:
             f.write("partial,rows\n")
             f.flush()
             print("WRITING", flush=True)
-            import time
-            time.sleep(60)
+            # Short sleeps with the CLI's interrupt check between them, as a chunked writer
+            # does: a Ctrl-C whose KeyboardInterrupt Python swallows (one raised inside a gc
+            # callback, such as JAX's) still stops the write at the next check.
+            for _ in range(600):
+                time.sleep(0.1)
+                raise_if_interrupted()
     jf.atomic_write(path, writer)
 
 jf.SweepResult.to_csv = slow_to_csv

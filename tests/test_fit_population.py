@@ -261,3 +261,31 @@ def test_bad_data_and_model():
         jf.fit_population(jf.Ma2009(), full, **SMALL)
     with pytest.raises(TypeError, match="numpyro distribution"):
         jf.fit_population(jf.Ma2009(), data, priors={"tau": 1.0}, **SMALL)
+
+
+@pytest.mark.slow
+def test_capacity_series_of_a_cohort():
+    # Γcem series from `capacity_at` for 3 subjects (k differing) on a 40 s task, with
+    # Gaussian noise of 0.2 N·m; a short NUTS run: finite draws, and the pooled median of
+    # k_elbow (which the 20 cm task loads most) inside a factor of 1.5 of the truth's.
+    task = jf.Task(duration=40.0)
+    t = np.linspace(0.0, 40.0, 9)
+    rng = np.random.default_rng(0)
+    rows = []
+    truth = [(1.2, 0.8), (1.0, 1.1), (0.8, 0.9)]
+    for s, k in enumerate(truth):
+        cem = np.asarray(jf.capacity_at(task, None, jf.Ma2009(*k), t))
+        for i, ti in enumerate(t):
+            for j in range(2):
+                for g in range(2):
+                    rows.append((j, g, ti, cem[i, j, g] + 0.2 * rng.normal(), f"s{s}"))
+    j, g, ti, c, subject = zip(*rows, strict=True)
+    data = jf.CapacityData(np.array(j), np.array(g), np.array(ti), np.array(c), list(subject))
+    res = jf.fit_population(
+        jf.Ma2009(1.0, 1.0), data, task=task, num_warmup=20, num_samples=10, num_chains=1,
+        max_tree_depth=4, key=0,
+    )  # fmt: skip
+    assert res.kind == "capacity" and res.curves is None
+    assert np.all(np.isfinite(res.theta)) and np.all(np.isfinite(res.tau))
+    med = res.population()["k_elbow"]["median"]
+    assert 0.93 / 1.5 < med < 0.93 * 1.5

@@ -77,6 +77,7 @@ def test_fast_path_with_rests_and_a_partial_last_cycle(operator):
     np.testing.assert_allclose(ps.risk_time[finite], sim.summary.risk_time[finite], rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_shift_shorter_than_one_cycle(operator):
     task = jf.Task(duration=7.5)  # push, then half the pull
     ps = FAST(task, operator, jf.Ma2009(), STRENGTH)

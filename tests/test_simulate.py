@@ -223,6 +223,7 @@ def test_torque_direction_assigns_groups_by_torque_sign():
 # --- hardening: never a wrong number with exit 0 ------------------------------------------
 
 
+@pytest.mark.slow
 def test_max_phases_smaller_than_the_work_is_an_error(operator):
     with pytest.raises(ValueError, match=r"max_phases=10 is smaller than the 120 phases"):
         jf.simulate(jf.Task(duration=600.0), operator, max_phases=10)

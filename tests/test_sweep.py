@@ -233,6 +233,7 @@ def test_rest_schedules_per_case(operator):
     assert not np.allclose(res.cem_final[1], res.cem_final[2])
 
 
+@pytest.mark.slow
 def test_a_float32_process_sweeps_with_the_presets_values_as_written():
     # The model's default k must not pass through float32 on the way into the float64 sweep
     # (0.17 became 0.1700000018 and Γcem(end) moved by 7e-9 relative).
