@@ -172,6 +172,7 @@ def test_cache_is_used_by_the_console_script_and_can_be_cleared(tmp_path):
     assert cleared.returncode == 0 and not (tmp_path / "cache").exists()
 
 
+@pytest.mark.slow
 def test_ma_summary_agrees_with_a_tight_simulation(capsys):
     # The CLI's Ma2009 summary comes from the exact periodic path: it must equal the ODE at a
     # tight tolerance (the ODE at its default 1e-10 is off by ~3e-6 at torque zeros).

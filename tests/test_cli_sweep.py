@@ -119,6 +119,11 @@ def test_non_finite_minutes_are_flagged_not_fatal(tmp_path, capsys):
 
 _INTERRUPT = r"""
 import sys, signal, threading, os
+# Start as a process in a terminal does: SIGINT unblocked, with Python's default handler. A
+# child of a pytest-xdist worker can inherit a blocked or ignored SIGINT (seen in CI: the
+# signal never arrived, and the test timed out).
+signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+signal.signal(signal.SIGINT, signal.default_int_handler)
 import jaxfatigue as jf
 from jaxfatigue.cli import _sweep as cli_sweep
 

@@ -75,6 +75,7 @@ def test_groups_rest_outside_their_phase():
     assert np.all(d[~pull_phase & same_phase][:, :, 0] < 0)
 
 
+@pytest.mark.slow
 def test_phase_signed_capacity_grows_under_negative_load():
     # Shoulder pull group: the shoulder torque stays in flexion while pulling, so the paper's
     # literal reading makes the pull group's capacity grow.

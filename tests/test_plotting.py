@@ -1,6 +1,8 @@
 import subprocess
 import sys
 
+import pytest
+
 import jaxfatigue as jf
 
 
@@ -31,6 +33,7 @@ def test_plot_simulation_writes_every_figure(tmp_path):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_capacity_figure_marks_risk_time():
     sim = jf.simulate(jf.Task(duration=60.0), model=jf.Ma2009(300.0, 300.0), samples_per_phase=9)
     fig = jf.figure_capacity(sim, "shoulder", minutes=False)

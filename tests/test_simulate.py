@@ -20,6 +20,7 @@ def test_paper_elbow_displacements_within_1cm(which, want):
     np.testing.assert_allclose(sim.summary.elbow_displacement, want, atol=0.01)
 
 
+@pytest.mark.slow
 def test_summary_is_consistent_with_the_series():
     sim = jf.simulate(SHORT, model=jf.Ma2009(3.0, 3.0), samples_per_phase=17)
     s = sim.summary
@@ -153,6 +154,7 @@ def test_bad_inputs_raise_before_work(kwargs, match):
         jf.simulate(**kwargs)
 
 
+@pytest.mark.slow
 def test_unreachable_under_jit_raises():
     f = jax.jit(
         lambda x: (
