@@ -53,7 +53,10 @@ def test_static_risk_time_is_the_maximum_endurance_time():
     np.testing.assert_allclose(sim.summary.risk_time[reached], wall[reached], rtol=1e-6)
 
 
-@pytest.mark.parametrize("which, mode", [("20cm", "phase"), ("10cm", "phase_signed")])
+@pytest.mark.parametrize(
+    "which, mode",
+    [pytest.param("20cm", "phase", marks=pytest.mark.slow), ("10cm", "phase_signed")],
+)
 def test_switching_task_equals_scipy_solve_ivp(which, mode):
     base = jf.paper_task(which)
     task = jf.Task(p0=base.p0, pf=base.pf, duration=40.0)
@@ -66,6 +69,7 @@ def test_switching_task_equals_scipy_solve_ivp(which, mode):
     np.testing.assert_allclose(ours, ys, rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_groups_rest_outside_their_phase():
     sim = jf.simulate(jf.Task(duration=20.0), model=jf.Ma2009(*K), samples_per_phase=9)
     d = np.diff(np.asarray(sim.cem), axis=0)

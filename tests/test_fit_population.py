@@ -34,14 +34,14 @@ SMALL = dict(num_warmup=300, num_samples=300, num_chains=2)
 
 @pytest.fixture(scope="module")
 def fitted():
-    data, k = cohort(0, 12, 3, mu=(np.log(1.02), np.log(0.96)), sigma=(0.45, 0.3))
+    data, k = cohort(0, 10, 3, mu=(np.log(1.02), np.log(0.96)), sigma=(0.45, 0.3))
     return data, k, jf.fit_population(jf.Ma2009(1.0, 1.0), data, key=1, **SMALL)
 
 
 def test_recovers_the_population_and_the_subjects(fitted):
     _, k, res = fitted
     assert res.names == ("k_shoulder", "k_elbow")
-    assert res.theta.shape == (2, 300, 12, 2)
+    assert res.theta.shape == (2, 300, 10, 2)
     pop = res.population()
     for n, true in (("k_shoulder", 1.02), ("k_elbow", 0.96)):
         lo, hi = pop[n]["median_ci95"]

@@ -12,6 +12,7 @@ def test_library_import_does_not_load_matplotlib():
     assert out.stdout.strip() == "False"
 
 
+@pytest.mark.slow
 def test_plot_simulation_writes_every_figure(tmp_path):
     task = jf.Task(duration=30.0)
     op = jf.winter_operator()
