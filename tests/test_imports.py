@@ -97,6 +97,8 @@ def test_import_changes_no_jax_config_and_loads_no_matplotlib():
         "after = (jax.config.jax_enable_x64, jax.config.jax_compilation_cache_dir)\n"
         "assert before == after, (before, after)\n"
         "assert 'matplotlib' not in sys.modules\n"
+        # The sampler and the file formats load when a hierarchical fit needs them.
+        "assert not {'numpyro', 'xarray', 'scipy.stats'} & set(sys.modules), sys.modules\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
 

@@ -56,9 +56,9 @@ def three_cc(rng):
     )
 
 
-def timed(label, model, data, **kw):
+def timed(label, model, data, calls=2, **kw):
     rows = []
-    for call in ("first (with compilation)", "second (compiled)"):
+    for call in ("first (with compilation)", "second (compiled)")[:calls]:
         t0 = time.perf_counter()
         res = jf.fit_population(model, data, key=0, **kw)
         dt = time.perf_counter() - t0
@@ -77,8 +77,10 @@ def main():
         "Ma2009 k (2 per subject), diagonal mass", jf.Ma2009(1.0, 1.0), data_ma,
         dense_mass=False,
     )  # fmt: skip
+    # Timed once: a call takes about a quarter of an hour (940 s measured), compilation a
+    # small part of it.
     rows += timed(
-        "3CC F, R (4 per subject), dense mass", jf.ThreeCompartment(), data_3cc,
+        "3CC F, R (4 per subject), dense mass", jf.ThreeCompartment(), data_3cc, calls=1,
         params=["F_shoulder", "R_shoulder", "F_elbow", "R_elbow"],
     )  # fmt: skip
     lines = [
@@ -100,6 +102,10 @@ def main():
         "",
         "Target: ≤ 60 s including compilation for Ma's model (the first call). ESS min is the",
         "smallest bulk ESS over every population and subject parameter (Vehtari et al. 2021).",
+        "The 3CC is timed once (a call takes about a quarter of an hour), with 50 divergences",
+        "and R-hat 1.013: probably its R is weakly identified by holds above the threshold",
+        "(not measured: tree depths), a ridge on which NUTS takes long trajectories; more",
+        "holds near the threshold, or an informative prior on R, are needed first.",
         "",
     ]
     OUT.write_text("\n".join(lines))

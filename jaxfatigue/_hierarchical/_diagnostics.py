@@ -8,7 +8,6 @@ normalisation and the chain splitting are written here, as the paper defines the
 
 import numpy as np
 from scipy.special import ndtri
-from scipy.stats import rankdata
 
 REFERENCE = (
     "A. Vehtari, A. Gelman, D. Simpson, B. Carpenter, P.-C. Bürkner, Rank-normalization, "
@@ -26,6 +25,8 @@ def _split(x: np.ndarray) -> np.ndarray:
 def _normal_scores(x: np.ndarray) -> np.ndarray:
     """Ranks over all chains and draws (average ties) mapped to normal quantiles,
     `Φ⁻¹((r − 3/8) / (S + 1/4))`."""
+    from scipy.stats import rankdata  # (scipy.stats is slow to import: only when used)
+
     shape = x.shape
     flat = x.reshape(shape[0] * shape[1], -1)
     r = rankdata(flat, axis=0, method="average")
