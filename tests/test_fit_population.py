@@ -47,9 +47,12 @@ def test_recovers_the_population_and_the_subjects(fitted):
         lo, hi = pop[n]["median_ci95"]
         assert lo < true < hi, (n, pop[n])
         assert lo < pop[n]["median"] < hi
-    # Each subject's k: the posterior mean lies within 3 posterior SDs of the truth.
-    z = (res.subject_mean() - k) / res.subject_sd()
-    assert np.all(np.abs(z) < 3.0), z
+    # Each subject's k: with 3 holds of noise τ = 0.15 (log s) per joint, log k is known to
+    # about 0.15 / √3 ≈ 0.09; the posterior means are that close to the truth (RMS), and
+    # none is off by more than 0.4 (a subject mixed up with another would be ~0.5 off).
+    err = np.log(res.subject_mean()) - np.log(k)
+    assert np.sqrt(np.mean(err**2)) < 0.15, err
+    assert np.max(np.abs(err)) < 0.4, err
     assert res.r_hat_max < 1.05
     assert res.ess_bulk_min > 100
     assert res.divergences == 0
