@@ -79,6 +79,13 @@ class AbstractFatigueModel(eqx.Module):
 _as_float_array = as_float_array
 
 
+def _met(k_per_minute, relative_load):
+    """Ma's maximum endurance time `ln(1/f) / (k f)`, s (k in min⁻¹)."""
+    k = k_per_minute / 60.0
+    f = jnp.asarray(relative_load, dtype=jnp.result_type(k))
+    return jnp.log(1.0 / f) / (k * f)
+
+
 class Ma2009(AbstractFatigueModel):
     """Ma's fatigue model without recovery, per joint and muscle group:
 
@@ -142,9 +149,7 @@ class Ma2009(AbstractFatigueModel):
 
     def hold_endurance_time(self, joint, relative_load):
         """Ma's maximum endurance time `MET = −ln f / (k f)` (s, with k in s⁻¹)."""
-        k = (self.k_shoulder, self.k_elbow)[joint] / 60.0
-        f = jnp.asarray(relative_load, dtype=jnp.result_type(k))
-        return jnp.log(1.0 / f) / (k * f)
+        return _met((self.k_shoulder, self.k_elbow)[joint], relative_load)
 
 
 class MaRecovery(AbstractFatigueModel):
@@ -224,10 +229,10 @@ class MaRecovery(AbstractFatigueModel):
         """Without recovery while working, Ma's `−ln f / (k f)`. With it, the relative
         capacity `C(t) = C* + (1 − C*) e^{−(k f + R) t}`, `C* = R / (k f + R)`, reaches `f`
         at `t = ln((1 − C*) / (f − C*)) / (k f + R)` (s, rates in s⁻¹), `inf` if `C* ≥ f`."""
+        if not self.recover_while_working:
+            return _met((self.k_shoulder, self.k_elbow)[joint], relative_load)
         k = (self.k_shoulder, self.k_elbow)[joint] / 60.0
         f = jnp.asarray(relative_load, dtype=jnp.result_type(k))
-        if not self.recover_while_working:
-            return jnp.log(1.0 / f) / (k * f)
         r = (self.R_shoulder, self.R_elbow)[joint] / 60.0
         rate = k * f + r
         c_star = r / rate

@@ -120,7 +120,9 @@ class _Residuals(eqx.Module):
     opts: dict
     static: tuple = eqx.field(static=True)
 
-    def __call__(self, model, d):
+    def predict(self, model, d):
+        """The model's prediction and the observation, both on the residual's scale (log
+        endurance time, or Γcem in N·m), `(m,)` each."""
         if self.kind == "endurance":
             horizon, rtol, atol, steps = self.static
             pred = jax.vmap(
@@ -128,8 +130,7 @@ class _Residuals(eqx.Module):
                     model, j, f, horizon, rtol, atol, steps, diffrax.ForwardMode(), False
                 )
             )(d["joint"], d["f"])
-            y = jnp.log(d["obs"])
-            return jnp.log(pred) - y, y
+            return jnp.log(pred), jnp.log(d["obs"])
         mode, mvc, n, rtol, atol, steps = self.static
         o = self.opts
         cem, _ = _capacity_at(
@@ -146,8 +147,11 @@ class _Residuals(eqx.Module):
             steps,
             diffrax.ForwardMode(),
         )
-        pred = cem[jnp.arange(cem.shape[0]), d["joint"], d["group"]]
-        return pred - d["obs"], d["obs"]
+        return cem[jnp.arange(cem.shape[0]), d["joint"], d["group"]], d["obs"]
+
+    def __call__(self, model, d):
+        pred, y = self.predict(model, d)
+        return pred - y, y
 
 
 def _rho(r, loss, delta):
@@ -355,6 +359,37 @@ def _check_params(model, names, data):
                 )
 
 
+def check_fit_inputs(model, data, params) -> tuple[str, ...]:
+    """The checks every fit makes of its model, data and `params` (eagerly): the names of
+    the parameters to fit (default: `k` of the joints present).
+
+    **Raises:** `TypeError` for a model given by name or a wrong type; `ValueError` for a
+    string `params` or a parameter that is unknown or has no data."""
+    if isinstance(model, str):
+        raise TypeError(
+            f"model must be a fatigue model object, got the string {model!r}: pass e.g. "
+            f"jf.Ma2009() or jf.get_model({model!r}).preset()"
+        )
+    if not isinstance(model, AbstractFatigueModel):
+        raise TypeError(f"model must be a fatigue model, got {type(model).__name__}")
+    if isinstance(params, str):
+        raise ValueError(f"params must be a list of the model's field names, got {params!r}")
+    if not isinstance(data, EnduranceData | CapacityData):
+        raise TypeError(f"data must be EnduranceData or CapacityData, got {type(data).__name__}")
+    names = tuple(params) if params is not None else _default_params(model, data)
+    _check_params(model, names, data)
+    return names
+
+
+def default_tolerances(rtol, atol) -> tuple[float, float]:
+    """The solver tolerances of a fit: 1e-10 in float64, 1e-6 in float32, unless given."""
+    default_tol = 1e-10 if jax.config.jax_enable_x64 else 1e-6
+    return (
+        default_tol if rtol is None else float(rtol),
+        default_tol if atol is None else float(atol),
+    )
+
+
 def fit(
     model: AbstractFatigueModel,
     data: EnduranceData | CapacityData,
@@ -430,21 +465,9 @@ def fit(
     Ergonomics 53(1):109-129, 2010, doi:10.1080/00140130903389068 (log-normal endurance).
     """
     warn_if_float32()
-    if isinstance(model, str):
-        raise TypeError(
-            f"model must be a fatigue model object, got the string {model!r}: pass e.g. "
-            f"jf.Ma2009() or jf.get_model({model!r}).preset()"
-        )
-    if not isinstance(model, AbstractFatigueModel):
-        raise TypeError(f"model must be a fatigue model, got {type(model).__name__}")
     check_choice("loss", loss, ("least_squares", "huber"))
     check_choice("optimizer", optimizer, ("lbfgs", "adam"))
-    if isinstance(params, str):
-        raise ValueError(f"params must be a list of the model's field names, got {params!r}")
-    if not isinstance(data, EnduranceData | CapacityData):
-        raise TypeError(f"data must be EnduranceData or CapacityData, got {type(data).__name__}")
-    names = tuple(params) if params is not None else _default_params(model, data)
-    _check_params(model, names, data)
+    names = check_fit_inputs(model, data, params)
     for name, v in (
         ("huber_delta", huber_delta),
         ("learning_rate", learning_rate),
@@ -466,9 +489,7 @@ def fit(
                 f"subject {s!r} has {c} data points for {len(names)} free parameters "
                 f"({', '.join(names)}); standard errors need more points than parameters"
             )
-    default_tol = 1e-10 if jax.config.jax_enable_x64 else 1e-6
-    rtol = default_tol if rtol is None else float(rtol)
-    atol = default_tol if atol is None else float(atol)
+    rtol, atol = default_tolerances(rtol, atol)
     if isinstance(data, EnduranceData):
         residuals = _Residuals("endurance", {}, (float(horizon), rtol, atol, 100_000))
     else:

@@ -13,7 +13,7 @@ from .._anthropometry import Operator
 from .._data import CapacityData, EnduranceData
 from .._endurance import DEFAULT_HORIZON
 from .._fatigue import AbstractFatigueModel
-from .._fit import _check_params, _default_params, _stack
+from .._fit import _stack, check_fit_inputs, default_tolerances
 from .._simulate import Mode, MvcMode, _options
 from .._strength import AbstractStrength
 from .._three_compartment import ThreeCompartment
@@ -98,6 +98,13 @@ def _sampler(
             jit_model_args=True,
         )
     return _SAMPLERS[cache_key]
+
+
+@eqx.filter_jit
+def _predict_all(predictor, base, theta, stacked, context):
+    """Every subject's predictions at the same parameters `theta`, `(S, m)` (compiled once
+    per predictor and shapes)."""
+    return jax.vmap(lambda d: predictor(base, theta, d, context))(stacked)
 
 
 @eqx.filter_jit
@@ -201,15 +208,7 @@ def fit_population(
     import numpyro.distributions as dist
 
     warn_if_float32()
-    if isinstance(model, str):
-        raise TypeError(
-            f"model must be a fatigue model object, got the string {model!r}: pass e.g. "
-            f"jf.Ma2009() or jf.get_model({model!r}).preset()"
-        )
-    if not isinstance(model, AbstractFatigueModel):
-        raise TypeError(f"model must be a fatigue model, got {type(model).__name__}")
-    if not isinstance(data, EnduranceData | CapacityData):
-        raise TypeError(f"data must be EnduranceData or CapacityData, got {type(data).__name__}")
+    names = check_fit_inputs(model, data, params)
     if len(data.subjects) < 2:
         raise ValueError(
             f"fit_population needs at least 2 subjects to estimate a population, got "
@@ -221,10 +220,6 @@ def fit_population(
     max_tree_depth = _positive_int("max_tree_depth", max_tree_depth, 1)
     if not 0 < target_accept_prob < 1:
         raise ValueError(f"target_accept_prob must be in (0, 1), got {target_accept_prob!r}")
-    if isinstance(params, str):
-        raise ValueError(f"params must be a list of the model's field names, got {params!r}")
-    names = tuple(params) if params is not None else _default_params(model, data)
-    _check_params(model, names, data)
     for n in names:
         v = float(getattr(model, n))
         if not (v > 0 and math.isfinite(v)):
@@ -234,9 +229,7 @@ def fit_population(
 
     stacked, _ = _stack(data)
     kind = "endurance" if isinstance(data, EnduranceData) else "capacity"
-    default_tol = 1e-10 if jax.config.jax_enable_x64 else 1e-6
-    rtol = default_tol if rtol is None else float(rtol)
-    atol = default_tol if atol is None else float(atol)
+    rtol, atol = default_tolerances(rtol, atol)
     context = None
     if kind == "capacity":
         o = _options(task, operator, model, strength, mode, mvc, None, rtol, atol, None)
@@ -257,7 +250,7 @@ def fit_population(
 
     # The model must predict every observation at its starting values.
     theta0 = jnp.asarray([float(getattr(model, n)) for n in names])
-    pred0 = np.asarray(jax.jit(jax.vmap(lambda d: predictor(model, theta0, d, context)))(stacked))
+    pred0 = np.asarray(_predict_all(predictor, model, theta0, stacked, context))
     w = np.asarray(stacked["w"]) > 0
     bad = w & ~np.isfinite(pred0)
     if bad.any():

@@ -1,12 +1,11 @@
 """The hierarchical model's pieces: the per-subject prediction on the likelihood's scale, its
 gradient, and the NumPyro model (non-centred)."""
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from .._capacity import _capacity_at
+from .._fit import _Residuals
 
 
 def with_params(base, names, theta):
@@ -64,35 +63,17 @@ class Predictor(eqx.Module):
 
         return jnp.log(jax.vmap(one)(d["joint"], d["f"]))
 
-    def _ode(self, model, d):
-        from .._endurance import _endurance_time
-
-        horizon, rtol, atol, steps = self.static
-        et = jax.vmap(
-            lambda j, f: _endurance_time(
-                model, j, f, horizon, rtol, atol, steps, diffrax.ForwardMode(), False
-            )
-        )(d["joint"], d["f"])
-        return jnp.log(et)
-
-    def _capacity(self, model, d, context):
-        mode, mvc, n, rtol, atol, steps = self.static
-        task, operator, strength = context
-        cem, _ = _capacity_at(
-            task, operator, model, strength, d["t"], mode, mvc, n, rtol, atol, steps,
-            diffrax.ForwardMode(),
-        )  # fmt: skip
-        return cem[jnp.arange(cem.shape[0]), d["joint"], d["group"]]
-
     def __call__(self, base, theta, d, context=None):
         if self.kind == "exact":
             return self._exact(with_params(base, self.names, theta), d)
 
+        # The diffrax predictions of `fit` (`_Residuals.predict`), the same static settings.
+        kind = "endurance" if self.kind == "ode" else "capacity"
+        opts = dict(zip(("task", "operator", "strength"), context or (), strict=False))
+        residuals = _Residuals(kind, opts, self.static)
+
         def fn(theta, d):
-            model = with_params(base, self.names, theta)
-            if self.kind == "ode":
-                return self._ode(model, d)
-            return self._capacity(model, d, context)
+            return residuals.predict(with_params(base, self.names, theta), d)[0]
 
         return _forward_mode_vjp(fn)(theta, d)
 
