@@ -72,6 +72,8 @@ from ._population._risk import PopulationRisk as PopulationRisk
 from ._population._risk import population_risk as population_risk
 from ._range_of_motion import RangeOfMotion as RangeOfMotion
 from ._range_of_motion import RangeOfMotionWarning as RangeOfMotionWarning
+from ._rest_design import RestDesign as RestDesign
+from ._rest_design import design_rest as design_rest
 from ._simulate import GROUPS as GROUPS
 from ._simulate import JOINTS as JOINTS
 from ._simulate import PointState as PointState

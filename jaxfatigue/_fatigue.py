@@ -75,6 +75,10 @@ class AbstractFatigueModel(eqx.Module):
     #: (held indefinitely); `endurance_time` watches for one only then.
     recovers: ClassVar[bool] = True
 
+    #: Whether [`jaxfatigue.periodic_summary`][] has an exact fast path for the model (an
+    #: ODE linear in Γcem: Ma2009 and MaRecovery), which `sweep` and the CLI then use.
+    exact_periodic: ClassVar[bool] = False
+
 
 _as_float_array = as_float_array
 
@@ -109,6 +113,7 @@ class Ma2009(AbstractFatigueModel):
     k_shoulder: Float[Array, ""] = eqx.field(converter=_as_float_array, default=0.17)
     k_elbow: Float[Array, ""] = eqx.field(converter=_as_float_array, default=0.24)
     recovers: ClassVar[bool] = False  # any load f > 0 is eventually failed
+    exact_periodic: ClassVar[bool] = True
 
     def __check_init__(self):
         check("k_shoulder", self.k_shoulder, positive, "> 0 min⁻¹")
@@ -183,6 +188,7 @@ class MaRecovery(AbstractFatigueModel):
     R_shoulder: Float[Array, ""] = eqx.field(converter=_as_float_array, default=0.3)
     R_elbow: Float[Array, ""] = eqx.field(converter=_as_float_array, default=0.3)
     recover_while_working: bool = eqx.field(static=True, default=False)
+    exact_periodic: ClassVar[bool] = True
 
     def _checks(self):
         return [

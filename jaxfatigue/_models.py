@@ -27,6 +27,12 @@ class ModelInfo(eqx.Module):
     units: dict = eqx.field(static=True)
     citation: str = eqx.field(static=True)
 
+    @property
+    def exact_periodic(self) -> bool:
+        """Whether the model has the exact periodic fast path
+        ([`jaxfatigue.periodic_summary`][])."""
+        return type(self.factory()).exact_periodic
+
     def preset(self, **overrides) -> AbstractFatigueModel:
         """The preset model, with the given fields replaced (e.g. `k_shoulder=1.0`)."""
         model = self.factory()

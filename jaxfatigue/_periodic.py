@@ -20,11 +20,19 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
+from . import _recovery_periodic as _rp
 from ._anthropometry import Operator
-from ._fatigue import Ma2009
+from ._fatigue import Ma2009, MaRecovery
 from ._kinematics import check_path_reachable, is_reachable
 from ._pointwise import phase_torque
-from ._quadrature import horner, lobatto_tables, secant_point, sorted_small, torque_zeros
+from ._quadrature import (
+    cumulative_integral,
+    horner,
+    lobatto_tables,
+    secant_point,
+    sorted_small,
+    torque_zeros,
+)
 from ._range_of_motion import RangeOfMotion, warn_outside_range
 from ._range_of_motion import resolve as resolve_range_of_motion
 from ._simulate import MODES, MVC_MODES, constant_mvc, group_loads, working_groups
@@ -94,14 +102,10 @@ class _Phase(eqx.Module):
 
 
 def _phase(task, operator, strength, kind, u_end, mode, mvc_c, pieces, nodes, max_roots):
-    xi, w, vinv = lobatto_tables(nodes)
-    # Integration matrix: ∫_{-1}^{ξ_m} of the interpolant through the nodes.
-    powers = np.arange(nodes)
-    prim = (xi[:, None] ** (powers + 1) - (-1.0) ** (powers + 1)) / (powers + 1)
-    qmat = prim @ vinv  # (N, N)
-
+    xi = lobatto_tables(nodes)[0]
     roots, too_many = torque_zeros(task, operator, kind, max_roots)
-    b = sorted_small(jnp.concatenate([jnp.linspace(0.0, 1.0, pieces + 1), roots, u_end[None]]))
+    ends = [] if u_end is None else [u_end[None]]  # None: no breakpoint at the shift's end
+    b = sorted_small(jnp.concatenate([jnp.linspace(0.0, 1.0, pieces + 1), roots, *ends]))
     a_, b_ = b[:-1], b[1:]
     half = (b_ - a_) / 2
     x = a_[:, None] + half[:, None] * (jnp.asarray(xi)[None, :] + 1.0)  # (P, N), x[:, 0] = a_
@@ -118,13 +122,8 @@ def _phase(task, operator, strength, kind, u_end, mode, mvc_c, pieces, nodes, ma
     node_idx = (np.arange(n_p)[:, None] * (nodes - 1) + np.arange(nodes)[None, :]).reshape(-1)
     g_nodes = g[node_idx].reshape(n_p, nodes, 2, 2)
     load_nodes = load[node_idx].reshape(n_p, nodes, 2, 2)
-    piece_int = half[:, None, None] * jnp.einsum("n,pnjg->pjg", jnp.asarray(w), g_nodes)
-    cum_b = jnp.concatenate([jnp.zeros((1, 2, 2)), jnp.cumsum(piece_int, axis=0)])  # (P+1,2,2)
-    cum_x = cum_b[:-1, None] + half[:, None, None, None] * jnp.einsum(
-        "mn,pnjg->pmjg", jnp.asarray(qmat[:-1]), g_nodes
-    )
-    cum = jnp.concatenate([cum_x.reshape(-1, 2, 2), cum_b[-1:]])
-    end_idx = jnp.clip(jnp.searchsorted(b, u_end, side="left"), 0, n_p)
+    cum_b, cum = cumulative_integral(g_nodes, half, nodes)
+    end_idx = jnp.clip(jnp.searchsorted(b, 1.0 if u_end is None else u_end, side="left"), 0, n_p)
     flags = jnp.where(too_many, FLAG_ROOTS, 0) | jnp.where(jnp.any(mvc <= 0), FLAG_MVC, 0)
     return _Phase(
         b, u, load, mvc, active, g_nodes, load_nodes, cum, cum_b[-1], cum_b[end_idx], flags
@@ -249,9 +248,9 @@ def periodic_summary(
     doi:10.1090/S0025-5718-69-99647-1 (Gauss–Lobatto: §4)
     """
     warn_if_float32()
-    if not isinstance(model, Ma2009):
+    if not getattr(model, "exact_periodic", False):
         raise TypeError(
-            f"the periodic fast path needs a Ma2009 model (linear in Γcem, no recovery), got "
+            f"the periodic fast path needs a Ma2009 or MaRecovery model (linear in Γcem), got "
             f"{type(model).__name__}; use simulate (or sweep with method='ode')"
         )
     check_choice("mode", mode, MODES)
@@ -326,11 +325,12 @@ def _periodic_summary(
 ) -> PeriodicSummary:
     """`periodic_summary` without input checks (the sweep and the layout search mask
     invalid cases themselves)."""
-    mvc_c = None
-    if mvc == "constant":
-        mvc_c = jnp.broadcast_to(
-            constant_mvc(task, operator, strength, check=False)[:, None], (2, 2)
-        )
+    if isinstance(model, MaRecovery):
+        return _recovery_summary(
+            task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
+            max_roots=max_roots,
+        )  # fmt: skip
+    mvc_c = _initial_mvc(task, operator, strength, mvc)
     k = model.k_per_second  # (2, 1)
     c_end, kind_end, u_end = _locate(task, task.duration)
     phases = [
@@ -365,26 +365,15 @@ def _periodic_summary(
     log_mvc0 = jnp.log(jnp.maximum(mvc0, 1e-300))
     cem_final = jnp.exp(log_mvc0 - k * total)
 
-    kinds_before = {PUSH: 0, PULL: 1}
+    peak, peak_torque = _peaks(phases, c_end, kind_end, u_end, mode)
     risk = jnp.full((2, 2), jnp.inf)
     risk_cycles = jnp.full((2, 2), jnp.inf)
-    peak = jnp.full((2, 2), -jnp.inf)
-    peak_torque = jnp.full((2, 2), -jnp.inf)
     vinv = lobatto_tables(nodes)[2]
     for kind, ph, dur, off in zip((PUSH, PULL), phases, durations, offsets, strict=True):
-        # The groups that can work in this phase: its own (static) unless they follow the
-        # torque's direction.
-        cols = [0, 1] if mode == "torque_direction" else [kind]
+        cols = _columns(kind, mode)
         nc = len(cols)
-        # Samples inside the shift (matters only for a shift shorter than a cycle).
-        in_shift = (c_end >= 1) | (kinds_before[kind] < jnp.where(kind_end == REST, 2, kind_end))
-        in_shift = in_shift | ((kind_end == kind) & (ph.u <= u_end))  # (S,)
         load, active = ph.load[:, :, cols], ph.active[:, :, cols]
         works = active & (load > 0)
-        seen = active & in_shift[:, None, None]
-        pk = jnp.max(jnp.where(seen, load / ph.mvc[:, :, cols], -jnp.inf), axis=0)
-        peak = peak.at[:, cols].max(pk)
-        peak_torque = peak_torque.at[:, cols].max(jnp.max(jnp.where(seen, load, -jnp.inf), axis=0))
 
         # Margin in cycle c at sample s: h = A − k c I − φ(s), φ = log Γ_joint + k T ∫₀^u g.
         a_level = (log_mvc0 - k * off)[:, cols]
@@ -422,10 +411,83 @@ def _periodic_summary(
         mvc_initial=mvc0,
         cem_final=cem_final,
         risk_time=risk,
-        peak_load=jnp.where(jnp.isfinite(peak), peak, 0.0),  # a group that never works: 0
-        torque_peak=jnp.where(jnp.isfinite(peak_torque), peak_torque, 0.0),
+        peak_load=peak,
+        torque_peak=peak_torque,
         cycle_integral=per_cycle,
         risk_cycles=risk_cycles,
+        flags=push.flags | pull.flags,
+    )
+
+
+def _columns(kind, mode):
+    """The groups that can work in a phase: its own (static) unless they follow the
+    torque's direction."""
+    return [0, 1] if mode == "torque_direction" else [kind]
+
+
+def _peaks(phases, c_end, kind_end, u_end, mode):
+    """The largest relative load and torque (N·m) of each group while it works within the
+    shift (`(2, 2)` each, 0 for a group that never works)."""
+    peak = jnp.full((2, 2), -jnp.inf)
+    peak_torque = jnp.full((2, 2), -jnp.inf)
+    for kind, ph in zip((PUSH, PULL), phases, strict=True):
+        cols = _columns(kind, mode)
+        # Samples inside the shift (matters only for a shift shorter than a cycle).
+        in_shift = (c_end >= 1) | (kind < jnp.where(kind_end == REST, 2, kind_end))
+        in_shift = in_shift | ((kind_end == kind) & (ph.u <= u_end))  # (S,)
+        load, active = ph.load[:, :, cols], ph.active[:, :, cols]
+        seen = active & in_shift[:, None, None]
+        pk = jnp.max(jnp.where(seen, load / ph.mvc[:, :, cols], -jnp.inf), axis=0)
+        peak = peak.at[:, cols].max(pk)
+        peak_torque = peak_torque.at[:, cols].max(jnp.max(jnp.where(seen, load, -jnp.inf), axis=0))
+    finite = jnp.isfinite(peak)
+    return jnp.where(finite, peak, 0.0), jnp.where(finite, peak_torque, 0.0)
+
+
+def _initial_mvc(task, operator, strength, mvc):
+    """The constant Γ_MVC (`(2, 2)`, or `None` for the posture-dependent one)."""
+    if mvc != "constant":
+        return None
+    return jnp.broadcast_to(constant_mvc(task, operator, strength, check=False)[:, None], (2, 2))
+
+
+def recovery_cycle(
+    task, operator, model, strength, *, mode, mvc, pieces=PIECES, nodes=NODES,
+    max_roots=MAX_ROOTS,
+):  # fmt: skip
+    """One cycle of a [`jaxfatigue.MaRecovery`][] task (`_recovery_periodic.Cycle`), which
+    the rest schedule does not change, and the two phases' samples."""
+    mvc_c = _initial_mvc(task, operator, strength, mvc)
+    push, pull = (
+        _phase(task, operator, strength, kind, None, mode, mvc_c, pieces, nodes, max_roots)
+        for kind in (PUSH, PULL)
+    )
+    if mvc_c is None:
+        mvc0 = jnp.stack([push.mvc[0][:, 0], pull.mvc[0][:, 1]], axis=1)
+        mvc_rest = push.mvc[0]  # during a rest the hand is at p0
+    else:
+        mvc0 = mvc_rest = mvc_c
+    return _rp.cycle(push, pull, task, model, mvc0, mvc_rest, nodes), push, pull
+
+
+def _recovery_summary(task, operator, model, strength, *, mode, mvc, pieces, nodes, max_roots):
+    """`_periodic_summary` for [`jaxfatigue.MaRecovery`][] (see `_recovery_periodic`)."""
+    cyc, push, pull = recovery_cycle(
+        task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
+        max_roots=max_roots,
+    )  # fmt: skip
+    mvc0 = cyc.mvc0
+    out = _rp.outcome(cyc, task.duration, float(task.rest_every), task.rest_duration)
+    c_end, kind_end, u_end = _locate(task, task.duration)
+    peak, peak_torque = _peaks((push, pull), c_end, kind_end, u_end, mode)
+    return PeriodicSummary(
+        mvc_initial=mvc0,
+        cem_final=out.cem_final,
+        risk_time=out.risk_time,
+        peak_load=peak,
+        torque_peak=peak_torque,
+        cycle_integral=task.t_push * push.total + task.t_pull * pull.total,
+        risk_cycles=out.risk_cycles,
         flags=push.flags | pull.flags,
     )
 

@@ -23,6 +23,38 @@ def lobatto_tables(n: int):
     return xi, w, vinv
 
 
+def integration_matrix(n: int) -> np.ndarray:
+    """`(n, n)`: row m maps the values at the `n` Gauss–Lobatto nodes to the integral over
+    `[−1, ξ_m]` of their interpolating polynomial (NumPy float64)."""
+    xi, _, vinv = lobatto_tables(n)
+    powers = np.arange(n)
+    prim = (xi[:, None] ** (powers + 1) - (-1.0) ** (powers + 1)) / (powers + 1)
+    return prim @ vinv
+
+
+def cumulative_integral(values, half, nodes: int):
+    """The running integral of a piecewise function from its values at each piece's
+    Gauss–Lobatto nodes.
+
+    **Arguments:** `values` `(P, N, ...)` at the nodes of `P` pieces (`N = nodes`, ends
+    included), `half` `(P,)` the pieces' half-lengths.
+
+    **Returns:** `(cum_b, cum)`: the integral from the first breakpoint to each breakpoint
+    `(P + 1, ...)`, and to each sample `(P (N − 1) + 1, ...)` (each piece's nodes but its
+    last, then the last breakpoint).
+    """
+    _, w, _ = lobatto_tables(nodes)
+    qmat = integration_matrix(nodes)
+    shape = values.shape[2:]
+    hb = half.reshape(half.shape + (1,) * len(shape))
+    piece_int = hb * jnp.einsum("n,pn...->p...", jnp.asarray(w), values)
+    cum_b = jnp.concatenate([jnp.zeros((1, *shape)), jnp.cumsum(piece_int, axis=0)])
+    cum_x = cum_b[:-1, None] + hb[:, None] * jnp.einsum(
+        "mn,pn...->pm...", jnp.asarray(qmat[:-1]), values
+    )
+    return cum_b, jnp.concatenate([cum_x.reshape(-1, *shape), cum_b[-1:]])
+
+
 def torque_zeros(task, operator, kind, max_roots):
     """Up to `max_roots` zeros in (0, 1) of each joint torque in a phase (padded with 1), and
     whether there were more sign changes than that."""

@@ -312,8 +312,8 @@ def sweep(
     - `grid`: `True`: the product of the axes (C order, last axis fastest); `False`: the
       axes are columns of a list of cases (equal lengths).
     - `model`: a name from [`jaxfatigue.MODELS`][] (default `"ma2009"`).
-    - `method`: `"periodic"` (the exact fast path, [`jaxfatigue.periodic_summary`][]; Ma2009
-      only, cost independent of the shift length), `"ode"` (diffrax through
+    - `method`: `"periodic"` (the exact fast path, [`jaxfatigue.periodic_summary`][];
+      `ma2009` and `ma-recovery`, cost independent of the shift length), `"ode"` (diffrax through
       [`jaxfatigue.simulate`][]; any model) or `"auto"` (periodic where it applies).
     - `chunk`: cases per compiled batch (default 2048 periodic, the fastest on a 2-core CPU
       among 256 to 32768; 16 ode).
@@ -346,12 +346,13 @@ def sweep(
     check_choice("method", method, METHODS)
     rom = resolve_range_of_motion(range_of_motion)
     rom_static = rom_limits(rom)
+    exact = get_model(model).exact_periodic
     if method == "auto":
-        method = "periodic" if model == "ma2009" else "ode"
-    if method == "periodic" and model != "ma2009":
+        method = "periodic" if exact else "ode"
+    if method == "periodic" and not exact:
         raise ValueError(
-            f"method='periodic' needs model='ma2009' (linear in Γcem), got "
-            f"{model!r}; use method='ode'"
+            f"method='periodic' needs a model linear in Γcem ('ma2009' or 'ma-recovery'), "
+            f"got {model!r}; use method='ode'"
         )
     axes, fixed = dict(axes or {}), dict(fixed or {})
     if population is not None:

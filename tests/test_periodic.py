@@ -134,9 +134,9 @@ def test_gradients_match_finite_differences(operator):
     )
 
 
-def test_needs_ma2009(operator):
-    with pytest.raises(TypeError, match="Ma2009"):
-        jf.periodic_summary(jf.Task(), operator, jf.MaRecovery(), STRENGTH)
+def test_needs_a_model_linear_in_capacity(operator):
+    with pytest.raises(TypeError, match="Ma2009 or MaRecovery.*ThreeCompartment"):
+        jf.periodic_summary(jf.Task(), operator, jf.get_model("3cc").preset(), STRENGTH)
 
 
 def test_closed_form_dynamics_equals_lagrangian(operator):

@@ -207,7 +207,7 @@ def population_risk(
     - `n`: operators (stratified over a mix's members); `key`: a `jax.random` key or an int
       seed (the same key gives the same operators).
     - `mode`, `mvc`: as in [`jaxfatigue.simulate`][].
-    - `method`: `"auto"` (periodic for Ma2009), `"periodic"` or `"ode"`.
+    - `method`: `"auto"` (periodic for Ma2009 and MaRecovery), `"periodic"` or `"ode"`.
     - `range_of_motion`: as in [`jaxfatigue.sweep`][] (default: the AAOS ranges; an
       operator who would have to leave them is unable to do the task).
     - `chunk`, `samples_per_phase`, `rtol`, `atol`: the sweep engine's options.
@@ -234,10 +234,13 @@ def population_risk(
     check_choice("mvc", mvc, MVC_MODES)
     check_choice("method", method, ("auto", "periodic", "ode"))
     name = _model_name(model)
+    exact = MODELS[name].exact_periodic
     if method == "auto":
-        method = "periodic" if name == "ma2009" else "ode"
-    if method == "periodic" and name != "ma2009":
-        raise ValueError(f"method='periodic' needs Ma2009, got {name!r}; use method='ode'")
+        method = "periodic" if exact else "ode"
+    if method == "periodic" and not exact:
+        raise ValueError(
+            f"method='periodic' needs Ma2009 or MaRecovery, got {name!r}; use method='ode'"
+        )
     mix = as_mix(population)
     model_keys = tuple(MODELS[name].units)
     known = (*OPERATOR_PARAMETERS, *model_keys)

@@ -102,11 +102,12 @@ def _table(cfg: dict, out: dict) -> str:
 
 def _summary_arrays(cfg: dict, options: dict):
     """The summary's arrays as a function of (task, operator, model): what `cached_program`
-    traces once and keeps. For Ma2009 from the exact periodic path (`jf.periodic_summary`:
-    its cost does not grow with the shift); for the other models from `jf.simulate`."""
+    traces once and keeps. From the exact periodic path (`jf.periodic_summary`:
+    its cost does not grow with the shift) for the models linear in Γcem; for the others from
+    `jf.simulate`."""
     import jaxfatigue as jf
 
-    if cfg["model"] == "ma2009":
+    if jf.get_model(cfg["model"]).exact_periodic:
 
         def periodic(task, operator, model):
             s = jf.periodic_summary(

@@ -1,0 +1,371 @@
+"""`design_rest`: the least rest that keeps a shift below the fatigue risk, and its check."""
+
+import dataclasses
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import _recovery_periodic as rp
+from ._anthropometry import Operator
+from ._fatigue import AbstractFatigueModel, Ma2009
+from ._periodic import periodic_summary, recovery_cycle
+from ._simulate import GROUPS, JOINTS, MODES, MVC_MODES, simulate
+from ._strength import AbstractStrength, ChaffinStrength
+from ._trajectory import Task
+from ._validation import check_choice, warn_if_float32
+
+_STEPS = 60  # bracketing steps per candidate (Newton where it lands inside, else halving)
+
+
+class RestDesign(eqx.Module):
+    """A work/rest schedule found by [`jaxfatigue.design_rest`][] (plain Python values).
+
+    - `rest_s`: each rest, s (rounded up to the search's `resolution`); `0` if no rest is
+      needed.
+    - `every_cycles`: work cycles between rests; `every_s`: the same as work time, s.
+    - `total_rest_s`: rest within the shift, s; `rest_fraction`: its share of the shift;
+      `rest_min_per_hour`: minutes of rest per hour of shift; `rest_s_per_cycle`.
+    - `margin`: the margin asked for (capacity ≥ (1 + margin) × load while working);
+      `margin_min`: the least `Γcem/Γ_joint − 1` over the working samples of the shift with
+      this schedule (from `simulate` when verified, else from the fast path).
+    - `verified`: `simulate` (the ODE engine) confirms that no group reaches its risk (and
+      the margin holds); `None` if not run.
+    - `less_rest_at_risk`: whether 10 % less rest (or, with the rest fixed, one more cycle
+      between rests) reaches the risk in `simulate`; `None` where that is outside the family
+      or not run.
+    - `limiting`: the group whose margin is least (`"elbow push"`, …).
+    - `note`: what the numbers mean in words.
+    - `task`: the task with the schedule (`rest_every`, `rest_duration`) applied.
+    """
+
+    rest_s: float
+    every_cycles: int
+    every_s: float
+    total_rest_s: float
+    rest_fraction: float
+    rest_min_per_hour: float
+    rest_s_per_cycle: float
+    margin: float
+    margin_min: float
+    verified: bool | None
+    less_rest_at_risk: bool | None
+    limiting: str
+    note: str
+    task: Task
+
+    def to_dict(self) -> dict:
+        """The JSON object (units in the keys); `simulate --rest "<rest_s>s every
+        <every_cycles> cycles"` replays the schedule."""
+        return {
+            "rest_s": self.rest_s,
+            "every_cycles": self.every_cycles,
+            "every_s": self.every_s,
+            "rest_fraction": self.rest_fraction,
+            "rest_min_per_hour": self.rest_min_per_hour,
+            "rest_s_per_cycle": self.rest_s_per_cycle,
+            "total_rest_s": self.total_rest_s,
+            "margin": self.margin,
+            "margin_min": self.margin_min,
+            "verified": self.verified,
+            "less_rest_at_risk": self.less_rest_at_risk,
+            "limiting": self.limiting,
+            "rest": f"{self.rest_s:g}s every {self.every_cycles} cycles"
+            if self.rest_s > 0
+            else "none",
+            "note": self.note,
+        }
+
+
+@eqx.filter_jit
+def _cycle(task, operator, model, strength, *, mode, mvc):
+    return recovery_cycle(task, operator, model, strength, mode=mode, mvc=mvc)[0]
+
+
+def _evaluate(cyc, duration, every, rest, factor):
+    """Whether the schedule is safe (no risk within the shift at `factor` × load) and the
+    least margin over groups (minus the requested one: the function Newton steps follow)."""
+    out = rp.outcome(cyc, duration, every, rest, load_factor=factor)
+    safe = jnp.all(jnp.isinf(out.risk_time))
+    return safe, jnp.min(out.margin) - (factor - 1.0), out
+
+
+@eqx.filter_jit
+def _least_rest(cyc, duration, every, r_hi, factor):
+    """Per candidate `every` (`(C,)`): the least rest in `[0, r_hi]` that is safe (bracket
+    kept on the exact criterion, Newton steps on the smooth margin), and whether `r_hi`
+    itself is safe."""
+
+    def one(c):
+        def f(r):
+            return _evaluate(cyc, duration, c, r, factor)[1]
+
+        safe_hi = _evaluate(cyc, duration, c, r_hi, factor)[0]
+        safe_0 = _evaluate(cyc, duration, c, 0.0, factor)[0]
+
+        def step(_, state):
+            lo, hi, x = state
+            fx, dfx = jax.jvp(f, (x,), (jnp.ones_like(x),))
+            newton = x - fx / jnp.where(dfx != 0, dfx, 1.0)
+            ok = (dfx > 0) & (newton > lo) & (newton < hi) & jnp.isfinite(newton)
+            # Newton where it stays well inside the bracket, else halve it.
+            width = hi - lo
+            inside = (newton > lo + 0.01 * width) & (newton < hi - 0.01 * width)
+            x_new = jnp.where(ok & inside, newton, 0.5 * (lo + hi))
+            safe = _evaluate(cyc, duration, c, x_new, factor)[0]
+            return jnp.where(safe, lo, x_new), jnp.where(safe, x_new, hi), x_new
+
+        _, hi, _ = jax.lax.fori_loop(0, _STEPS, step, (0.0, r_hi, 0.5 * r_hi))
+        return jnp.where(safe_0, 0.0, hi), safe_hi
+
+    return jax.vmap(one)(every)
+
+
+@eqx.filter_jit
+def _safe_many(cyc, duration, every, rest, factor):
+    def one(c, r):
+        safe, margin, out = _evaluate(cyc, duration, c, r, factor)
+        return safe, margin + (factor - 1.0), out.rest_time, out.margin
+
+    return jax.vmap(one)(every, rest)
+
+
+def _check_options(model, margin, resolution, every_cycles, every_s, rest_s, max_every_cycles):
+    if isinstance(model, Ma2009):
+        raise ValueError(
+            "rest cannot help Ma2009: the model has no recovery (a rest only pauses its "
+            "decay, the capacity never comes back); use a model with recovery "
+            "(model='ma-recovery', MaRecovery)"
+        )
+    if not isinstance(model, AbstractFatigueModel):
+        raise TypeError(f"model must be a fatigue model, got {type(model).__name__}")
+    if not model.exact_periodic:
+        raise ValueError(
+            f"design_rest needs a model with the exact periodic fast path and recovery "
+            f"(MaRecovery), got {type(model).__name__}; the three-compartment models have no "
+            "fast path yet"
+        )
+    for name, value in (("margin", margin), ("resolution", resolution)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if margin < 0:
+        raise ValueError(f"margin must be >= 0 (capacity >= (1 + margin) x load), got {margin!r}")
+    if resolution <= 0:
+        raise ValueError(f"resolution must be > 0 s, got {resolution!r}")
+    if every_cycles is not None and every_s is not None:
+        raise ValueError("give every_cycles or every_s, not both")
+    for name, value in (("every_cycles", every_cycles), ("max_every_cycles", max_every_cycles)):
+        if value is not None and (
+            not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1
+        ):
+            raise ValueError(f"{name} must be an int >= 1 (cycles), got {value!r}")
+    for name, value in (("every_s", every_s), ("rest_s", rest_s)):
+        if value is not None and not (
+            isinstance(value, (int, float)) and math.isfinite(value) and value > 0
+        ):
+            raise ValueError(f"{name} must be a finite number > 0 s, got {value!r}")
+
+
+def design_rest(
+    task: Task,
+    operator: Operator,
+    model: AbstractFatigueModel,
+    *,
+    strength: AbstractStrength | None = None,
+    mode: str = "phase",
+    mvc: str = "variable",
+    every_cycles: int | None = None,
+    every_s: float | None = None,
+    rest_s: float | None = None,
+    margin: float = 0.0,
+    max_every_cycles: int | None = None,
+    resolution: float = 1.0,
+    verify: bool = True,
+) -> RestDesign:
+    """The least rest that keeps every working muscle group from reaching its risk
+    (`Γcem ≤ (1 + margin) Γ_joint`) before the end of the shift.
+
+    The schedule family is a rest of `rest_s` seconds after every `every_cycles` work cycles
+    (as [`jaxfatigue.Task`][]'s `rest_every`/`rest_duration`, within the shift's
+    `task.duration`, which includes the rests):
+
+    - `every_cycles` (or `every_s`, work time between rests, rounded down to whole cycles)
+      given: the least `rest_s`;
+    - `rest_s` given: the most cycles between rests (the fewest rests);
+    - neither: the pair with the least total rest in the shift, over `every_cycles` from 1
+      to `max_every_cycles` (default: the cycles in the shift, at most 4096).
+
+    The search runs on the exact periodic path (one cycle's integrals, then closed forms
+    per schedule, all candidates at once): a bracket on the exact criterion (no risk in the
+    shift) with Newton steps on the smooth least margin. The rest found is rounded up to
+    `resolution` s (a rest a supervisor can time). With `verify`, `simulate` (the ODE
+    engine) replays the schedule: no risk must be reached; with 10 % less rest (or one more
+    cycle between rests) it should be.
+
+    **Arguments:**
+
+    - `task`, `operator`: the task (its own rest schedule is replaced) and operator.
+    - `model`: a model with recovery and the exact periodic path
+      ([`jaxfatigue.MaRecovery`][]). Ma2009 has no recovery: rest cannot help it.
+    - `strength`: default [`jaxfatigue.ChaffinStrength`][] of the operator's sex.
+    - `mode`, `mvc`: as in [`jaxfatigue.simulate`][].
+    - `every_cycles`, `every_s`, `rest_s`: the fixed part of the schedule (see above).
+    - `margin`: safety margin ≥ 0: capacity ≥ (1 + margin) × load (default 0).
+    - `max_every_cycles`: the largest number of cycles between rests considered.
+    - `resolution`: the rest's rounding step, s (default 1).
+    - `verify`: replay with `simulate` (default `True`; slower for long shifts).
+
+    **Returns:** a [`jaxfatigue.RestDesign`][].
+
+    **Raises:** `ValueError` for Ma2009 (no recovery), a model without the fast path, bad
+    options, an unreachable or otherwise invalid task, or an infeasible request: a load that
+    a rested operator cannot hold through the cycles between rests (lower the force or
+    change the layout, or rest more often), or a fixed rest too short for even one cycle
+    between rests.
+
+    **References:** L. Ma et al., Virtual and Physical Prototyping 5(3):123-137, 2010,
+    doi:10.1080/17452759.2010.504056 (the recovery model)
+    """
+    warn_if_float32()
+    _check_options(model, margin, resolution, every_cycles, every_s, rest_s, max_every_cycles)
+    check_choice("mode", mode, MODES)
+    check_choice("mvc", mvc, MVC_MODES)
+    if not isinstance(task, Task):
+        raise TypeError(f"task must be a Task, got {type(task).__name__}")
+    strength = ChaffinStrength(operator.sex) if strength is None else strength
+    base = dataclasses.replace(task, rest_every=0, rest_duration=0.0)
+    # Every input check of the fast path, eagerly, before the search.
+    periodic_summary(base, operator, model, strength, mode=mode, mvc=mvc)
+    period, duration = float(task.period), float(task.duration)
+    cycles_in_shift = max(1, math.floor(duration / period))
+    if every_s is not None:
+        every_cycles = math.floor(every_s / period + 1e-9)
+        if every_cycles < 1:
+            raise ValueError(f"every_s={every_s!r} s is shorter than one cycle ({period:g} s)")
+    cyc = _cycle(base, operator, model, strength, mode=mode, mvc=mvc)
+    factor = 1.0 + margin
+    dur = jnp.asarray(duration)
+    if bool(_safe_many(cyc, dur, np.zeros(1), np.zeros(1), factor)[0][0]):
+        return _result(
+            base, operator, model, strength, cyc, 0, 0.0, margin, "none", True, verify,
+            mode=mode, mvc=mvc,
+        )  # fmt: skip
+
+    if rest_s is not None and every_cycles is None:
+        c_max = max_every_cycles or min(cycles_in_shift, 4096)
+        cands = np.arange(1, c_max + 1, dtype=float)
+        safe, *_ = _safe_many(cyc, dur, cands, np.full(c_max, float(rest_s)), factor)
+        safe = np.asarray(safe)
+        if not safe[0]:
+            raise ValueError(
+                f"infeasible: even with a rest of {rest_s:g} s after every cycle a group "
+                f"reaches its risk (margin {margin:g}); lengthen the rest, lower the force or "
+                "change the layout"
+            )
+        c = int(np.argmin(safe)) if not safe.all() else c_max  # first unsafe → c − 1 safe
+        every, rest, family = c, float(rest_s), "rest"
+        edge = bool(safe.all())
+    else:
+        if every_cycles is not None:
+            cands = np.array([float(every_cycles)])
+        else:
+            c_max = max_every_cycles or min(cycles_in_shift, 4096)
+            cands = np.arange(1, c_max + 1, dtype=float)
+        r_least, safe_hi = _least_rest(cyc, dur, cands, jnp.asarray(duration), factor)
+        r_least, safe_hi = np.asarray(r_least), np.asarray(safe_hi)
+        if not safe_hi.any():
+            which = f"{int(cands[0])} cycles" if len(cands) == 1 else "even one cycle"
+            raise ValueError(
+                f"infeasible: a rested operator reaches the risk within {which} of work "
+                f"(margin {margin:g}); no rest between them can help: lower the force, change "
+                "the layout, or rest more often"
+            )
+        rounded = np.where(safe_hi, np.ceil(r_least / resolution - 1e-9) * resolution, np.inf)
+        fin = np.isfinite(rounded)
+        ok, _, total, _ = _safe_many(cyc, dur, cands[fin], rounded[fin], factor)
+        total = np.where(np.asarray(ok), np.asarray(total), np.inf)
+        best = int(np.argmin(total[::-1]))  # ties: the fewest rests (most cycles between)
+        best = len(total) - 1 - best
+        every, rest, family = int(cands[fin][best]), float(rounded[fin][best]) + 0.0, "every"
+        edge = rest == 0.0
+
+    return _result(
+        base, operator, model, strength, cyc, every, rest, margin, family, edge, verify,
+        mode=mode, mvc=mvc,
+    )  # fmt: skip
+
+
+def _min_margin(sim) -> tuple[float, np.ndarray]:
+    """Least `Γcem/Γ_joint − 1` over the valid working samples with a positive load."""
+    mask = np.asarray(sim.valid)[:, None, None] & np.asarray(sim.active)
+    load = np.asarray(sim.load)
+    mask = mask & (load > 0)
+    ratio = np.where(mask, np.asarray(sim.cem) / np.where(mask, load, 1.0) - 1.0, np.inf)
+    per_group = ratio.min(axis=0)
+    return float(per_group.min()), per_group
+
+
+def _with_rest(task, every, rest):
+    if rest <= 0:
+        return task
+    return dataclasses.replace(task, rest_every=int(every), rest_duration=float(rest))
+
+
+def _result(base, operator, model, strength, cyc, every, rest, margin, family, edge, verify,
+            *, mode, mvc):  # fmt: skip
+    factor = 1.0 + margin
+    duration = float(base.duration)
+    _, margin_fast, total, per_group = _safe_many(
+        cyc, jnp.asarray(duration), np.array([float(every)]), np.array([rest]), factor
+    )
+    margin_min, per_group = float(margin_fast[0]), np.asarray(per_group[0])
+    task = _with_rest(base, every, rest)
+    verified = less = None
+    if verify:
+        sim = simulate(task, operator, model, strength=strength, mode=mode, mvc=mvc)
+        margin_min, per_group = _min_margin(sim)
+        verified = bool(
+            np.all(np.isinf(np.asarray(sim.summary.risk_time))) and margin_min >= margin - 1e-6
+        )
+        if not edge:
+            if family == "rest":
+                worse = _with_rest(base, every + 1, rest)
+            else:
+                worse = _with_rest(base, every, 0.9 * rest)
+            sim2 = simulate(worse, operator, model, strength=strength, mode=mode, mvc=mvc)
+            m2, _ = _min_margin(sim2)
+            less = bool(np.any(np.isfinite(np.asarray(sim2.summary.risk_time))) or m2 < margin)
+    j, g = np.unravel_index(int(np.argmin(per_group)), (2, 2))
+    limiting = f"{JOINTS[j]} {GROUPS[g]}"
+    total_rest = float(total[0])
+    period = float(base.period)
+    if rest == 0:
+        note = "no rest needed: no group reaches its risk within the shift"
+    elif edge and family == "rest":
+        note = (
+            f"a rest of {rest:g} s is enough even after {every} cycles, the most considered "
+            "(max_every_cycles or the shift's length): the family's edge"
+        )
+    else:
+        note = (
+            f"rest {rest:g} s after every {every} cycles ({every * period / 60:.4g} min of "
+            f"work), {60 * total_rest / duration:.3g} min of rest per hour of shift"
+        )
+    return RestDesign(
+        rest_s=rest,
+        every_cycles=int(every) if rest > 0 else 0,
+        every_s=float(every * period) if rest > 0 else 0.0,
+        total_rest_s=total_rest,
+        rest_fraction=total_rest / duration,
+        rest_min_per_hour=60.0 * total_rest / duration,
+        rest_s_per_cycle=rest / every if rest > 0 else 0.0,
+        margin=float(margin),
+        margin_min=margin_min,
+        verified=verified,
+        less_rest_at_risk=less,
+        limiting=limiting,
+        note=note,
+        task=task,
+    )
