@@ -319,9 +319,12 @@ def outcome(
     rest: Float[Array, ""],
     *,
     load_factor: Float[Array, ""] = 1.0,
+    refine: bool = True,
 ) -> Outcome:
     """The shift's outcome for a schedule (a rest of `rest` s after every `every` cycles;
-    `every = 0`: none) and a load factor (risk where `Γcem ≤ load_factor · Γ_joint`)."""
+    `every = 0`: none) and a load factor (risk where `Γcem ≤ load_factor · Γ_joint`).
+    `refine=False` (static) skips the crossing's secant steps and takes the first sample at
+    risk (cheaper to compile; the risk time is then late by up to one sample interval)."""
     sch = Schedule(cyc, jnp.asarray(every, float), jnp.asarray(rest, float))
     c_end, kind_end, u_end, nb_end, cb_end, elapsed = sch.locate(duration)
 
@@ -369,10 +372,13 @@ def outcome(
         first = jnp.argmax(hit, axis=0)  # (2, 2)
         u_hi = ph.u[first]
         u_lo = ph.u[jnp.maximum(first - 1, 0)]
-        jj, gg = np.repeat(np.arange(2), 2), np.tile(np.arange(2), 2)
-        u_star = jax.vmap(_crossing, in_axes=(None, 0, 0, 0, None, 0, 0))(
-            ph, u_lo.reshape(-1), u_hi.reshape(-1), c_cap.reshape(-1), load_factor, jj, gg
-        ).reshape(2, 2)
+        if refine:
+            jj, gg = np.repeat(np.arange(2), 2), np.tile(np.arange(2), 2)
+            u_star = jax.vmap(_crossing, in_axes=(None, 0, 0, 0, None, 0, 0))(
+                ph, u_lo.reshape(-1), u_hi.reshape(-1), c_cap.reshape(-1), load_factor, jj, gg
+            ).reshape(2, 2)
+        else:
+            u_star = u_hi
         u_star = jnp.where(first == 0, 0.0, u_star)
         t_star = sch.cycle_start_time(c_fin) + jnp.where(kind == PULL, cyc.t_push, 0.0)
         t_star = t_star + u_star * dur

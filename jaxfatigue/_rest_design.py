@@ -11,20 +11,23 @@ import numpy as np
 from . import _recovery_periodic as rp
 from ._anthropometry import Operator
 from ._fatigue import AbstractFatigueModel, Ma2009
-from ._periodic import periodic_summary, recovery_cycle
+from ._kinematics import check_path_reachable
+from ._periodic import FLAG_MVC, MAX_ROOTS, _result_messages, recovery_cycle
+from ._range_of_motion import RangeOfMotion, warn_outside_range
+from ._range_of_motion import resolve as resolve_range_of_motion
 from ._simulate import GROUPS, JOINTS, MODES, MVC_MODES, simulate
 from ._strength import AbstractStrength, ChaffinStrength
 from ._trajectory import Task
 from ._validation import check_choice, warn_if_float32
 
-_STEPS = 60  # bracketing steps per candidate (Newton where it lands inside, else halving)
+_STEPS = 40  # bracketing steps per candidate (Newton where it lands inside, else halving)
 
 
 class RestDesign(eqx.Module):
     """A work/rest schedule found by [`jaxfatigue.design_rest`][] (plain Python values).
 
     - `rest_s`: each rest, s (rounded up to the search's `resolution`); `0` if no rest is
-      needed.
+      needed. `rest_bound_s`: the least safe rest before rounding (the search's bound).
     - `every_cycles`: work cycles between rests; `every_s`: the same as work time, s.
     - `total_rest_s`: rest within the shift, s; `rest_fraction`: its share of the shift;
       `rest_min_per_hour`: minutes of rest per hour of shift; `rest_s_per_cycle`.
@@ -33,15 +36,16 @@ class RestDesign(eqx.Module):
       this schedule (from `simulate` when verified, else from the fast path).
     - `verified`: `simulate` (the ODE engine) confirms that no group reaches its risk (and
       the margin holds); `None` if not run.
-    - `less_rest_at_risk`: whether 10 % less rest (or, with the rest fixed, one more cycle
-      between rests) reaches the risk in `simulate`; `None` where that is outside the family
-      or not run.
+    - `less_rest_at_risk`: whether `less_rest_s` (10 % below `rest_bound_s`) or, with the
+      rest fixed, one more cycle between rests reaches the risk in `simulate` (the bound is
+      tight); `None` where that is outside the family or not run.
     - `limiting`: the group whose margin is least (`"elbow push"`, …).
     - `note`: what the numbers mean in words.
     - `task`: the task with the schedule (`rest_every`, `rest_duration`) applied.
     """
 
     rest_s: float
+    rest_bound_s: float
     every_cycles: int
     every_s: float
     total_rest_s: float
@@ -52,6 +56,7 @@ class RestDesign(eqx.Module):
     margin_min: float
     verified: bool | None
     less_rest_at_risk: bool | None
+    less_rest_s: float | None
     limiting: str
     note: str
     task: Task
@@ -61,6 +66,7 @@ class RestDesign(eqx.Module):
         <every_cycles> cycles"` replays the schedule."""
         return {
             "rest_s": self.rest_s,
+            "rest_bound_s": self.rest_bound_s,
             "every_cycles": self.every_cycles,
             "every_s": self.every_s,
             "rest_fraction": self.rest_fraction,
@@ -71,6 +77,7 @@ class RestDesign(eqx.Module):
             "margin_min": self.margin_min,
             "verified": self.verified,
             "less_rest_at_risk": self.less_rest_at_risk,
+            "less_rest_s": self.less_rest_s,
             "limiting": self.limiting,
             "rest": f"{self.rest_s:g}s every {self.every_cycles} cycles"
             if self.rest_s > 0
@@ -81,13 +88,25 @@ class RestDesign(eqx.Module):
 
 @eqx.filter_jit
 def _cycle(task, operator, model, strength, *, mode, mvc):
-    return recovery_cycle(task, operator, model, strength, mode=mode, mvc=mvc)[0]
+    cyc, push, pull = recovery_cycle(task, operator, model, strength, mode=mode, mvc=mvc)
+    return cyc, push.flags | pull.flags
 
 
-def _evaluate(cyc, duration, every, rest, factor):
+_MAX_CANDIDATES = 4096
+
+
+def _padded(fn, *arrays, size=_MAX_CANDIDATES):
+    """`fn` on the arrays padded (with their last value) to `size`, so that searches of
+    different sizes share one compiled program; outputs cut back."""
+    n = len(arrays[0])
+    padded = [np.concatenate([a, np.full(size - n, a[-1])]) for a in arrays]
+    return [np.asarray(o)[:n] for o in fn(*padded)]
+
+
+def _evaluate(cyc, duration, every, rest, factor, refine=True):
     """Whether the schedule is safe (no risk within the shift at `factor` × load) and the
     least margin over groups (minus the requested one: the function Newton steps follow)."""
-    out = rp.outcome(cyc, duration, every, rest, load_factor=factor)
+    out = rp.outcome(cyc, duration, every, rest, load_factor=factor, refine=refine)
     safe = jnp.all(jnp.isinf(out.risk_time))
     return safe, jnp.min(out.margin) - (factor - 1.0), out
 
@@ -99,11 +118,13 @@ def _least_rest(cyc, duration, every, r_hi, factor):
     itself is safe."""
 
     def one(c):
+        # The bracket is kept on the first sample at risk (no secant refinement: cheaper to
+        # compile); the rounded result is checked again exactly, and by `simulate`.
         def f(r):
-            return _evaluate(cyc, duration, c, r, factor)[1]
+            return _evaluate(cyc, duration, c, r, factor, False)[1]
 
-        safe_hi = _evaluate(cyc, duration, c, r_hi, factor)[0]
-        safe_0 = _evaluate(cyc, duration, c, 0.0, factor)[0]
+        safe_hi = _evaluate(cyc, duration, c, r_hi, factor, False)[0]
+        safe_0 = _evaluate(cyc, duration, c, 0.0, factor, False)[0]
 
         def step(_, state):
             lo, hi, x = state
@@ -114,7 +135,7 @@ def _least_rest(cyc, duration, every, r_hi, factor):
             width = hi - lo
             inside = (newton > lo + 0.01 * width) & (newton < hi - 0.01 * width)
             x_new = jnp.where(ok & inside, newton, 0.5 * (lo + hi))
-            safe = _evaluate(cyc, duration, c, x_new, factor)[0]
+            safe = _evaluate(cyc, duration, c, x_new, factor, False)[0]
             return jnp.where(safe, lo, x_new), jnp.where(safe, x_new, hi), x_new
 
         _, hi, _ = jax.lax.fori_loop(0, _STEPS, step, (0.0, r_hi, 0.5 * r_hi))
@@ -183,6 +204,7 @@ def design_rest(
     max_every_cycles: int | None = None,
     resolution: float = 1.0,
     verify: bool = True,
+    range_of_motion: RangeOfMotion | bool | None = None,
 ) -> RestDesign:
     """The least rest that keeps every working muscle group from reaching its risk
     (`Γcem ≤ (1 + margin) Γ_joint`) before the end of the shift.
@@ -216,6 +238,8 @@ def design_rest(
     - `max_every_cycles`: the largest number of cycles between rests considered.
     - `resolution`: the rest's rounding step, s (default 1).
     - `verify`: replay with `simulate` (default `True`; slower for long shifts).
+    - `range_of_motion`: as in [`jaxfatigue.simulate`][] (default: warn outside the AAOS
+      ranges).
 
     **Returns:** a [`jaxfatigue.RestDesign`][].
 
@@ -236,28 +260,35 @@ def design_rest(
         raise TypeError(f"task must be a Task, got {type(task).__name__}")
     strength = ChaffinStrength(operator.sex) if strength is None else strength
     base = dataclasses.replace(task, rest_every=0, rest_duration=0.0)
-    # Every input check of the fast path, eagerly, before the search.
-    periodic_summary(base, operator, model, strength, mode=mode, mvc=mvc)
+    # The fast path's input checks, eagerly, before the search.
+    check_path_reachable(base.p0, base.pf, operator.arm)
+    warn_outside_range(base, operator, resolve_range_of_motion(range_of_motion))
     period, duration = float(task.period), float(task.duration)
     cycles_in_shift = max(1, math.floor(duration / period))
     if every_s is not None:
         every_cycles = math.floor(every_s / period + 1e-9)
         if every_cycles < 1:
             raise ValueError(f"every_s={every_s!r} s is shorter than one cycle ({period:g} s)")
-    cyc = _cycle(base, operator, model, strength, mode=mode, mvc=mvc)
+    cyc, flags = _cycle(base, operator, model, strength, mode=mode, mvc=mvc)
+    flags = int(flags)
+    if flags:
+        raise ValueError(_result_messages(MAX_ROOTS)[1 if flags & FLAG_MVC else 2])
     factor = 1.0 + margin
     dur = jnp.asarray(duration)
-    if bool(_safe_many(cyc, dur, np.zeros(1), np.zeros(1), factor)[0][0]):
+    if bool(
+        _padded(lambda e, r: _safe_many(cyc, dur, e, r, factor), np.zeros(1), np.zeros(1))[0][0]
+    ):
         return _result(
-            base, operator, model, strength, cyc, 0, 0.0, margin, "none", True, verify,
-            mode=mode, mvc=mvc,
+            base, operator, model, strength, cyc, 0, 0.0, 0.0, margin, "none", True,
+            verify, mode=mode, mvc=mvc,
         )  # fmt: skip
 
     if rest_s is not None and every_cycles is None:
-        c_max = max_every_cycles or min(cycles_in_shift, 4096)
+        c_max = max_every_cycles or min(cycles_in_shift, _MAX_CANDIDATES)
         cands = np.arange(1, c_max + 1, dtype=float)
-        safe, *_ = _safe_many(cyc, dur, cands, np.full(c_max, float(rest_s)), factor)
-        safe = np.asarray(safe)
+        safe = _padded(
+            lambda e, r: _safe_many(cyc, dur, e, r, factor), cands, np.full(c_max, float(rest_s))
+        )[0]
         if not safe[0]:
             raise ValueError(
                 f"infeasible: even with a rest of {rest_s:g} s after every cycle a group "
@@ -266,15 +297,19 @@ def design_rest(
             )
         c = int(np.argmin(safe)) if not safe.all() else c_max  # first unsafe → c − 1 safe
         every, rest, family = c, float(rest_s), "rest"
+        bound = rest
         edge = bool(safe.all())
     else:
         if every_cycles is not None:
             cands = np.array([float(every_cycles)])
         else:
-            c_max = max_every_cycles or min(cycles_in_shift, 4096)
+            c_max = max_every_cycles or min(cycles_in_shift, _MAX_CANDIDATES)
             cands = np.arange(1, c_max + 1, dtype=float)
-        r_least, safe_hi = _least_rest(cyc, dur, cands, jnp.asarray(duration), factor)
-        r_least, safe_hi = np.asarray(r_least), np.asarray(safe_hi)
+        r_least, safe_hi = _padded(
+            lambda e: _least_rest(cyc, dur, e, jnp.asarray(duration), factor),
+            cands,
+            size=1 if len(cands) == 1 else _MAX_CANDIDATES,
+        )
         if not safe_hi.any():
             which = f"{int(cands[0])} cycles" if len(cands) == 1 else "even one cycle"
             raise ValueError(
@@ -284,16 +319,25 @@ def design_rest(
             )
         rounded = np.where(safe_hi, np.ceil(r_least / resolution - 1e-9) * resolution, np.inf)
         fin = np.isfinite(rounded)
-        ok, _, total, _ = _safe_many(cyc, dur, cands[fin], rounded[fin], factor)
-        total = np.where(np.asarray(ok), np.asarray(total), np.inf)
+        cands, rounded, r_least = cands[fin], rounded[fin], r_least[fin]
+
+        def check(r):
+            return _padded(lambda e, rr: _safe_many(cyc, dur, e, rr, factor), cands, r)
+
+        ok, _, total, _ = check(rounded)
+        if not ok.all():  # the exact crossing (secant-refined) is a little earlier: one step up
+            rounded = np.where(ok, rounded, rounded + resolution)
+            ok, _, total, _ = check(rounded)
+        total = np.where(ok, total, np.inf)
         best = int(np.argmin(total[::-1]))  # ties: the fewest rests (most cycles between)
         best = len(total) - 1 - best
-        every, rest, family = int(cands[fin][best]), float(rounded[fin][best]) + 0.0, "every"
+        every, rest, family = int(cands[best]), float(rounded[best]) + 0.0, "every"
+        bound = float(r_least[best])
         edge = rest == 0.0
 
     return _result(
-        base, operator, model, strength, cyc, every, rest, margin, family, edge, verify,
-        mode=mode, mvc=mvc,
+        base, operator, model, strength, cyc, every, rest, bound, margin, family, edge,
+        verify, mode=mode, mvc=mvc,
     )  # fmt: skip
 
 
@@ -313,18 +357,24 @@ def _with_rest(task, every, rest):
     return dataclasses.replace(task, rest_every=int(every), rest_duration=float(rest))
 
 
-def _result(base, operator, model, strength, cyc, every, rest, margin, family, edge, verify,
-            *, mode, mvc):  # fmt: skip
+def _result(
+    base, operator, model, strength, cyc, every, rest, bound, margin, family, edge, verify,
+    *, mode, mvc,
+):  # fmt: skip
     factor = 1.0 + margin
     duration = float(base.duration)
-    _, margin_fast, total, per_group = _safe_many(
-        cyc, jnp.asarray(duration), np.array([float(every)]), np.array([rest]), factor
+    _, margin_fast, total, per_group = _padded(
+        lambda e, r: _safe_many(cyc, jnp.asarray(duration), e, r, factor),
+        np.array([float(every)]),
+        np.array([rest]),
     )
     margin_min, per_group = float(margin_fast[0]), np.asarray(per_group[0])
     task = _with_rest(base, every, rest)
-    verified = less = None
+    verified = less = less_rest = None
     if verify:
-        sim = simulate(task, operator, model, strength=strength, mode=mode, mvc=mvc)
+        sim = simulate(
+            task, operator, model, strength=strength, mode=mode, mvc=mvc, range_of_motion=False
+        )
         margin_min, per_group = _min_margin(sim)
         verified = bool(
             np.all(np.isinf(np.asarray(sim.summary.risk_time))) and margin_min >= margin - 1e-6
@@ -332,9 +382,13 @@ def _result(base, operator, model, strength, cyc, every, rest, margin, family, e
         if not edge:
             if family == "rest":
                 worse = _with_rest(base, every + 1, rest)
-            else:
-                worse = _with_rest(base, every, 0.9 * rest)
-            sim2 = simulate(worse, operator, model, strength=strength, mode=mode, mvc=mvc)
+            else:  # 10 % below the least rest found (before rounding up to `resolution`)
+                less_rest = 0.9 * bound
+                worse = _with_rest(base, every, less_rest)
+            sim2 = simulate(
+                worse, operator, model, strength=strength, mode=mode, mvc=mvc,
+                range_of_motion=False,
+            )  # fmt: skip
             m2, _ = _min_margin(sim2)
             less = bool(np.any(np.isfinite(np.asarray(sim2.summary.risk_time))) or m2 < margin)
     j, g = np.unravel_index(int(np.argmin(per_group)), (2, 2))
@@ -355,6 +409,7 @@ def _result(base, operator, model, strength, cyc, every, rest, margin, family, e
         )
     return RestDesign(
         rest_s=rest,
+        rest_bound_s=float(bound),
         every_cycles=int(every) if rest > 0 else 0,
         every_s=float(every * period) if rest > 0 else 0.0,
         total_rest_s=total_rest,
@@ -365,6 +420,7 @@ def _result(base, operator, model, strength, cyc, every, rest, margin, family, e
         margin_min=margin_min,
         verified=verified,
         less_rest_at_risk=less,
+        less_rest_s=less_rest,
         limiting=limiting,
         note=note,
         task=task,

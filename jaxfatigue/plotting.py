@@ -19,4 +19,6 @@ from ._plotting_hierarchical import plot_population_fit as plot_population_fit
 from ._plotting_population import figure_percent_capable as figure_percent_capable
 from ._plotting_population import figure_risk_times as figure_risk_times
 from ._plotting_population import plot_population as plot_population
+from ._plotting_schedule import figure_schedule as figure_schedule
+from ._plotting_schedule import plot_schedule as plot_schedule
 from ._plotting_sweep import figure_sweep_heatmap as figure_sweep_heatmap

@@ -24,6 +24,8 @@ FIELDS = {
     "tool_mass": "tool mass at the hand, kg",
     "k_shoulder": "shoulder fatigue rate, 1/min",
     "k_elbow": "elbow fatigue rate, 1/min",
+    "R_shoulder": "shoulder recovery rate, 1/min (ma-recovery)",
+    "R_elbow": "elbow recovery rate, 1/min (ma-recovery)",
     "mode": "phase, phase_signed or torque_direction (same as --assign)",
     "mvc": "variable or constant",
     "model": "ma2009, ma-recovery, 3cc or 3cc-r (k applies to the Ma models)",
@@ -150,7 +152,7 @@ def defaults() -> dict:
     import jaxfatigue as jf
 
     with jax.enable_x64(True):  # the defaults exactly as written (float64)
-        task, model = jf.Task(), jf.Ma2009()
+        task, model, recovery = jf.Task(), jf.Ma2009(), jf.MaRecovery()
     op = {k: p.default for k, p in inspect.signature(jf.winter_operator).parameters.items()}
     sim = {k: p.default for k, p in inspect.signature(jf.simulate).parameters.items()}
     cfg = {
@@ -163,6 +165,8 @@ def defaults() -> dict:
         minutes=float(task.duration) / 60.0,
         k_shoulder=float(model.k_shoulder),
         k_elbow=float(model.k_elbow),
+        R_shoulder=float(recovery.R_shoulder),
+        R_elbow=float(recovery.R_elbow),
         stature=op["stature"],
         mass=op["mass"],
         sex=op["sex"],
@@ -192,6 +196,34 @@ def finish_settings(cfg: dict) -> dict:
 
     get_model(cfg["model"])  # a clear error for an unknown name, before any work
     return cfg
+
+
+def add_task_options(parser) -> None:
+    """`--task FILE` and one option per task field (`--push-force`, `--p0 X Z`, …)."""
+    parser.add_argument("--task", metavar="FILE", help="TOML task file with the fields below")
+    for key, help_ in FIELDS.items():
+        opt = "--" + key.replace("_", "-")
+        if key in PAIRS:
+            parser.add_argument(opt, nargs=2, type=float, metavar=("X", "Z"), help=help_)
+        elif key in STRINGS:
+            parser.add_argument(opt, help=help_)
+        else:
+            parser.add_argument(opt, type=float, help=help_)
+
+
+def task_settings(args, *, default_model: str | None = None) -> dict:
+    """Defaults, then the task file, then the options given on the command line; the model
+    is `default_model` when neither names one."""
+    cfg = defaults()
+    file = read_task_file(args.task) if args.task else {}
+    cfg.update(file)
+    if default_model is not None and "model" not in file:
+        cfg["model"] = default_model
+    for key in FIELDS:
+        value = getattr(args, key)
+        if value is not None:
+            cfg[key] = list(value) if key in PAIRS else value
+    return finish_settings(cfg)
 
 
 def settings_from_file(path: str | None) -> dict:
@@ -226,8 +258,9 @@ def cli_model(cfg: dict):
     import jaxfatigue as jf
 
     info = jf.get_model(cfg["model"])
+    rates = {k: cfg[k] for k in info.units if k in cfg and k.startswith(("k_", "R_"))}
     if cfg["model"].startswith("ma"):
-        return info.preset(k_shoulder=cfg["k_shoulder"], k_elbow=cfg["k_elbow"])
+        return info.preset(**rates)
     return info.preset()
 
 

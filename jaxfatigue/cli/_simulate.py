@@ -6,31 +6,19 @@ import math
 from pathlib import Path
 
 from ._common import (
-    FIELDS,
-    PAIRS,
-    STRINGS,
+    add_task_options,
     cached_program,
     check_output_dir,
     cli_model,
     cli_task,
-    defaults,
-    finish_settings,
-    read_task_file,
     require_finite,
+    task_settings,
 )
 
 
 def add_simulate_parser(sub) -> None:
     s = sub.add_parser("simulate", help="simulate a task (default: the paper's 20 cm task)")
-    s.add_argument("--task", metavar="FILE", help="TOML task file with the fields below")
-    for key, help_ in FIELDS.items():
-        opt = "--" + key.replace("_", "-")
-        if key in PAIRS:
-            s.add_argument(opt, nargs=2, type=float, metavar=("X", "Z"), help=help_)
-        elif key in STRINGS:
-            s.add_argument(opt, help=help_)
-        else:
-            s.add_argument(opt, type=float, help=help_)
+    add_task_options(s)
     s.add_argument("--json", action="store_true", help="print only a JSON summary")
     s.add_argument(
         "--plot", metavar="DIR", help="write the figures as PNG into DIR (replacing them)"
@@ -39,14 +27,7 @@ def add_simulate_parser(sub) -> None:
 
 def settings(args) -> dict:
     """Defaults, then the task file, then the options given on the command line."""
-    cfg = defaults()
-    if args.task:
-        cfg.update(read_task_file(args.task))
-    for key in FIELDS:
-        value = getattr(args, key)
-        if value is not None:
-            cfg[key] = list(value) if key in PAIRS else value
-    return finish_settings(cfg)
+    return task_settings(args)
 
 
 def summary_dict(mvc_initial, cem_final, torque_peak, risk_time, elbow_displacement) -> dict:
