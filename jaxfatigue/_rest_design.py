@@ -182,6 +182,10 @@ def _check_options(model, margin, resolution, every_cycles, every_s, rest_s, max
             not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1
         ):
             raise ValueError(f"{name} must be an int >= 1 (cycles), got {value!r}")
+    if max_every_cycles is not None and max_every_cycles > _MAX_CANDIDATES:
+        raise ValueError(
+            f"max_every_cycles must be <= {_MAX_CANDIDATES}, got {max_every_cycles!r}"
+        )
     for name, value in (("every_s", every_s), ("rest_s", rest_s)):
         if value is not None and not (
             isinstance(value, (int, float)) and math.isfinite(value) and value > 0

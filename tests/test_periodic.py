@@ -135,7 +135,7 @@ def test_gradients_match_finite_differences(operator):
 
 
 def test_needs_a_model_linear_in_capacity(operator):
-    with pytest.raises(TypeError, match="Ma2009 or MaRecovery.*ThreeCompartment"):
+    with pytest.raises(TypeError, match=r"Ma2009 or MaRecovery.*ThreeCompartment"):
         jf.periodic_summary(jf.Task(), operator, jf.get_model("3cc").preset(), STRENGTH)
 
 

@@ -151,7 +151,7 @@ def test_bad_axes(axes, fixed, match):
 def test_bad_options():
     with pytest.raises(ValueError, match="method must be one of"):
         jf.sweep({"p0_x": [0.3]}, method="fast")
-    with pytest.raises(ValueError, match="needs a model linear in Γcem.*got '3cc'"):
+    with pytest.raises(ValueError, match=r"needs a model linear in Γcem.*got '3cc'"):
         jf.sweep({"p0_x": [0.3]}, model="3cc", method="periodic")
     with pytest.raises(ValueError, match="a list of cases needs axes of equal length"):
         jf.sweep({"p0_x": [0.3, 0.4], "p0_z": [0.1]}, grid=False)
