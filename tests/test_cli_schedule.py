@@ -14,6 +14,7 @@ HEAVY = [
 ]  # fmt: skip
 
 
+@pytest.mark.slow
 def test_json_schedule_replays_in_simulate(capsys, tmp_path):
     args = ["schedule", "--json", *HEAVY, "--pattern", "? every 30 cycles"]
     assert main([*args, "--plot", str(tmp_path)]) == 0

@@ -86,7 +86,7 @@ def _static_reference(task, operator, model, rww):
     return c, risk
 
 
-@pytest.mark.parametrize("rww", [False, True])
+@pytest.mark.parametrize("rww", [False, pytest.param(True, marks=pytest.mark.slow)])
 def test_static_posture_matches_its_closed_form(operator, rww):
     task = jf.Task(
         p0=(0.45, 0.05), pf=(0.45, 0.05), push_force=100.0, pull_force=75.0, t_push=4.0,
@@ -179,6 +179,7 @@ def test_random_layouts_and_schedules_equal_diffrax(operator):
     assert reached >= 3
 
 
+@pytest.mark.slow
 def test_vmap_equals_loop_and_no_recompilation(operator):
     rng = np.random.default_rng(3)
     cases = []
@@ -200,6 +201,7 @@ def test_vmap_equals_loop_and_no_recompilation(operator):
     assert _periodic_summary_jit._cached._cache_size() == before
 
 
+@pytest.mark.slow
 def test_gradients_match_central_differences(operator):
     task = jf.Task(push_force=60.0, duration=900.0, rest_every=10, rest_duration=30.0)
     model = jf.MaRecovery(15.0, 6.0, 1.0, 1.5)
@@ -221,6 +223,7 @@ def test_gradients_match_central_differences(operator):
     assert np.all(np.abs(np.asarray(jac)[1, [0, 1, 3]]) > 0)
 
 
+@pytest.mark.slow
 def test_sweep_uses_the_fast_path_for_ma_recovery():
     axes = {"push_force": [20.0, 70.0]}
     fixed = {"minutes": 30, "k_shoulder": 2.0, "k_elbow": 2.0, "rest": "20s every 5 cycles"}

@@ -75,6 +75,7 @@ def test_least_rest_equals_the_closed_form(operator, static_case):
     assert d2.every_cycles == 12 and d2.rest_s == d.rest_s
 
 
+@pytest.mark.slow
 def test_found_schedule_is_safe_and_tight_in_the_ode_engine(operator):
     task = jf.Task(push_force=70.0, pull_force=30.0, duration=1800.0)
     model = jf.MaRecovery(2.0, 2.0, 0.2, 0.2)
@@ -94,6 +95,7 @@ def test_found_schedule_is_safe_and_tight_in_the_ode_engine(operator):
     assert dm.rest_s > d.rest_s and dm.verified and dm.margin_min >= 0.1 - 1e-6
 
 
+@pytest.mark.slow
 def test_fixed_rest_gives_the_most_cycles_between_rests(operator):
     task = jf.Task(push_force=70.0, pull_force=30.0, duration=1800.0)
     model = jf.MaRecovery(2.0, 2.0, 0.2, 0.2)

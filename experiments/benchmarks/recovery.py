@@ -1,0 +1,116 @@
+"""Recovery-model benchmark (issue: work/rest schedules), on this 2-core CPU, warm unless
+said, every ratio against a baseline run in this same process:
+
+- the sweep's per-case cost of `ma-recovery` on the exact periodic path against `ma2009`'s
+  (target ≤ 1.5×), 4,096 layouts × 8-hour shift with a rest schedule, same chunking;
+- one 8-hour shift of the paper's task with MaRecovery: `periodic_summary` against
+  `simulate` (diffrax);
+- `design_rest` (both schedule parts free, 2,880 candidate periods), cold and warm, without
+  and with its `simulate` verification;
+- for the record, the three-compartment models (no fast path yet): one `simulate` of a
+  10-minute shift with `3cc-r`, to scale to 8 hours.
+
+Run: `python experiments/benchmarks/recovery.py` (writes experiments/RECOVERY_BENCHMARK.md).
+"""
+
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+jax.config.update("jax_enable_x64", True)
+
+import jaxfatigue as jf  # noqa: E402
+
+OUT = Path(__file__).parents[1] / "RECOVERY_BENCHMARK.md"
+
+
+def timed(fn, repeat=1):
+    best = np.inf
+    out = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        jax.block_until_ready(getattr(out, "risk_time", out))
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def main():
+    lines = ["# Recovery models: fast path and rest design, timed", ""]
+    rows = []
+
+    # 1. Sweep per-case cost, ma-recovery vs ma2009.
+    axes = {
+        "p0_x": {"start": 0.3, "stop": 0.45, "num": 64},
+        "push_force": {"start": 10.0, "stop": 60.0, "num": 64},
+    }
+    fixed = {"minutes": 480, "rest": "5min every 55min"}
+    n = 64 * 64
+    sweep_t = {}
+    for model in ("ma2009", "ma-recovery"):
+        cold, _ = timed(lambda m=model: jf.sweep(axes, fixed=fixed, model=m))
+        warm, res = timed(lambda m=model: jf.sweep(axes, fixed=fixed, model=m), repeat=3)
+        assert res.method == "periodic" and res.valid.all()
+        sweep_t[model] = warm
+        rows.append(
+            f"| sweep {n} × 8 h, {model} | {cold:.2f} s | {warm:.3f} s "
+            f"({1e6 * warm / n:.1f} µs per case) |"
+        )
+    ratio = sweep_t["ma-recovery"] / sweep_t["ma2009"]
+
+    # 2. One 8-hour shift with MaRecovery.
+    op, strength = jf.winter_operator(), jf.ChaffinStrength()
+    task = jf.Task(duration=8 * 3600.0, rest_every=330, rest_duration=300.0)
+    model = jf.MaRecovery()
+    cold_p, _ = timed(lambda: jf.periodic_summary(task, op, model, strength))
+    warm_p, ps = timed(lambda: jf.periodic_summary(task, op, model, strength), repeat=5)
+    cold_s, _ = timed(lambda: jf.simulate(task, op, model).summary)
+    warm_s, sim = timed(lambda: jf.simulate(task, op, model).summary, repeat=2)
+    agree = float(np.max(np.abs(np.asarray(ps.cem_final) / np.asarray(sim.cem_final) - 1)))
+    rows.append(f"| 8-h MaRecovery, periodic_summary | {cold_p:.2f} s | {1e3 * warm_p:.2f} ms |")
+    rows.append(f"| 8-h MaRecovery, simulate (diffrax) | {cold_s:.2f} s | {warm_s:.2f} s |")
+
+    # 3. design_rest.
+    heavy = jf.Task(duration=8 * 3600.0, push_force=70.0, pull_force=30.0)
+    fatiguing = jf.MaRecovery(2.0, 2.0, 0.2, 0.2)
+    cold_d, d = timed(lambda: jf.design_rest(heavy, op, fatiguing, verify=False))
+    warm_d, _ = timed(lambda: jf.design_rest(heavy, op, fatiguing, verify=False))
+    cold_v, dv = timed(lambda: jf.design_rest(heavy, op, fatiguing))
+    warm_v, _ = timed(lambda: jf.design_rest(heavy, op, fatiguing))
+    rows.append(f"| design_rest, 2,880 periods, no verify | {cold_d:.2f} s | {warm_d:.2f} s |")
+    rows.append(f"| design_rest, with simulate verify | {cold_v:.2f} s | {warm_v:.2f} s |")
+
+    # 4. 3CC-r, 10 minutes through diffrax (no fast path).
+    three = jf.get_model("3cc-r").preset()
+    short = jf.Task(duration=600.0)
+    cold_3, _ = timed(lambda: jf.simulate(short, op, three).summary)
+    warm_3, _ = timed(lambda: jf.simulate(short, op, three).summary)
+    rows.append(f"| 10-min 3cc-r, simulate (diffrax) | {cold_3:.2f} s | {warm_3:.2f} s |")
+
+    lines += [
+        "| what | first call (trace + compile) | warm |",
+        "|---|---|---|",
+        *rows,
+        "",
+        f"- **ma-recovery / ma2009 sweep cost: {ratio:.2f}×** (target ≤ 1.5×; same cases, "
+        "chunks and schedule, best of 3).",
+        f"- 8-h MaRecovery: the fast path is {warm_s / warm_p:.0f}× faster than diffrax warm; "
+        f"Γcem at the end agrees to {agree:.1e} relative.",
+        f"- design_rest found {d.rest_s:g} s every {d.every_cycles} cycles "
+        f"({d.rest_min_per_hour:.2f} min/h); with verification: verified={dv.verified}, "
+        f"10 % below the bound at risk={dv.less_rest_at_risk}.",
+        f"- 3cc-r: {warm_3:.2f} s for 10 minutes warm, so about {48 * warm_3:.0f} s for 8 h "
+        "if it scales linearly (not run): the target of ≤ 2 s per 8-h `simulate` and 1,000 "
+        "layouts × 8 h in ≤ 60 s is **not met**; the 3CC fast path is still to do.",
+        "",
+        f"jax {jax.__version__}, 2-core CPU, float64. Run: `python "
+        "experiments/benchmarks/recovery.py`.",
+    ]
+    OUT.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
