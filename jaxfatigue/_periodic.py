@@ -477,7 +477,7 @@ def _recovery_summary(task, operator, model, strength, *, mode, mvc, pieces, nod
         max_roots=max_roots,
     )  # fmt: skip
     mvc0 = cyc.mvc0
-    out = _rp.outcome(cyc, task.duration, float(task.rest_every), task.rest_duration)
+    out = _rp.outcome(cyc, task.duration, float(task.rest_every), task.rest_duration, mode=mode)
     c_end, kind_end, u_end = _locate(task, task.duration)
     peak, peak_torque = _peaks((push, pull), c_end, kind_end, u_end, mode)
     return PeriodicSummary(

@@ -286,13 +286,29 @@ class Outcome(eqx.Module):
 
 
 def _crossing(ph: _RPhase, lo, hi, c_start, factor, j, g):
-    """Normalised time in `[lo, hi]` where `log(C + W) − A − log(f Γ_joint)` of group
-    `(j, g)` falls to 0 (bracketed secant steps on the piece's polynomials)."""
+    """Normalised time in `[lo, hi]` (one sample interval, so one piece) where
+    `log(C + W) − A − log(f Γ_joint)` of group `(j, g)` falls to 0: bracketed secant steps
+    on the piece's polynomials of that group alone."""
+    n_p, nodes = ph.b.shape[0] - 1, ph.ca.shape[1]
+    piece = jnp.clip(jnp.searchsorted(ph.b, 0.5 * (lo + hi), side="right") - 1, 0, n_p - 1)
+    a_p = ph.b[piece]
+    half = jnp.maximum((ph.b[piece + 1] - a_p) / 2, 1e-300)
+    powers = np.arange(nodes)
+    sign = (-1.0) ** (powers + 1)
+    start = piece * (nodes - 1)
+    prim_a = ph.ca[piece, :, j, g] / (powers + 1)
+    prim_w = ph.cw[piece, :, j, g] / (powers + 1)
+    cl = ph.cl[piece, :, j, g]
+    a_start = ph.a0[j, g] + ph.a_loc[start, j, g] - half * jnp.sum(prim_a * sign)
+    w_start = ph.w_loc[start, j, g] - half * jnp.sum(prim_w * sign)
+    cap0 = c_start + ph.w0[j, g]
+    e0 = ph.e0[j, g]
 
     def margin(uu):
-        a, w, load = ph.at(uu)
-        cap = jnp.maximum(c_start + w[j, g], 1e-300)
-        return jnp.log(cap) - a[j, g] - jnp.log(jnp.maximum(factor * load[j, g], 1e-300))
+        s = jnp.clip((uu - a_p) / half - 1.0, -1.0, 1.0)
+        a = a_start + half * horner(prim_a, s) * s
+        cap = jnp.maximum(cap0 + e0 * (w_start + half * horner(prim_w, s) * s), 1e-300)
+        return jnp.log(cap) - a - jnp.log(jnp.maximum(factor * horner(cl, s), 1e-300))
 
     def illinois(c, _):
         lo_, hi_, m_lo, m_hi, side = c
@@ -320,11 +336,15 @@ def outcome(
     *,
     load_factor: Float[Array, ""] = 1.0,
     refine: bool = True,
+    mode: str = "torque_direction",
 ) -> Outcome:
     """The shift's outcome for a schedule (a rest of `rest` s after every `every` cycles;
     `every = 0`: none) and a load factor (risk where `Γcem ≤ load_factor · Γ_joint`).
     `refine=False` (static) skips the crossing's secant steps and takes the first sample at
-    risk (cheaper to compile; the risk time is then late by up to one sample interval)."""
+    risk (cheaper to compile; the risk time is then late by up to one sample interval).
+    `mode` (static) says which groups can work in which phase (`phase`, `phase_signed`:
+    the phase's own; `torque_direction`, the default: any), so that only their crossings
+    are located."""
     sch = Schedule(cyc, jnp.asarray(every, float), jnp.asarray(rest, float))
     c_end, kind_end, u_end, nb_end, cb_end, elapsed = sch.locate(duration)
 
@@ -333,8 +353,9 @@ def outcome(
     pre = jnp.where(sch.has_rest, pre, sch.start(c_end))
     in_rest = kind_end == REST
     after_rest = cyc.mvc_rest + (pre - cyc.mvc_rest) * jnp.exp(-cyc.r * elapsed)
-    a_end = jnp.where(kind_end == PUSH, cyc.push.at(u_end)[0], cyc.pull.at(u_end)[0])
-    w_end = jnp.where(kind_end == PUSH, cyc.push.at(u_end)[1], cyc.pull.at(u_end)[1])
+    at_push, at_pull = cyc.push.at(u_end), cyc.pull.at(u_end)
+    a_end = jnp.where(kind_end == PUSH, at_push[0], at_pull[0])
+    w_end = jnp.where(kind_end == PUSH, at_push[1], at_pull[1])
     cem_final = jnp.where(in_rest, after_rest, jnp.exp(-a_end) * (pre + w_end))
 
     # The worst (lowest) start capacity among the completed cycles: the first, the last, or
@@ -373,10 +394,15 @@ def outcome(
         u_hi = ph.u[first]
         u_lo = ph.u[jnp.maximum(first - 1, 0)]
         if refine:
-            jj, gg = np.repeat(np.arange(2), 2), np.tile(np.arange(2), 2)
-            u_star = jax.vmap(_crossing, in_axes=(None, 0, 0, 0, None, 0, 0))(
-                ph, u_lo.reshape(-1), u_hi.reshape(-1), c_cap.reshape(-1), load_factor, jj, gg
-            ).reshape(2, 2)
+            cols = [0, 1] if mode == "torque_direction" else [kind]
+            jj = np.repeat(np.arange(2), len(cols))
+            gg = np.tile(np.asarray(cols), 2)
+
+            def cross(lo, hi, c, j, g, ph=ph):
+                return _crossing(ph, lo, hi, c, load_factor, j, g)
+
+            found = jax.vmap(cross)(u_lo[jj, gg], u_hi[jj, gg], c_cap[jj, gg], jj, gg)
+            u_star = u_hi.at[jj, gg].set(found)
         else:
             u_star = u_hi
         u_star = jnp.where(first == 0, 0.0, u_star)

@@ -103,16 +103,16 @@ def _padded(fn, *arrays, size=_MAX_CANDIDATES):
     return [np.asarray(o)[:n] for o in fn(*padded)]
 
 
-def _evaluate(cyc, duration, every, rest, factor, refine=True):
+def _evaluate(cyc, duration, every, rest, factor, mode, refine=True):
     """Whether the schedule is safe (no risk within the shift at `factor` × load) and the
     least margin over groups (minus the requested one: the function Newton steps follow)."""
-    out = rp.outcome(cyc, duration, every, rest, load_factor=factor, refine=refine)
+    out = rp.outcome(cyc, duration, every, rest, load_factor=factor, refine=refine, mode=mode)
     safe = jnp.all(jnp.isinf(out.risk_time))
     return safe, jnp.min(out.margin) - (factor - 1.0), out
 
 
 @eqx.filter_jit
-def _least_rest(cyc, duration, every, r_hi, factor):
+def _least_rest(cyc, duration, every, r_hi, factor, mode):
     """Per candidate `every` (`(C,)`): the least rest in `[0, r_hi]` that is safe (bracket
     kept on the exact criterion, Newton steps on the smooth margin), and whether `r_hi`
     itself is safe."""
@@ -121,10 +121,10 @@ def _least_rest(cyc, duration, every, r_hi, factor):
         # The bracket is kept on the first sample at risk (no secant refinement: cheaper to
         # compile); the rounded result is checked again exactly, and by `simulate`.
         def f(r):
-            return _evaluate(cyc, duration, c, r, factor, False)[1]
+            return _evaluate(cyc, duration, c, r, factor, mode, False)[1]
 
-        safe_hi = _evaluate(cyc, duration, c, r_hi, factor, False)[0]
-        safe_0 = _evaluate(cyc, duration, c, 0.0, factor, False)[0]
+        safe_hi = _evaluate(cyc, duration, c, r_hi, factor, mode, False)[0]
+        safe_0 = _evaluate(cyc, duration, c, 0.0, factor, mode, False)[0]
 
         def step(_, state):
             lo, hi, x = state
@@ -135,7 +135,7 @@ def _least_rest(cyc, duration, every, r_hi, factor):
             width = hi - lo
             inside = (newton > lo + 0.01 * width) & (newton < hi - 0.01 * width)
             x_new = jnp.where(ok & inside, newton, 0.5 * (lo + hi))
-            safe = _evaluate(cyc, duration, c, x_new, factor, False)[0]
+            safe = _evaluate(cyc, duration, c, x_new, factor, mode, False)[0]
             return jnp.where(safe, lo, x_new), jnp.where(safe, x_new, hi), x_new
 
         _, hi, _ = jax.lax.fori_loop(0, _STEPS, step, (0.0, r_hi, 0.5 * r_hi))
@@ -145,9 +145,9 @@ def _least_rest(cyc, duration, every, r_hi, factor):
 
 
 @eqx.filter_jit
-def _safe_many(cyc, duration, every, rest, factor):
+def _safe_many(cyc, duration, every, rest, factor, mode):
     def one(c, r):
-        safe, margin, out = _evaluate(cyc, duration, c, r, factor)
+        safe, margin, out = _evaluate(cyc, duration, c, r, factor, mode)
         return safe, margin + (factor - 1.0), out.rest_time, out.margin
 
     return jax.vmap(one)(every, rest)
@@ -280,7 +280,9 @@ def design_rest(
     factor = 1.0 + margin
     dur = jnp.asarray(duration)
     if bool(
-        _padded(lambda e, r: _safe_many(cyc, dur, e, r, factor), np.zeros(1), np.zeros(1))[0][0]
+        _padded(lambda e, r: _safe_many(cyc, dur, e, r, factor, mode), np.zeros(1), np.zeros(1))[
+            0
+        ][0]
     ):
         return _result(
             base, operator, model, strength, cyc, 0, 0.0, 0.0, margin, "none", True,
@@ -291,7 +293,9 @@ def design_rest(
         c_max = max_every_cycles or min(cycles_in_shift, _MAX_CANDIDATES)
         cands = np.arange(1, c_max + 1, dtype=float)
         safe = _padded(
-            lambda e, r: _safe_many(cyc, dur, e, r, factor), cands, np.full(c_max, float(rest_s))
+            lambda e, r: _safe_many(cyc, dur, e, r, factor, mode),
+            cands,
+            np.full(c_max, float(rest_s)),
         )[0]
         if not safe[0]:
             raise ValueError(
@@ -310,7 +314,7 @@ def design_rest(
             c_max = max_every_cycles or min(cycles_in_shift, _MAX_CANDIDATES)
             cands = np.arange(1, c_max + 1, dtype=float)
         r_least, safe_hi = _padded(
-            lambda e: _least_rest(cyc, dur, e, jnp.asarray(duration), factor),
+            lambda e: _least_rest(cyc, dur, e, jnp.asarray(duration), factor, mode),
             cands,
             size=1 if len(cands) == 1 else _MAX_CANDIDATES,
         )
@@ -326,7 +330,7 @@ def design_rest(
         cands, rounded, r_least = cands[fin], rounded[fin], r_least[fin]
 
         def check(r):
-            return _padded(lambda e, rr: _safe_many(cyc, dur, e, rr, factor), cands, r)
+            return _padded(lambda e, rr: _safe_many(cyc, dur, e, rr, factor, mode), cands, r)
 
         ok, _, total, _ = check(rounded)
         if not ok.all():  # the exact crossing (secant-refined) is a little earlier: one step up
@@ -368,7 +372,7 @@ def _result(
     factor = 1.0 + margin
     duration = float(base.duration)
     _, margin_fast, total, per_group = _padded(
-        lambda e, r: _safe_many(cyc, jnp.asarray(duration), e, r, factor),
+        lambda e, r: _safe_many(cyc, jnp.asarray(duration), e, r, factor, mode),
         np.array([float(every)]),
         np.array([rest]),
     )
