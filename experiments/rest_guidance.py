@@ -58,7 +58,7 @@ def potvin_max_dc(f):
 
 def cases():
     out = []
-    for label, push, pull in (("paper", 20.0, 10.0), ("heavy", 60.0, 30.0)):
+    for label, push, pull in (("20/10 N", 20.0, 10.0), ("60/30 N", 60.0, 30.0)):
         for t_pull in (5.0, 2.5, 1.25):
             task = jf.Task(push_force=push, pull_force=pull, t_pull=t_pull, duration=SHIFT)
             out.append((f"{label}, DC {5.0 / (5.0 + t_pull):.2f}", task))
@@ -125,7 +125,9 @@ def write_report(rows, models, elapsed):
         f"{elapsed:.0f} s on this 2-core CPU. 8-hour shift, Winter operator (1.88 m, 90 kg, "
         "male), paper's geometry P0 = [0.4, 0.1] → Pf = [0.6, 0.1] m, 5 s push, pull phase "
         "5 / 2.5 / 1.25 s (the push group's duty cycle DC 0.50 / 0.67 / 0.80), the paper's "
-        "forces (20 N push, 10 N pull) and a heavy variant (60 N / 30 N).",
+        "forces (20 N push, 10 N pull) and 60 N / 30 N. (The larger push lowers the limiting "
+        "group's peak relative load here: the push's moment about the shoulder opposes that of "
+        "the arm's and the tool's weight.)",
         "",
         "Peak relative load f: the largest Γ_joint/Γ_MVC of any group while it works "
         "(`periodic_summary(...).peak_load`; Chaffin strength).",
@@ -191,13 +193,16 @@ def write_report(rows, models, elapsed):
         "",
         "## Reading",
         "",
-        "The three answers differ in kind: the model asks how much rest keeps capacity above "
-        "the load, given its (placeholder) recovery rate; Rohmert's allowance scales with the "
-        "hold's share of its endurance; Potvin's limit is about what people accept doing all "
-        "day and does not recover. Where the paper's light task needs no rest by the model, "
-        "neither guidance asks for much either; the heavy variant separates them. The model's "
-        "answer moves with R, which is not identified for these muscles yet (a fit of R to "
-        "intermittent-hold data would make this column a prediction).",
+        "The three answers differ in kind, and by an order of magnitude here: Potvin's "
+        "duty-cycle limit asks for 26-45 min of rest per hour (its MAE at these duty cycles, "
+        "0.05-0.15 of MVC, is far below the peak loads of 0.26-0.32), Rohmert's allowance for "
+        "1-3 min per hour, and the recovery model for none, except at the highest duty cycle "
+        "(0.80) of the paper's forces: 3 s every 5 cycles, 5.3 min per hour (7.3 min per hour "
+        "as 26 s every 30 cycles). With recovery while working it never needs rest for these "
+        "tasks. The model's answer moves with R, which is a placeholder, not identified for "
+        "these muscles yet: a fit of R to intermittent-hold data would make that column a "
+        "prediction. Potvin's limit is about what people accept doing all day and is the most "
+        "conservative; Rohmert's is for static holds, which these phases are not.",
     ]
     (HERE / "REST_GUIDANCE.md").write_text("\n".join(lines) + "\n")
 
