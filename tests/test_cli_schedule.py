@@ -35,6 +35,7 @@ def test_json_schedule_replays_in_simulate(capsys, tmp_path):
     assert any(g["risk_time_min"] for j in replay["joints"].values() for g in j.values())
 
 
+@pytest.mark.slow
 def test_table_says_the_schedule_in_supervisor_units(capsys):
     assert main(["schedule", *HEAVY, "--pattern", "? every 30 cycles", "--no-verify"]) == 0
     text = capsys.readouterr().out

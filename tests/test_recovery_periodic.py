@@ -164,6 +164,7 @@ def _compare_with_diffrax(operator, task, model, mode):
     return int(fin.sum())
 
 
+@pytest.mark.slow
 def test_one_random_case_equals_diffrax(operator):
     task, model, mode = _random_case(np.random.default_rng(0), 0)
     assert _compare_with_diffrax(operator, task, model, mode) >= 1
