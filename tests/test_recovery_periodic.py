@@ -86,7 +86,8 @@ def _static_reference(task, operator, model, rww):
     return c, risk
 
 
-@pytest.mark.parametrize("rww", [False, pytest.param(True, marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("rww", [False, True])
 def test_static_posture_matches_its_closed_form(operator, rww):
     task = jf.Task(
         p0=(0.45, 0.05), pf=(0.45, 0.05), push_force=100.0, pull_force=75.0, t_push=4.0,

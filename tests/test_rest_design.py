@@ -61,6 +61,7 @@ def static_case(operator):
     return task, model
 
 
+@pytest.mark.slow
 def test_least_rest_equals_the_closed_form(operator, static_case):
     task, model = static_case
     d = jf.design_rest(task, operator, model, every_cycles=12, verify=False, range_of_motion=False)
