@@ -51,6 +51,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.slow
 def test_two_processes_on_jax_distributed_merge_to_the_single_process_sweep(tmp_path, config):
     port = _free_port()
     procs = []

@@ -122,6 +122,7 @@ def _shoulder_push_risk(k):
     return float(s.risk_time[0, 0])
 
 
+@pytest.mark.slow
 def test_at_risk_fraction_matches_the_lognormal_closed_form():
     # Only k_shoulder varies: the shoulder-push risk is reached before T iff k >= k*(T),
     # k* by bisection on the periodic path, so the fraction is 1 - F(k*).
