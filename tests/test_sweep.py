@@ -159,10 +159,18 @@ def test_bad_options():
 
 @pytest.mark.slow
 def test_other_models_use_the_ode_engine():
-    r = jf.sweep({"R_shoulder": [0.1, 0.5]}, fixed={"minutes": 1.0}, model="ma-recovery")
+    axes, fixed = {"R_shoulder": [0.1, 0.5]}, {"minutes": 1.0}
+    r = jf.sweep(axes, fixed=fixed, model="ma-recovery", method="ode")
     assert r.method == "ode" and r.valid.all()
     assert np.all(r.cem_final[1, 0] > r.cem_final[0, 0])  # faster shoulder recovery
     np.testing.assert_allclose(r.cem_final[1, 1], r.cem_final[0, 1], rtol=1e-6)  # elbow: same
+    # MaRecovery is linear in Γcem: by default it takes the exact periodic path, which agrees.
+    p = jf.sweep(axes, fixed=fixed, model="ma-recovery")
+    assert p.method == "periodic"
+    np.testing.assert_allclose(p.cem_final, r.cem_final, rtol=1e-8)
+    # The three-compartment models have no fast path.
+    t = jf.sweep({"minutes": [0.2]}, model="3cc")
+    assert t.method == "ode" and t.valid.all()
 
 
 _SHARDED = """
