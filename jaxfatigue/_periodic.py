@@ -27,9 +27,9 @@ from ._kinematics import check_path_reachable, is_reachable
 from ._pointwise import phase_torque
 from ._quadrature import (
     cumulative_integral,
+    first_fall,
     horner,
     lobatto_tables,
-    secant_point,
     sorted_small,
     torque_zeros,
 )
@@ -183,22 +183,7 @@ def _crossing(ph: _Phase, first, level, jg, k, duration, vinv: np.ndarray):
         return level - jnp.log(load) - k[j, 0] * duration * integral
 
     # Bracketed secant (Illinois) on the margin, which is smooth within the piece.
-    def illinois(c, _):
-        lo_, hi_, m_lo, m_hi, side = c
-        x = secant_point(lo_, hi_, m_lo, m_hi)
-        m_x = margin(x)
-        left = m_x > 0  # crossing in [x, hi]
-        lo2, m_lo2 = jnp.where(left, x, lo_), jnp.where(left, m_x, m_lo)
-        hi2, m_hi2 = jnp.where(left, hi_, x), jnp.where(left, m_hi, m_x)
-        m_hi2 = jnp.where(left & (side == 1), m_hi2 / 2, m_hi2)
-        m_lo2 = jnp.where(~left & (side == -1), m_lo2 / 2, m_lo2)
-        return (lo2, hi2, m_lo2, m_hi2, jnp.where(left, 1, -1)), None
-
-    init = (lo, hi, margin(lo), margin(hi), jnp.asarray(0))
-    (lo, hi, m_lo, m_hi, _), _ = jax.lax.scan(
-        illinois, init, None, length=_CROSSING_STEPS, unroll=True
-    )
-    u_star = jnp.where(m_lo > 0, secant_point(lo, hi, m_lo, m_hi), lo)
+    u_star = first_fall(margin, lo, hi, _CROSSING_STEPS)
     return jnp.where(first == 0, 0.0, u_star)
 
 

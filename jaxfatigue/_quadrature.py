@@ -113,6 +113,28 @@ def horner(c, s):
     return out
 
 
+def first_fall(margin, lo, hi, steps: int):
+    """Where a smooth `margin` falls through 0 in `[lo, hi]` (`margin(lo) > 0 ≥ margin(hi)`
+    expected): `steps` bracketed secant steps (Illinois variant), unrolled; `lo` if the margin
+    is not positive there."""
+
+    def illinois(c, _):
+        lo_, hi_, m_lo, m_hi, side = c
+        x = secant_point(lo_, hi_, m_lo, m_hi)
+        m_x = margin(x)
+        left = m_x > 0  # crossing in [x, hi]
+        lo2, m_lo2 = jnp.where(left, x, lo_), jnp.where(left, m_x, m_lo)
+        hi2, m_hi2 = jnp.where(left, hi_, x), jnp.where(left, m_hi, m_x)
+        # Illinois: halve the kept end's value when the same end is kept twice.
+        m_hi2 = jnp.where(left & (side == 1), m_hi2 / 2, m_hi2)
+        m_lo2 = jnp.where(~left & (side == -1), m_lo2 / 2, m_lo2)
+        return (lo2, hi2, m_lo2, m_hi2, jnp.where(left, 1, -1)), None
+
+    init = (lo, hi, margin(lo), margin(hi), jnp.asarray(0))
+    (lo, hi, m_lo, m_hi, _), _ = jax.lax.scan(illinois, init, None, length=steps, unroll=True)
+    return jnp.where(m_lo > 0, secant_point(lo, hi, m_lo, m_hi), lo)
+
+
 def secant_point(lo, hi, f_lo, f_hi):
     """The secant root of a bracket, kept inside it (and its midpoint if f_lo = f_hi)."""
     denom = f_hi - f_lo

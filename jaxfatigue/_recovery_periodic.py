@@ -27,7 +27,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ._fatigue import MaRecovery
-from ._quadrature import cumulative_integral, horner, lobatto_tables, secant_point
+from ._quadrature import cumulative_integral, first_fall, horner, lobatto_tables
 from ._trajectory import PULL, PUSH, REST
 
 _CROSSING_STEPS = 8  # Illinois steps for a risk crossing within a sample interval
@@ -310,22 +310,7 @@ def _crossing(ph: _RPhase, lo, hi, c_start, factor, j, g):
         cap = jnp.maximum(cap0 + e0 * (w_start + half * horner(prim_w, s) * s), 1e-300)
         return jnp.log(cap) - a - jnp.log(jnp.maximum(factor * horner(cl, s), 1e-300))
 
-    def illinois(c, _):
-        lo_, hi_, m_lo, m_hi, side = c
-        x = secant_point(lo_, hi_, m_lo, m_hi)
-        m_x = margin(x)
-        left = m_x > 0
-        lo2, m_lo2 = jnp.where(left, x, lo_), jnp.where(left, m_x, m_lo)
-        hi2, m_hi2 = jnp.where(left, hi_, x), jnp.where(left, m_hi, m_x)
-        m_hi2 = jnp.where(left & (side == 1), m_hi2 / 2, m_hi2)
-        m_lo2 = jnp.where(~left & (side == -1), m_lo2 / 2, m_lo2)
-        return (lo2, hi2, m_lo2, m_hi2, jnp.where(left, 1, -1)), None
-
-    init = (lo, hi, margin(lo), margin(hi), jnp.asarray(0))
-    (lo, hi, m_lo, m_hi, _), _ = jax.lax.scan(
-        illinois, init, None, length=_CROSSING_STEPS, unroll=True
-    )
-    return jnp.where(m_lo > 0, secant_point(lo, hi, m_lo, m_hi), lo)
+    return first_fall(margin, lo, hi, _CROSSING_STEPS)
 
 
 def outcome(
