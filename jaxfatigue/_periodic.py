@@ -18,138 +18,48 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import Array, Bool, Float, Int
+from jaxtyping import Array
 
+from . import _compartment_path as _cp
 from . import _recovery_periodic as _rp
 from ._anthropometry import Operator
 from ._fatigue import Ma2009, MaRecovery
 from ._kinematics import check_path_reachable, is_reachable
-from ._pointwise import phase_torque
+from ._phase_samples import FLAG_MVC as FLAG_MVC
+from ._phase_samples import FLAG_ROOTS as FLAG_ROOTS
+from ._phase_samples import MAX_ROOTS as MAX_ROOTS
+from ._phase_samples import NODES as NODES
+from ._phase_samples import PIECES as PIECES
+from ._phase_samples import PeriodicSummary as PeriodicSummary
+from ._phase_samples import PhaseSamples
+from ._phase_samples import columns as _columns
+from ._phase_samples import locate as _locate
+from ._phase_samples import peaks as _peaks
+from ._phase_samples import phase_samples as _phase
 from ._quadrature import (
-    cumulative_integral,
     first_fall,
     horner,
     lobatto_tables,
-    sorted_small,
-    torque_zeros,
 )
 from ._range_of_motion import RangeOfMotion, warn_outside_range
 from ._range_of_motion import resolve as resolve_range_of_motion
-from ._simulate import MODES, MVC_MODES, constant_mvc, group_loads, working_groups
+from ._simulate import (
+    MODES,
+    MVC_MODES,
+    PROBLEM_ENGINE,
+    PROBLEM_SWITCHES,
+    PROBLEMS,
+    check_phase_count,
+    constant_mvc,
+    piecewise_applies,
+    resolve_method,
+)
 from ._strength import AbstractStrength
+from ._three_compartment import ThreeCompartment
 from ._trajectory import PULL, PUSH, REST, Task
 from ._validation import check_choice, is_traced, warn_if_float32
 
-#: Default quadrature: uniform pieces per phase and Gauss–Lobatto nodes per piece (ends
-#: included and shared with the neighbours, so 5 new samples a piece; exact to degree 9). With
-#: these the per-cycle integrals agree with a 64-piece, 16-node rule to better than 1e-9
-#: relative on 800 random layouts (6e-10 at worst; tests/test_periodic.py checks 1e-8). Fewer
-#: samples miss 1e-9: 3 pieces of 6 nodes give 1.5e-9 to 2e-8, 4 pieces of 5 nodes 4e-8 to 9e-8.
-PIECES, NODES, MAX_ROOTS = 4, 6, 2
 _CROSSING_STEPS = 8  # Illinois steps for a risk crossing within a sample interval
-
-
-class PeriodicSummary(eqx.Module):
-    """The shift's outcome per joint × group (`(2, 2)`: rows shoulder/elbow, columns
-    push/pull), from [`jaxfatigue.periodic_summary`][].
-
-    - `mvc_initial`: Γcem(0), N·m.
-    - `cem_final`: Γcem at the end of the shift, N·m.
-    - `risk_time`: first time (s) Γcem falls to the working group's Γ_joint; `inf` if not
-      within the shift.
-    - `peak_load`: largest relative load Γ_joint/Γ_MVC while the group works (0 if never).
-    - `torque_peak`: largest Γ_joint (N·m) while the group works (0 if never).
-    - `cycle_integral`: `∫ g dt` over one cycle (s), the per-cycle decay of `log Γcem` is
-      `k` times it.
-    - `risk_cycles`: the (real-valued) number of cycles at which the risk would first be
-      reached, ignoring the shift's end (`inf` if never); smooth in the task, for
-      optimisation.
-    - `flags`: int bit mask of problems found (see `jaxfatigue.sweep` reasons): `256` if a
-      torque changes sign more often in a phase than the quadrature resolves, `128` if
-      Γ_MVC ≤ 0 somewhere on the path.
-    """
-
-    mvc_initial: Float[Array, "2 2"]
-    cem_final: Float[Array, "2 2"]
-    risk_time: Float[Array, "2 2"]
-    peak_load: Float[Array, "2 2"]
-    torque_peak: Float[Array, "2 2"]
-    cycle_integral: Float[Array, "2 2"]
-    risk_cycles: Float[Array, "2 2"]
-    flags: Int[Array, ""]
-
-
-FLAG_MVC = 128
-FLAG_ROOTS = 256
-
-
-class _Phase(eqx.Module):
-    """One phase kind's samples: breakpoints `b` (P+1), nodes `x` (P, N), and at the samples
-    `[x_i0 = b_i, x_i1 … x_iN−2]` per piece then `b_P` (S = P (N−1) + 1) the loads, Γ_MVC
-    and working mask."""
-
-    b: Float[Array, " P+1"]
-    u: Float[Array, " S"]
-    load: Float[Array, "S 2 2"]
-    mvc: Float[Array, "S 2 2"]
-    active: Bool[Array, "S 2 2"]
-    g_nodes: Float[Array, "P N 2 2"]
-    load_nodes: Float[Array, "P N 2 2"]
-    cum: Float[Array, "S 2 2"]  # ∫₀^u g du at every sample
-    total: Float[Array, "2 2"]  # ∫₀¹ g du
-    at_end: Float[Array, "2 2"]  # ∫₀^u_end g du
-    flags: Int[Array, ""]
-
-
-def _phase(task, operator, strength, kind, u_end, mode, mvc_c, pieces, nodes, max_roots):
-    xi = lobatto_tables(nodes)[0]
-    roots, too_many = torque_zeros(task, operator, kind, max_roots)
-    ends = [] if u_end is None else [u_end[None]]  # None: no breakpoint at the shift's end
-    b = sorted_small(jnp.concatenate([jnp.linspace(0.0, 1.0, pieces + 1), roots, *ends]))
-    a_, b_ = b[:-1], b[1:]
-    half = (b_ - a_) / 2
-    x = a_[:, None] + half[:, None] * (jnp.asarray(xi)[None, :] + 1.0)  # (P, N), x[:, 0] = a_
-    n_p = b.shape[0] - 1
-    u = jnp.concatenate([x[:, :-1].reshape(-1), b[-1:]])  # each piece's nodes but its last
-
-    def at(ui):
-        tau, q = phase_torque(task, operator, kind, ui, angles=True)
-        mvc = strength(q) if mvc_c is None else mvc_c
-        return group_loads(tau, mode=mode), mvc, working_groups(tau, kind, mode=mode)
-
-    load, mvc, active = jax.vmap(at)(u)
-    g = jnp.where(active, load / mvc, 0.0)
-    node_idx = (np.arange(n_p)[:, None] * (nodes - 1) + np.arange(nodes)[None, :]).reshape(-1)
-    g_nodes = g[node_idx].reshape(n_p, nodes, 2, 2)
-    load_nodes = load[node_idx].reshape(n_p, nodes, 2, 2)
-    cum_b, cum = cumulative_integral(g_nodes, half, nodes)
-    end_idx = jnp.clip(jnp.searchsorted(b, 1.0 if u_end is None else u_end, side="left"), 0, n_p)
-    flags = jnp.where(too_many, FLAG_ROOTS, 0) | jnp.where(jnp.any(mvc <= 0), FLAG_MVC, 0)
-    return _Phase(
-        b, u, load, mvc, active, g_nodes, load_nodes, cum, cum_b[-1], cum_b[end_idx], flags
-    )
-
-
-def _locate(task: Task, t):
-    """Completed cycles before time `t` (s), the phase kind at `t` and its normalised time."""
-    period = task.period
-    m = task.rest_every
-    if m == 0:
-        c = jnp.floor(t / period)
-        r = t - c * period
-        in_rest = jnp.asarray(False)
-    else:
-        block = m * period + task.rest_duration
-        nb = jnp.floor(t / block)
-        r_b = t - nb * block
-        in_rest = r_b >= m * period
-        cb = jnp.where(in_rest, m, jnp.floor(r_b / period))
-        c = nb * m + cb
-        r = jnp.where(in_rest, 0.0, r_b - cb * period)
-    push = r < task.t_push
-    kind = jnp.where(in_rest, REST, jnp.where(push, PUSH, PULL))
-    u = jnp.where(push, r / task.t_push, (r - task.t_push) / task.t_pull)
-    return c, kind, jnp.clip(jnp.where(in_rest, 0.0, u), 0.0, 1.0)
 
 
 def _cycle_start(task: Task, c):
@@ -158,7 +68,7 @@ def _cycle_start(task: Task, c):
     return c * task.period + rests
 
 
-def _crossing(ph: _Phase, first, level, jg, k, duration, vinv: np.ndarray):
+def _crossing(ph: PhaseSamples, first, level, jg, k, duration, vinv: np.ndarray):
     """Normalised time of the first risk crossing of group `jg` (0…3, joint-major) in a
     phase: bracketed secant steps on the margin between sample `first − 1` and the first
     sample past the level, with the load and `g` interpolated by the piece's polynomial
@@ -199,11 +109,14 @@ def periodic_summary(
     nodes: int = NODES,
     max_roots: int = MAX_ROOTS,
     range_of_motion: RangeOfMotion | bool | None = None,
+    max_phases: int | None = None,
 ) -> PeriodicSummary:
-    """The outcome of a whole shift of Ma's model from one cycle, exactly (no time stepping).
+    """The outcome of a whole shift from one cycle's samples, exactly (no time stepping).
 
-    Differentiable, and cheap to `vmap`: the cost of a case does not grow with
-    `task.duration`. Checks its inputs as [`jaxfatigue.simulate`][] does (eagerly for
+    Differentiable, and cheap to `vmap`: for Ma's models the cost of a case does not grow
+    with `task.duration`; for the three-compartment model it grows with the number of
+    phases, by a closed-form update per piece (see [`jaxfatigue.simulate`][]'s
+    `method="piecewise"`). Checks its inputs as [`jaxfatigue.simulate`][] does (eagerly for
     concrete values, compiled in with `eqx.error_if` under a trace);
     [`jaxfatigue.sweep`][] flags bad cases instead of raising.
 
@@ -211,8 +124,10 @@ def periodic_summary(
 
     - `task`, `operator`: the [`jaxfatigue.Task`][] (rest schedules included) and
       [`jaxfatigue.Operator`][].
-    - `model`: a [`jaxfatigue.Ma2009`][] (the fast path needs an ODE linear in Γcem with no
-      recovery; other models go through [`jaxfatigue.simulate`][]).
+    - `model`: a [`jaxfatigue.Ma2009`][] or [`jaxfatigue.MaRecovery`][] (their ODE is linear
+      in Γcem: closed forms over the shift), or a [`jaxfatigue.ThreeCompartment`][] with
+      `LD == LR` and `r_rule="rest"` (the exact piecewise-linear engine; its
+      `risk_cycles` counts the cycles before the risk within the shift, `inf` beyond it).
     - `strength`: the strength model (e.g. [`jaxfatigue.ChaffinStrength`][]).
     - `mode`, `mvc`: as in [`jaxfatigue.simulate`][] (keyword-only, static).
     - `pieces`, `nodes`: uniform pieces per phase (`>= 1`) and Gauss–Lobatto nodes per
@@ -220,10 +135,12 @@ def periodic_summary(
       `max_roots` per joint and phase, `>= 0`) and at the shift's end (static).
     - `range_of_motion`: as in [`jaxfatigue.simulate`][] (default: warn outside the AAOS
       ranges; `False`: no check).
+    - `max_phases`: for the three-compartment model, the static number of phases to
+      integrate (default: the task's own count; pass it when durations are traced).
 
     **Returns:** a [`jaxfatigue.PeriodicSummary`][].
 
-    **Raises:** `TypeError` for a model other than Ma2009; `ValueError` for an unknown `mode`
+    **Raises:** `TypeError` for another model; `ValueError` for an unknown `mode`
     or `mvc`, `pieces`, `nodes` or `max_roots` out of range, an unreachable `p0`/`pf`, a path
     through the arm's inner unreachable disc, Γ_MVC ≤ 0 on the path, or more torque sign
     changes in a phase than `max_roots`.
@@ -233,10 +150,14 @@ def periodic_summary(
     doi:10.1090/S0025-5718-69-99647-1 (Gauss–Lobatto: §4)
     """
     warn_if_float32()
-    if not getattr(model, "exact_periodic", False):
+    if isinstance(model, ThreeCompartment):
+        if not piecewise_applies(model):
+            resolve_method(model, "piecewise")  # raises, saying why
+        max_phases = _phase_count(task, max_phases)
+    elif not getattr(model, "exact_periodic", False):
         raise TypeError(
-            f"the periodic fast path needs a Ma2009 or MaRecovery model (linear in Γcem), got "
-            f"{type(model).__name__}; use simulate (or sweep with method='ode')"
+            f"the periodic fast path needs a Ma2009, MaRecovery or ThreeCompartment model, "
+            f"got {type(model).__name__}; use simulate (or sweep with method='ode')"
         )
     check_choice("mode", mode, MODES)
     check_choice("mvc", mvc, MVC_MODES)
@@ -246,7 +167,7 @@ def periodic_summary(
         # checks would otherwise run (and compile) operation by operation.
         return _checked_summary(
             task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
-            max_roots=max_roots,
+            max_roots=max_roots, max_phases=max_phases,
         )  # fmt: skip
     check_path_reachable(task.p0, task.pf, operator.arm)
     warn_outside_range(task, operator, resolve_range_of_motion(range_of_motion))
@@ -260,8 +181,9 @@ def periodic_summary(
         pieces=pieces,
         nodes=nodes,
         max_roots=max_roots,
+        max_phases=max_phases,
     )
-    code = jnp.where((s.flags & FLAG_MVC) > 0, 1, jnp.where((s.flags & FLAG_ROOTS) > 0, 2, 0))
+    code = _flag_code(s.flags)
     if is_traced(code):
         return eqx.branched_error_if(s, code > 0, code, _result_messages(max_roots))
     if int(code):
@@ -283,7 +205,33 @@ def _result_messages(max_roots):
         "Γ_MVC (Chaffin capacity along the path) must be > 0 N·m",
         f"a joint torque changes sign more than max_roots={max_roots} times in a phase: "
         "raise max_roots or use simulate",
+        PROBLEMS[PROBLEM_SWITCHES].replace("pass method='ode'", "use simulate(method='ode')"),
+        PROBLEMS[PROBLEM_ENGINE].replace("pass method='ode'", "use simulate(method='ode')"),
     )
+
+
+def _flag_code(flags):
+    """The first problem in `flags` as an index into `_result_messages` (0: none)."""
+    code = jnp.asarray(0)
+    for c, bit in reversed(
+        ((1, FLAG_MVC), (2, FLAG_ROOTS), (3, _cp.FLAG_SWITCHES), (4, _cp.FLAG_ENGINE))
+    ):
+        code = jnp.where((flags & bit) > 0, c, code)
+    return code
+
+
+def _phase_count(task, max_phases):
+    """The static phase count for the three-compartment engine."""
+    if max_phases is not None:
+        if isinstance(max_phases, bool) or not isinstance(max_phases, int) or max_phases < 1:
+            raise ValueError(f"max_phases must be an int >= 1, got {max_phases!r}")
+        return max_phases
+    if is_traced((task.t_push, task.t_pull, task.duration, task.rest_duration)):
+        raise ValueError(
+            "the three-compartment model needs a static phase count: pass max_phases= when "
+            "the task's durations are traced"
+        )
+    return check_phase_count(task)
 
 
 def _check_quadrature(pieces, nodes, max_roots):
@@ -307,9 +255,18 @@ def _periodic_summary(
     pieces: int = PIECES,
     nodes: int = NODES,
     max_roots: int = MAX_ROOTS,
+    max_phases: int | None = None,
+    loop: str = "scan",
 ) -> PeriodicSummary:
     """`periodic_summary` without input checks (the sweep and the layout search mask
-    invalid cases themselves)."""
+    invalid cases themselves). For the three-compartment model `max_phases` is required
+    and `loop="while"` is cheaper under `vmap` (forward-mode differentiable only)."""
+    if isinstance(model, ThreeCompartment):
+        return _cp.summary(
+            task, operator, model, strength, mode=mode, mvc_c=_initial_mvc(task, operator,
+            strength, mvc), n=max_phases, pieces=pieces, nodes=nodes, max_roots=max_roots,
+            loop=loop,
+        )  # fmt: skip
     if isinstance(model, MaRecovery):
         return _recovery_summary(
             task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
@@ -404,31 +361,6 @@ def _periodic_summary(
     )
 
 
-def _columns(kind, mode):
-    """The groups that can work in a phase: its own (static) unless they follow the
-    torque's direction."""
-    return [0, 1] if mode == "torque_direction" else [kind]
-
-
-def _peaks(phases, c_end, kind_end, u_end, mode):
-    """The largest relative load and torque (N·m) of each group while it works within the
-    shift (`(2, 2)` each, 0 for a group that never works)."""
-    peak = jnp.full((2, 2), -jnp.inf)
-    peak_torque = jnp.full((2, 2), -jnp.inf)
-    for kind, ph in zip((PUSH, PULL), phases, strict=True):
-        cols = _columns(kind, mode)
-        # Samples inside the shift (matters only for a shift shorter than a cycle).
-        in_shift = (c_end >= 1) | (kind < jnp.where(kind_end == REST, 2, kind_end))
-        in_shift = in_shift | ((kind_end == kind) & (ph.u <= u_end))  # (S,)
-        load, active = ph.load[:, :, cols], ph.active[:, :, cols]
-        seen = active & in_shift[:, None, None]
-        pk = jnp.max(jnp.where(seen, load / ph.mvc[:, :, cols], -jnp.inf), axis=0)
-        peak = peak.at[:, cols].max(pk)
-        peak_torque = peak_torque.at[:, cols].max(jnp.max(jnp.where(seen, load, -jnp.inf), axis=0))
-    finite = jnp.isfinite(peak)
-    return jnp.where(finite, peak, 0.0), jnp.where(finite, peak_torque, 0.0)
-
-
 def _initial_mvc(task, operator, strength, mvc):
     """The constant Γ_MVC (`(2, 2)`, or `None` for the posture-dependent one)."""
     if mvc != "constant":
@@ -482,7 +414,9 @@ _periodic_summary_jit = eqx.filter_jit(_periodic_summary)
 
 
 @eqx.filter_jit
-def _checked_summary(task, operator, model, strength, *, mode, mvc, pieces, nodes, max_roots):
+def _checked_summary(
+    task, operator, model, strength, *, mode, mvc, pieces, nodes, max_roots, max_phases
+):  # fmt: skip
     """[`periodic_summary`][] for traced inputs: the checks compiled in (`eqx.error_if`)."""
     task, model = task.validated(), model.validated()
     ok0, okf, ok_path = path_reachable(task, operator)
@@ -490,9 +424,9 @@ def _checked_summary(task, operator, model, strength, *, mode, mvc, pieces, node
     task = eqx.branched_error_if(task, code > 0, code, _REACH_MESSAGES)
     s = _periodic_summary(
         task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
-        max_roots=max_roots,
+        max_roots=max_roots, max_phases=max_phases,
     )  # fmt: skip
-    code = jnp.where((s.flags & FLAG_MVC) > 0, 1, jnp.where((s.flags & FLAG_ROOTS) > 0, 2, 0))
+    code = _flag_code(s.flags)
     return eqx.branched_error_if(s, code > 0, code, _result_messages(max_roots))
 
 

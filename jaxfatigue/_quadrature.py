@@ -113,10 +113,11 @@ def horner(c, s):
     return out
 
 
-def first_fall(margin, lo, hi, steps: int):
+def first_fall(margin, lo, hi, steps: int, *, unroll: bool = True):
     """Where a smooth `margin` falls through 0 in `[lo, hi]` (`margin(lo) > 0 ≥ margin(hi)`
     expected): `steps` bracketed secant steps (Illinois variant), unrolled; `lo` if the margin
-    is not positive there."""
+    is not positive there. `unroll=False` keeps one copy of `margin` in the program (for
+    an expensive margin inside a loop)."""
 
     def illinois(c, _):
         lo_, hi_, m_lo, m_hi, side = c
@@ -131,7 +132,7 @@ def first_fall(margin, lo, hi, steps: int):
         return (lo2, hi2, m_lo2, m_hi2, jnp.where(left, 1, -1)), None
 
     init = (lo, hi, margin(lo), margin(hi), jnp.asarray(0))
-    (lo, hi, m_lo, m_hi, _), _ = jax.lax.scan(illinois, init, None, length=steps, unroll=True)
+    (lo, hi, m_lo, m_hi, _), _ = jax.lax.scan(illinois, init, None, length=steps, unroll=unroll)
     return jnp.where(m_lo > 0, secant_point(lo, hi, m_lo, m_hi), lo)
 
 

@@ -9,23 +9,33 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
+from . import _compartment_path as _cp
 from ._anthropometry import Operator, winter_operator
 from ._dynamics import inverse_dynamics
 from ._fatigue import AbstractFatigueModel, Ma2009
+from ._groups import GROUPS as GROUPS
+from ._groups import JOINTS as JOINTS
+from ._groups import MODES as MODES
+from ._groups import MVC_MODES as MVC_MODES
+from ._groups import Mode as Mode
+from ._groups import MvcMode as MvcMode
+from ._groups import group_loads as group_loads
+from ._groups import working_groups as working_groups
 from ._kinematics import (
     check_path_reachable,
     elbow_position,
     inverse_kinematics,
     joint_motion,
 )
+from ._phase_samples import MAX_ROOTS, NODES, PIECES
 from ._quadrature import torque_zeros
 from ._range_of_motion import RangeOfMotion, warn_outside_range
 from ._range_of_motion import resolve as resolve_range_of_motion
 from ._strength import AbstractStrength, ChaffinStrength
+from ._three_compartment import CompartmentState, ThreeCompartment
 from ._trajectory import (
     PULL,
     PUSH,
-    REST,
     Task,
     hand_state,
     num_phases,
@@ -53,14 +63,6 @@ def check_phase_count(task: Task) -> int:
     return n
 
 
-Mode = Literal["phase", "phase_signed", "torque_direction"]
-MvcMode = Literal["variable", "constant"]
-MODES = ("phase", "phase_signed", "torque_direction")
-MVC_MODES = ("variable", "constant")
-JOINTS = ("shoulder", "elbow")
-GROUPS = ("push", "pull")
-
-
 class PointState(eqx.Module):
     """Everything the model knows at one instant (joint × group arrays are `(2, 2)`)."""
 
@@ -72,35 +74,6 @@ class PointState(eqx.Module):
     mvc: Float[Array, "2 2"]
     load: Float[Array, "2 2"]
     active: Bool[Array, "2 2"]
-
-
-def group_loads(torque: Float[Array, "2"], *, mode: Mode = "phase") -> Float[Array, "2 2"]:
-    """Each group's load Γ_joint (N·m) from the joint torques `[Γ_s, Γ_e]` (flexion positive).
-
-    `phase_signed`: the torque in the group's own direction (push shoulder `+Γ_s`, push elbow
-    `−Γ_e`, pull shoulder `−Γ_s`, pull elbow `+Γ_e`), negative where the torque opposes it.
-    `phase` and `torque_direction`: its magnitude `|Γ|`. Returns joint × group, shape
-    `(2, 2)`.
-    """
-    ts, te = torque[0], torque[1]
-    signed = jnp.array([[ts, -ts], [-te, te]])
-    return signed if mode == "phase_signed" else jnp.abs(signed)
-
-
-def working_groups(torque: Float[Array, "2"], kind, *, mode: Mode = "phase") -> Bool[Array, "2 2"]:
-    """Which groups work (joint × group, `(2, 2)`) in a phase of `kind` (0 push, 1 pull,
-    2 rest). `phase`, `phase_signed`: the phase's own group. `torque_direction`: whatever the
-    phase, the group that produces the joint's torque: shoulder flexors (push group) for
-    `Γ_s > 0`, extensors (pull) for `Γ_s < 0`; elbow flexors (pull group) for `Γ_e > 0`,
-    extensors (push) for `Γ_e < 0`. Nobody works during a rest."""
-    ts, te = torque[0], torque[1]
-    working = kind != REST
-    if mode == "torque_direction":
-        table = jnp.array([[ts > 0, ts < 0], [te < 0, te > 0]])
-    else:
-        is_push, is_pull = kind == PUSH, kind == PULL
-        table = jnp.array([[is_push, is_pull], [is_push, is_pull]])
-    return table & working
 
 
 def point_state(
@@ -271,6 +244,22 @@ class _Problem(eqx.Module):
         # through the root finder is not needed and not stable.
         return jax.lax.stop_gradient(jnp.sort(jnp.concatenate([switches, zeros])))
 
+    def piecewise(self, s_save):
+        """The three-compartment state at the phase times `s_save` from the exact
+        piecewise-linear engine (`_compartment_path`), and a `PROBLEMS` code (0: none)."""
+        sh, _, _ = _cp.shift(
+            self.task, self.operator, self.model, self.strength, mode=self.mode,
+            mvc_c=self.mvc_c, n=self.n, pieces=PIECES, nodes=NODES, max_roots=MAX_ROOTS,
+            n_needed=self.last_j + 1,
+        )  # fmt: skip
+        j = jnp.clip(jnp.floor(s_save).astype(int), 0, self.n - 1)
+        u = jnp.clip(s_save - j, 0.0, 1.0)
+        xs = jax.vmap(_cp.state_at, in_axes=(None, 0, 0, 0))(sh, j, phase_kind(self.task, j), u)
+        ma, mf = xs[..., 0].reshape(-1, 2, 2), xs[..., 1].reshape(-1, 2, 2)
+        ok = (self.model.LD == self.model.LR) & jnp.all(sh.groups.real)
+        problem = _first_problem((PROBLEM_ENGINE, ~ok), (PROBLEM_SWITCHES, sh.missed > 0))
+        return CompartmentState(ma, 1.0 - ma - mf, mf), problem
+
     def solve(self, s_save, rtol, atol, max_steps, adjoint, *, throw=True):
         """Γ state at the phase times `s_save`, and whether the solve succeeded."""
 
@@ -311,8 +300,14 @@ PROBLEMS = (
     "max_phases is smaller than the number of phases the work needs",
     "the ODE solve failed (maximum number of solver steps reached): pass max_steps= or a "
     "larger rtol",
+    "method='piecewise' needs a three-compartment model with LD == LR and real regime "
+    "eigenvalues: pass method='ode'",
+    "method='piecewise' found more load/capacity crossings in a piece than it locates (a "
+    "load that dips across the capacity within ~0.2 s): pass method='ode'",
 )
 PROBLEM_MVC0, PROBLEM_MVC_PATH, PROBLEM_PHASES, PROBLEM_SOLVE = 1, 2, 3, 4
+PROBLEM_ENGINE, PROBLEM_SWITCHES = 5, 6
+METHODS = ("auto", "ode", "piecewise")
 
 
 def raise_problem(out, problem):
@@ -395,6 +390,7 @@ def _simulate(
     max_steps,
     throw=True,
     adjoint=None,
+    method="ode",
 ):
     """The compiled core of `simulate`: the `Simulation` and a `PROBLEMS` code. With
     `throw=True` every check is compiled in; with `False` none is (no host callback, so the
@@ -413,7 +409,12 @@ def _simulate(
     j_eff = jnp.minimum(jnp.repeat(jnp.arange(n), spp), last_j)  # each sample's own phase
     u_eff = jnp.clip(s_grid - j_eff, 0.0, 1.0)
     t_grid = starts[j_eff] + u_eff * durations[j_eff]
-    ys, solved = pb.solve(s_grid, rtol, atol, max_steps, adjoint, throw=throw)
+    if method == "piecewise":
+        ys, engine_problem = pb.piecewise(s_grid)
+        solved = jnp.asarray(True)
+    else:
+        ys, solved = pb.solve(s_grid, rtol, atol, max_steps, adjoint, throw=throw)
+        engine_problem = jnp.asarray(0)
     pts = jax.vmap(state_at)(j_eff, u_eff)
     cem = jax.vmap(pb.model.capacity)(ys, pts.mvc)
     mvc_series = pts.mvc
@@ -429,6 +430,7 @@ def _simulate(
             (PROBLEM_SOLVE, ~solved),
         ),
     )
+    problem = jnp.where(problem > 0, problem, engine_problem)
 
     mask = pts.active & valid[:, None, None]
     peak = jnp.max(jnp.where(mask, pts.load, -jnp.inf), axis=0)
@@ -477,6 +479,7 @@ def simulate(
     range_of_motion: RangeOfMotion | bool | None = None,
     in_graph_checks: bool | None = None,
     adjoint: diffrax.AbstractAdjoint | None = None,
+    method: Literal["auto", "ode", "piecewise"] = "auto",
 ) -> Simulation:
     """Simulate a repetitive push/pull task: hand path → inverse kinematics → Lagrangian
     torques → Chaffin capacities → Ma's fatigue ODE per joint and muscle group, integrated with
@@ -519,6 +522,13 @@ def simulate(
     - `adjoint`: how diffrax differentiates the solve (default
       `diffrax.RecursiveCheckpointAdjoint()`, for `jax.grad`); `diffrax.ForwardMode()` for
       `jax.jvp`, `jax.jacfwd` and forward-over-forward Hessians, cheapest for a few inputs.
+    - `method`: how the fatigue ODE is integrated. `"ode"`: diffrax (any model).
+      `"piecewise"`: for a [`jaxfatigue.ThreeCompartment`][] with `LD == LR` and
+      `r_rule="rest"` (every preset), the exact piecewise-linear engine: each regime of the
+      controller solved in closed form on the phase's pieces, the switches between them
+      located (agrees with a tight diffrax solve to ~1e-9 relative; an 8-h shift in well
+      under a second instead of minutes; `rtol`, `atol`, `max_steps`, `adjoint` are then
+      unused). Default `"auto"`: `"piecewise"` where it applies, else `"ode"`.
 
     **Returns:** a [`jaxfatigue.Simulation`][] with the time series and its `summary`.
 
@@ -539,6 +549,7 @@ def simulate(
         or int(samples_per_phase) < 2
     ):
         raise ValueError(f"samples_per_phase must be >= 2 (an int), got {samples_per_phase!r}")
+    method = resolve_method(o.model, method)
     sim, problem = _simulate(
         o.task,
         o.operator,
@@ -553,8 +564,39 @@ def simulate(
         o.max_steps,
         o.traced if in_graph_checks is None else bool(in_graph_checks),
         adjoint,
+        method,
     )
     return raise_problem(sim, problem)
+
+
+def piecewise_applies(model: AbstractFatigueModel) -> bool:
+    """Whether the exact piecewise-linear engine can integrate `model`: a
+    [`jaxfatigue.ThreeCompartment`][] with the `"rest"` rule and `LD == LR` (assumed when
+    traced; checked inside the program)."""
+    if not isinstance(model, ThreeCompartment) or model.r_rule != "rest":
+        return False
+    if is_traced((model.LD, model.LR)):
+        return True
+    return bool(jnp.all(model.LD == model.LR))
+
+
+def resolve_method(model: AbstractFatigueModel, method: str) -> str:
+    """`"ode"` or `"piecewise"` for `simulate`'s `method` (see there)."""
+    check_choice("method", method, METHODS)
+    if method == "auto":
+        return "piecewise" if piecewise_applies(model) else "ode"
+    if method == "piecewise" and not piecewise_applies(model):
+        raise ValueError(
+            "method='piecewise' needs a ThreeCompartment model with r_rule='rest' and "
+            f"LD == LR, got {type(model).__name__}"
+            + (
+                f" (r_rule={model.r_rule!r}, LD={float(model.LD):g}, LR={float(model.LR):g})"
+                if isinstance(model, ThreeCompartment)
+                else ""
+            )
+            + ": use method='ode'"
+        )
+    return method
 
 
 def check_inputs(

@@ -8,12 +8,13 @@ import equinox as eqx
 import numpy as np
 
 from ._anthropometry import winter_arm_lengths
+from ._compartment_path import FLAG_SWITCHES
 from ._io import atomic_write
 from ._models import get_model
 from ._periodic import FLAG_MVC, FLAG_ROOTS, MAX_ROOTS
 from ._range_of_motion import RangeOfMotion, describe_violation, postures_between, worst_posture
 from ._range_of_motion import resolve as resolve_range_of_motion
-from ._simulate import GROUPS, JOINTS
+from ._simulate import GROUPS, JOINTS, piecewise_applies
 from ._sweep_cases import CHOICES, NUMERIC, build_cases, derived, model_parameters
 from ._sweep_engine import (
     BODY_KEYS,
@@ -36,7 +37,7 @@ from ._sweep_engine import (
 )
 from ._validation import check_choice
 
-METHODS = ("auto", "periodic", "ode")
+METHODS = ("auto", "periodic", "piecewise", "ode")
 
 
 class SweepResult(eqx.Module):
@@ -49,7 +50,7 @@ class SweepResult(eqx.Module):
       where the case is invalid: `risk_time` (s; `inf` where the risk is not reached within
       the shift), `cem_final` and `mvc_initial` (N·m), `peak_load` (largest
       Γ_joint/Γ_MVC while working) and `torque_peak` (N·m).
-    - `method`: `"periodic"` or `"ode"`; `model`: the model's name.
+    - `method`: `"periodic"`, `"piecewise"` or `"ode"`; `model`: the model's name.
     - `population` (with `sweep(..., population=...)`, else empty): `quantile`, and per case
       `(N,)` `at_risk_fraction` and `unable_fraction` of the workforce and
       `risk_time_quantile` (s), the `quantile` of its earliest risk times.
@@ -227,6 +228,11 @@ def _reason(flags: int, case: dict, rmin: float, rmax: float, model_keys, rom=No
         p = a + worst / (len(q) - 1) * (b - a)
         where = f"hand at {np.round(p, 4).tolist()} m"
         parts.append(f"range_of_motion: {describe_violation(q[worst], rom, where)}")
+    if flags & FLAG_SWITCHES:
+        parts.append(
+            "more load/capacity crossings in a piece than the piecewise engine locates "
+            "(use method='ode')"
+        )
     if flags & FLAG_SOLVE:
         parts.append("the ODE solve failed for this case (maximum number of solver steps reached)")
     if flags & FLAG_ROOTS:
@@ -313,10 +319,13 @@ def sweep(
       axes are columns of a list of cases (equal lengths).
     - `model`: a name from [`jaxfatigue.MODELS`][] (default `"ma2009"`).
     - `method`: `"periodic"` (the exact fast path, [`jaxfatigue.periodic_summary`][];
-      `ma2009` and `ma-recovery`, cost independent of the shift length), `"ode"` (diffrax through
-      [`jaxfatigue.simulate`][]; any model) or `"auto"` (periodic where it applies).
+      `ma2009` and `ma-recovery`, cost independent of the shift length), `"piecewise"` (the
+      three-compartment models' exact piecewise-linear engine, see [`jaxfatigue.simulate`][];
+      `3cc` and `3cc-r`; exact risk times), `"ode"` (diffrax through
+      [`jaxfatigue.simulate`][]; any model) or `"auto"` (periodic or piecewise where they
+      apply).
     - `chunk`: cases per compiled batch (default 2048 periodic, the fastest on a 2-core CPU
-      among 256 to 32768; 16 ode).
+      among 256 to 32768; 256 piecewise; 16 ode).
     - `samples_per_phase`, `rtol`, `atol`: the ODE engine's resolution and tolerances.
     - `part`: `(i, n)`: evaluate only the i-th of n contiguous slices of the cases (for one
       host of a multi-host run; see the README).
@@ -347,12 +356,18 @@ def sweep(
     rom = resolve_range_of_motion(range_of_motion)
     rom_static = rom_limits(rom)
     exact = get_model(model).exact_periodic
+    piecewise = piecewise_applies(get_model(model).preset())
     if method == "auto":
-        method = "periodic" if exact else "ode"
+        method = "periodic" if exact else "piecewise" if piecewise else "ode"
     if method == "periodic" and not exact:
         raise ValueError(
             f"method='periodic' needs a model linear in Γcem ('ma2009' or 'ma-recovery'), "
             f"got {model!r}; use method='ode'"
+        )
+    if method == "piecewise" and not piecewise:
+        raise ValueError(
+            f"method='piecewise' needs a three-compartment model ('3cc' or '3cc-r'), got "
+            f"{model!r}; use method='ode'"
         )
     axes, fixed = dict(axes or {}), dict(fixed or {})
     if population is not None:
@@ -381,7 +396,7 @@ def sweep(
         table = {k: v[lo:hi] for k, v in table.items()}
         shape = None
     n = hi - lo
-    chunk = int(chunk or (2048 if method == "periodic" else 16))
+    chunk = int(chunk or {"periodic": 2048, "piecewise": 256}.get(method, 16))
     if chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
     num = derived(table)
@@ -399,7 +414,7 @@ def sweep(
         ]
     )
     groups = {k: np.flatnonzero(keys == k) for k in dict.fromkeys(keys.tolist())}
-    n_phases, max_steps = ode_budget(num, model) if method == "ode" else (0, 1024)
+    n_phases, max_steps = ode_budget(num, model) if method != "periodic" else (0, 1024)
     matrix = np.stack([np.asarray(num[k], dtype=float) for k in param_keys])  # (K, n)
 
     statics = {}

@@ -159,8 +159,9 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
     strength = ChaffinStrength(st.sex)
     if all(k in p for k in STRENGTH_KEYS):
         strength = ScaledStrength(strength, jnp.stack([safe_p[k] for k in STRENGTH_KEYS]))
-    if st.method == "periodic":
-        s = _periodic_summary(task, operator, model, strength, mode=st.mode, mvc=st.mvc)
+    if st.method in ("periodic", "piecewise"):
+        extra = {"max_phases": st.n_phases, "loop": "while"} if st.method == "piecewise" else {}
+        s = _periodic_summary(task, operator, model, strength, mode=st.mode, mvc=st.mvc, **extra)
         out = {k: getattr(s, k) for k in OUTPUTS}
         flags |= jnp.where(ok, s.flags, 0)
     else:
@@ -213,12 +214,16 @@ def _safe_value(key: str, st: Static):
 def evaluate_batch(
     params: jax.Array, keys: tuple[str, ...], st: Static, model_keys: tuple[str, ...]
 ) -> dict:
-    """`evaluate_case` vmapped over the cases: `params` is `(len(keys), cases)`, one row per
-    parameter named in `keys` (static)."""
+    """`evaluate_case` over the cases: `params` is `(len(keys), cases)`, one row per
+    parameter named in `keys` (static). Vectorised (`vmap`), except for the piecewise
+    engine: its cost is in the phases past a case's first crossing, which a batch would
+    pay for every case, so the cases run one after the other (`lax.map`)."""
 
     def one(col):
         return evaluate_case(dict(zip(keys, col, strict=True)), st, model_keys)
 
+    if st.method == "piecewise":
+        return jax.lax.map(one, params.T)
     return jax.vmap(one, in_axes=1)(params)
 
 

@@ -1,0 +1,149 @@
+"""What the fast paths share: one phase kind's samples (breakpoints cut at the torque
+zeros, Gauss–Lobatto nodes per piece, the loads, Γ_MVC and working groups there), where a
+time falls in the shift, the groups' peak loads, and the summary they return."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Bool, Float, Int
+
+from ._groups import group_loads, working_groups
+from ._pointwise import phase_torque
+from ._quadrature import cumulative_integral, lobatto_tables, sorted_small, torque_zeros
+from ._trajectory import PULL, PUSH, REST, Task
+
+#: Default quadrature: uniform pieces per phase and Gauss–Lobatto nodes per piece (ends
+#: included and shared with the neighbours, so 5 new samples a piece; exact to degree 9). With
+#: these the per-cycle integrals agree with a 64-piece, 16-node rule to better than 1e-9
+#: relative on 800 random layouts (6e-10 at worst; tests/test_periodic.py checks 1e-8). Fewer
+#: samples miss 1e-9: 3 pieces of 6 nodes give 1.5e-9 to 2e-8, 4 pieces of 5 nodes 4e-8 to 9e-8.
+PIECES, NODES, MAX_ROOTS = 4, 6, 2
+
+
+class PeriodicSummary(eqx.Module):
+    """The shift's outcome per joint × group (`(2, 2)`: rows shoulder/elbow, columns
+    push/pull), from [`jaxfatigue.periodic_summary`][].
+
+    - `mvc_initial`: Γcem(0), N·m.
+    - `cem_final`: Γcem at the end of the shift, N·m.
+    - `risk_time`: first time (s) Γcem falls to the working group's Γ_joint; `inf` if not
+      within the shift.
+    - `peak_load`: largest relative load Γ_joint/Γ_MVC while the group works (0 if never).
+    - `torque_peak`: largest Γ_joint (N·m) while the group works (0 if never).
+    - `cycle_integral`: `∫ g dt` over one cycle (s), the per-cycle decay of `log Γcem` is
+      `k` times it.
+    - `risk_cycles`: the (real-valued) number of cycles at which the risk would first be
+      reached, ignoring the shift's end (`inf` if never); smooth in the task, for
+      optimisation.
+    - `flags`: int bit mask of problems found (see `jaxfatigue.sweep` reasons): `256` if a
+      torque changes sign more often in a phase than the quadrature resolves, `128` if
+      Γ_MVC ≤ 0 somewhere on the path.
+    """
+
+    mvc_initial: Float[Array, "2 2"]
+    cem_final: Float[Array, "2 2"]
+    risk_time: Float[Array, "2 2"]
+    peak_load: Float[Array, "2 2"]
+    torque_peak: Float[Array, "2 2"]
+    cycle_integral: Float[Array, "2 2"]
+    risk_cycles: Float[Array, "2 2"]
+    flags: Int[Array, ""]
+
+
+FLAG_MVC = 128
+FLAG_ROOTS = 256
+
+
+class PhaseSamples(eqx.Module):
+    """One phase kind's samples: breakpoints `b` (P+1), nodes `x` (P, N), and at the samples
+    `[x_i0 = b_i, x_i1 … x_iN−2]` per piece then `b_P` (S = P (N−1) + 1) the loads, Γ_MVC
+    and working mask."""
+
+    b: Float[Array, " P+1"]
+    u: Float[Array, " S"]
+    load: Float[Array, "S 2 2"]
+    mvc: Float[Array, "S 2 2"]
+    active: Bool[Array, "S 2 2"]
+    g_nodes: Float[Array, "P N 2 2"]
+    load_nodes: Float[Array, "P N 2 2"]
+    cum: Float[Array, "S 2 2"]  # ∫₀^u g du at every sample
+    total: Float[Array, "2 2"]  # ∫₀¹ g du
+    at_end: Float[Array, "2 2"]  # ∫₀^u_end g du
+    flags: Int[Array, ""]
+
+
+def phase_samples(task, operator, strength, kind, u_end, mode, mvc_c, pieces, nodes, max_roots):
+    xi = lobatto_tables(nodes)[0]
+    roots, too_many = torque_zeros(task, operator, kind, max_roots)
+    ends = [] if u_end is None else [u_end[None]]  # None: no breakpoint at the shift's end
+    b = sorted_small(jnp.concatenate([jnp.linspace(0.0, 1.0, pieces + 1), roots, *ends]))
+    a_, b_ = b[:-1], b[1:]
+    half = (b_ - a_) / 2
+    x = a_[:, None] + half[:, None] * (jnp.asarray(xi)[None, :] + 1.0)  # (P, N), x[:, 0] = a_
+    n_p = b.shape[0] - 1
+    u = jnp.concatenate([x[:, :-1].reshape(-1), b[-1:]])  # each piece's nodes but its last
+
+    def at(ui):
+        tau, q = phase_torque(task, operator, kind, ui, angles=True)
+        mvc = strength(q) if mvc_c is None else mvc_c
+        return group_loads(tau, mode=mode), mvc, working_groups(tau, kind, mode=mode)
+
+    load, mvc, active = jax.vmap(at)(u)
+    g = jnp.where(active, load / mvc, 0.0)
+    node_idx = (np.arange(n_p)[:, None] * (nodes - 1) + np.arange(nodes)[None, :]).reshape(-1)
+    g_nodes = g[node_idx].reshape(n_p, nodes, 2, 2)
+    load_nodes = load[node_idx].reshape(n_p, nodes, 2, 2)
+    cum_b, cum = cumulative_integral(g_nodes, half, nodes)
+    end_idx = jnp.clip(jnp.searchsorted(b, 1.0 if u_end is None else u_end, side="left"), 0, n_p)
+    flags = jnp.where(too_many, FLAG_ROOTS, 0) | jnp.where(jnp.any(mvc <= 0), FLAG_MVC, 0)
+    return PhaseSamples(
+        b, u, load, mvc, active, g_nodes, load_nodes, cum, cum_b[-1], cum_b[end_idx], flags
+    )
+
+
+def locate(task: Task, t):
+    """Completed cycles before time `t` (s), the phase kind at `t` and its normalised time."""
+    period = task.period
+    m = task.rest_every
+    if m == 0:
+        c = jnp.floor(t / period)
+        r = t - c * period
+        in_rest = jnp.asarray(False)
+    else:
+        block = m * period + task.rest_duration
+        nb = jnp.floor(t / block)
+        r_b = t - nb * block
+        in_rest = r_b >= m * period
+        cb = jnp.where(in_rest, m, jnp.floor(r_b / period))
+        c = nb * m + cb
+        r = jnp.where(in_rest, 0.0, r_b - cb * period)
+    push = r < task.t_push
+    kind = jnp.where(in_rest, REST, jnp.where(push, PUSH, PULL))
+    u = jnp.where(push, r / task.t_push, (r - task.t_push) / task.t_pull)
+    return c, kind, jnp.clip(jnp.where(in_rest, 0.0, u), 0.0, 1.0)
+
+
+def columns(kind, mode):
+    """The groups that can work in a phase: its own (static) unless they follow the
+    torque's direction."""
+    return [0, 1] if mode == "torque_direction" else [kind]
+
+
+def peaks(phases, c_end, kind_end, u_end, mode):
+    """The largest relative load and torque (N·m) of each group while it works within the
+    shift (`(2, 2)` each, 0 for a group that never works)."""
+    peak = jnp.full((2, 2), -jnp.inf)
+    peak_torque = jnp.full((2, 2), -jnp.inf)
+    for kind, ph in zip((PUSH, PULL), phases, strict=True):
+        cols = columns(kind, mode)
+        # Samples inside the shift (matters only for a shift shorter than a cycle).
+        in_shift = (c_end >= 1) | (kind < jnp.where(kind_end == REST, 2, kind_end))
+        in_shift = in_shift | ((kind_end == kind) & (ph.u <= u_end))  # (S,)
+        load, active = ph.load[:, :, cols], ph.active[:, :, cols]
+        seen = active & in_shift[:, None, None]
+        pk = jnp.max(jnp.where(seen, load / ph.mvc[:, :, cols], -jnp.inf), axis=0)
+        peak = peak.at[:, cols].max(pk)
+        peak_torque = peak_torque.at[:, cols].max(jnp.max(jnp.where(seen, load, -jnp.inf), axis=0))
+    finite = jnp.isfinite(peak)
+    return jnp.where(finite, peak, 0.0), jnp.where(finite, peak_torque, 0.0)
