@@ -59,7 +59,10 @@ class ThreeCompartment(AbstractFatigueModel):
     solver cuts its steps); under the `"rest"` rule `R_eff` switches only where a group starts
     or stops working, which `simulate` places on phase switches that the solver steps to
     exactly. Gradients stay finite. The controller makes the system stiff (time constant
-    `1/LD` = 0.1 s): explicit steps are ~0.3 s, so long simulations take many steps.
+    `1/LD` = 0.1 s): explicit steps are ~0.3 s, so long diffrax simulations take many steps.
+    With `LD = LR` and the `"rest"` rule (every preset) [`jaxfatigue.simulate`][] integrates
+    it exactly and fast instead (`method="piecewise"`): the controller is then
+    `C = L min(TL − MA, MR)`, two linear regimes solved in closed form.
 
     **Arguments** (rates in **s⁻¹**, per joint):
 

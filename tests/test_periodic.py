@@ -134,9 +134,28 @@ def test_gradients_match_finite_differences(operator):
     )
 
 
-def test_needs_a_model_linear_in_capacity(operator):
-    with pytest.raises(TypeError, match=r"Ma2009 or MaRecovery.*ThreeCompartment"):
-        jf.periodic_summary(jf.Task(), operator, jf.get_model("3cc").preset(), STRENGTH)
+class _Linear(jf.AbstractFatigueModel):
+    """A model of the library's interface that no fast path knows."""
+
+    def initial_state(self, mvc0):
+        return mvc0
+
+    def vector_field(self, state, load, mvc, active):
+        return -state * 0.0
+
+    def capacity(self, state, mvc):
+        return state
+
+
+def test_needs_a_model_with_a_fast_path(operator):
+    with pytest.raises(
+        TypeError, match=r"Ma2009, MaRecovery or ThreeCompartment model, got _Linear"
+    ):
+        jf.periodic_summary(jf.Task(), operator, _Linear(), STRENGTH)
+    with pytest.raises(ValueError, match=r"r_rule='recovering'.*use method='ode'"):
+        jf.periodic_summary(
+            jf.Task(), operator, jf.ThreeCompartment(r_rule="recovering"), STRENGTH
+        )
 
 
 def test_closed_form_dynamics_equals_lagrangian(operator):
