@@ -165,8 +165,9 @@ def _check_options(model, margin, resolution, every_cycles, every_s, rest_s, max
     if not model.exact_periodic:
         raise ValueError(
             f"design_rest needs a model with the exact periodic fast path and recovery "
-            f"(MaRecovery), got {type(model).__name__}; the three-compartment models have no "
-            "fast path yet"
+            f"(MaRecovery), got {type(model).__name__}; the three-compartment models' shifts "
+            "are exact and fast (simulate, method='piecewise') but have no closed form over "
+            "the schedule, and a schedule search over them is not built yet"
         )
     for name, value in (("margin", margin), ("resolution", resolution)):
         if not (isinstance(value, (int, float)) and math.isfinite(value)):

@@ -121,7 +121,7 @@ def test_no_rest_needed(operator):
     "kw, match",
     [
         ({"model": jf.Ma2009()}, "rest cannot help Ma2009"),
-        ({"model": jf.get_model("3cc").preset()}, "no fast path"),
+        ({"model": jf.get_model("3cc").preset()}, "no closed form over the schedule"),
         ({"margin": -0.1}, "margin must be >= 0"),
         ({"resolution": 0.0}, "resolution must be > 0 s"),
         ({"every_cycles": 0}, "every_cycles must be an int >= 1"),

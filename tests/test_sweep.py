@@ -168,9 +168,13 @@ def test_other_models_use_the_ode_engine():
     p = jf.sweep(axes, fixed=fixed, model="ma-recovery")
     assert p.method == "periodic"
     np.testing.assert_allclose(p.cem_final, r.cem_final, rtol=1e-8)
-    # The three-compartment models have no fast path.
+    # The three-compartment models take the piecewise engine by default, which agrees.
     t = jf.sweep({"minutes": [0.2]}, model="3cc")
-    assert t.method == "ode" and t.valid.all()
+    o = jf.sweep({"minutes": [0.2]}, model="3cc", method="ode")
+    assert t.method == "piecewise" and o.method == "ode" and t.valid.all()
+    np.testing.assert_allclose(t.cem_final, o.cem_final, rtol=1e-8)
+    with pytest.raises(ValueError, match="method='piecewise' needs a three-compartment"):
+        jf.sweep({"minutes": [0.2]}, model="ma2009", method="piecewise")
 
 
 _SHARDED = """
