@@ -153,6 +153,7 @@ sys.exit(console_main(sys.argv[1:]))
 """
 
 
+@pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
 def test_ctrl_c_while_writing_keeps_the_previous_file(tmp_path):
     import signal
     import subprocess

@@ -114,6 +114,24 @@ def test_fixed_population_equals_simulate():
     assert r.at_risk_se.max() == 0.0
 
 
+@pytest.mark.slow
+def test_three_compartment_population_takes_the_piecewise_engine():
+    # F varies between operators; every one's risk time is its simulate's (diffrax) within
+    # the latter's sample interpolation, and the same with method="ode".
+    pop = jf.Population(F_shoulder=jf.LogNormal(0.2, 0.05))
+    task = jf.Task(duration=60.0, push_force=40.0)
+    model = jf.ThreeCompartment(F_elbow=0.1, R_shoulder=0.01)
+    fast = jf.population_risk(task, pop, model, n=4, key=3)
+    ode = jf.population_risk(task, pop, model, n=4, key=3, method="ode")
+    np.testing.assert_allclose(fast.samples["F_shoulder"], ode.samples["F_shoulder"])
+    finite = np.isfinite(ode.risk_time)
+    assert finite.any()
+    np.testing.assert_array_equal(np.isfinite(fast.risk_time), finite)
+    np.testing.assert_allclose(fast.risk_time[finite], ode.risk_time[finite], atol=0.1)
+    with pytest.raises(ValueError, match="method='piecewise' needs a three-compartment"):
+        jf.population_risk(task, pop, jf.Ma2009(), n=4, method="piecewise")
+
+
 SHORT = jf.Task(duration=420.0)  # 7 min: a fraction of the k's reach the risk
 
 
@@ -155,6 +173,7 @@ def test_at_risk_fraction_matches_the_lognormal_closed_form():
     assert np.all(np.diff(r.percent_capable) <= 0)
 
 
+@pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
 def test_mix_weights_the_members_fractions():
     # Two fixed members, one at risk within the work (fast k) and one not: the workforce's
     # fraction is the weight of the first.
@@ -169,6 +188,7 @@ def test_mix_weights_the_members_fractions():
     assert r.percent_capable[-1] == pytest.approx(70.0)
 
 
+@pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
 def test_operators_who_cannot_reach_are_unable_not_silently_dropped(tmp_path):
     short = jf.Population(stature=1.40, mass=50.0, sex="female")
     r = jf.population_risk(TASK, short, n=3, key=0)

@@ -140,6 +140,7 @@ def test_bad_requests(operator, kw, match):
         jf.design_rest(task, operator, model, verify=False, **args)
 
 
+@pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
 def test_infeasible_requests(operator):
     heavy = jf.Task(push_force=150.0, duration=1800.0)
     model = jf.MaRecovery(20.0, 20.0, 0.2, 0.2)

@@ -13,7 +13,7 @@ from .._io import write_text
 from .._models import MODELS
 from .._range_of_motion import RangeOfMotion
 from .._range_of_motion import resolve as resolve_range_of_motion
-from .._simulate import GROUPS, JOINTS, MODES, MVC_MODES
+from .._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies
 from .._sweep import case_reasons, ode_budget
 from .._sweep_engine import BODY_KEYS, STRENGTH_KEYS, TASK_KEYS, Static, rom_limits, run_groups
 from .._trajectory import Task
@@ -207,7 +207,9 @@ def population_risk(
     - `n`: operators (stratified over a mix's members); `key`: a `jax.random` key or an int
       seed (the same key gives the same operators).
     - `mode`, `mvc`: as in [`jaxfatigue.simulate`][].
-    - `method`: `"auto"` (periodic for Ma2009 and MaRecovery), `"periodic"` or `"ode"`.
+    - `method`: `"auto"` (periodic for Ma2009 and MaRecovery, piecewise for the
+      three-compartment models), `"periodic"`, `"piecewise"` or `"ode"` (see
+      [`jaxfatigue.sweep`][]).
     - `range_of_motion`: as in [`jaxfatigue.sweep`][] (default: the AAOS ranges; an
       operator who would have to leave them is unable to do the task).
     - `chunk`, `samples_per_phase`, `rtol`, `atol`: the sweep engine's options.
@@ -232,14 +234,20 @@ def population_risk(
         raise TypeError(f"model must be a fatigue model, got {type(model).__name__}")
     check_choice("mode", mode, MODES)
     check_choice("mvc", mvc, MVC_MODES)
-    check_choice("method", method, ("auto", "periodic", "ode"))
+    check_choice("method", method, ("auto", "periodic", "piecewise", "ode"))
     name = _model_name(model)
     exact = MODELS[name].exact_periodic
+    piecewise = piecewise_applies(model)
     if method == "auto":
-        method = "periodic" if exact else "ode"
+        method = "periodic" if exact else "piecewise" if piecewise else "ode"
     if method == "periodic" and not exact:
         raise ValueError(
             f"method='periodic' needs Ma2009 or MaRecovery, got {name!r}; use method='ode'"
+        )
+    if method == "piecewise" and not piecewise:
+        raise ValueError(
+            f"method='piecewise' needs a three-compartment model with LD == LR and "
+            f"r_rule='rest', got {name!r}; use method='ode'"
         )
     mix = as_mix(population)
     model_keys = tuple(MODELS[name].units)
@@ -252,7 +260,7 @@ def population_risk(
                     f"{name} model's: {', '.join(known)}"
                 )
     mix.counts(n)  # n checked before any work
-    chunk = int(chunk or (2048 if method == "periodic" else 16))
+    chunk = int(chunk or {"periodic": 2048, "piecewise": 256}.get(method, 16))
     if chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
     rom = resolve_range_of_motion(range_of_motion)
@@ -282,7 +290,7 @@ def population_risk(
     matrix = np.stack([columns[k] for k in param_keys])
     budget = {k: columns[k] for k in ("t_push", "t_pull", "duration")}
     budget["rest_every"] = np.full(total, int(task.rest_every))
-    n_phases, max_steps = ode_budget(budget, name) if method == "ode" else (0, 1024)
+    n_phases, max_steps = ode_budget(budget, name) if method != "periodic" else (0, 1024)
 
     groups = {i: np.flatnonzero(strata == i) for i in range(len(mix.members))}
     statics = {
