@@ -56,6 +56,7 @@ def test_options_and_task_file_agree(capsys, tmp_path):
     assert from_file["joints"]["elbow"]["pull"]["risk_time_min"] is not None
 
 
+@pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
 def test_table_and_plots(capsys, tmp_path):
     assert main(["simulate", "--minutes", "0.5", "--plot", str(tmp_path)]) == 0
     text = capsys.readouterr().out

@@ -36,6 +36,7 @@ def test_closed_form_constant_relative_load():
     )
 
 
+@pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
 def test_static_risk_time_is_the_maximum_endurance_time():
     """Γcem meets Γ_joint = f Γ_MVC when the working time reaches MET = −ln f / (k f)."""
     k = jf.Ma2009(6.0, 8.0)

@@ -38,6 +38,7 @@ def fitted():
     return data, k, jf.fit_population(jf.Ma2009(1.0, 1.0), data, key=1, **SMALL)
 
 
+@pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
 def test_recovers_the_population_and_the_subjects(fitted):
     _, k, res = fitted
     assert res.names == ("k_shoulder", "k_elbow")
@@ -59,6 +60,7 @@ def test_recovers_the_population_and_the_subjects(fitted):
     assert res.warnings() == [] or all("R-hat" in w for w in res.warnings())
 
 
+@pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
 def test_curves_bracket_the_data_and_the_closed_form(fitted):
     data, _, res = fitted
     c = res.curves
@@ -90,6 +92,7 @@ def test_same_key_same_draws_and_another_key_others(fitted):
     assert not np.array_equal(other.mu, res.mu)
 
 
+@pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
 def test_json_summary(fitted):
     _, _, res = fitted
     d = res.to_dict()
@@ -100,6 +103,7 @@ def test_json_summary(fitted):
     assert d["diagnostics"]["divergences"] == 0
 
 
+@pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
 def test_netcdf_round_trip_and_population_from_it(fitted, tmp_path):
     _, _, res = fitted
     path = res.to_netcdf(tmp_path / "post.nc")
@@ -122,6 +126,7 @@ def test_netcdf_round_trip_and_population_from_it(fitted, tmp_path):
         assert np.quantile(sampled, q) == pytest.approx(np.quantile(direct, q), rel=0.02)
 
 
+@pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
 def test_population_table_from_fit(fitted, tmp_path):
     _, _, res = fitted
     path = str(res.to_netcdf(tmp_path / "post.nc"))

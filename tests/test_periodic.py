@@ -107,6 +107,7 @@ def test_quadrature_converged_at_defaults(operator):
         assert err < 1e-8
 
 
+@pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
 def test_vmap_equals_loop(operator):
     cases = _random_cases(5, 3)
     tasks = jax.tree_util.tree_map(lambda *v: jnp.stack(v), *[t for t, _ in cases])

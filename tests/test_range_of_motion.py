@@ -47,6 +47,7 @@ def test_contains_and_excess():
     np.testing.assert_allclose(np.rad2deg(rom.excess(outside)), [10.0, 10.0], atol=1e-9)
 
 
+@pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
 def test_simulate_warns_outside_and_not_inside(operator):
     short = dict(duration=20.0)
     task = jf.Task(p0=LAYOUT_OPTIMUM.p0, pf=LAYOUT_OPTIMUM.pf, **short)

@@ -111,6 +111,7 @@ def test_fixed_rest_gives_the_most_cycles_between_rests(operator):
     assert np.all(np.isinf(risk(c))) and np.any(np.isfinite(risk(c + 1)))
 
 
+@pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
 def test_no_rest_needed(operator):
     d = jf.design_rest(jf.Task(duration=600.0), operator, jf.MaRecovery(), verify=False)
     assert d.rest_s == 0.0 and d.every_cycles == 0 and "no rest needed" in d.note
