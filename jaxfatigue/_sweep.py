@@ -8,7 +8,7 @@ import equinox as eqx
 import numpy as np
 
 from ._anthropometry import winter_arm_lengths
-from ._compartment_path import FLAG_SWITCHES
+from ._compartment_path import FLAG_ENGINE, FLAG_SWITCHES
 from ._io import atomic_write
 from ._models import get_model
 from ._periodic import FLAG_MVC, FLAG_ROOTS, MAX_ROOTS
@@ -228,6 +228,8 @@ def _reason(flags: int, case: dict, rmin: float, rmax: float, model_keys, rom=No
         p = a + worst / (len(q) - 1) * (b - a)
         where = f"hand at {np.round(p, 4).tolist()} m"
         parts.append(f"range_of_motion: {describe_violation(q[worst], rom, where)}")
+    if flags & FLAG_ENGINE:
+        parts.append("the piecewise engine needs LD == LR (use method='ode')")
     if flags & FLAG_SWITCHES:
         parts.append(
             "more load/capacity crossings in a piece than the piecewise engine locates "
@@ -321,9 +323,10 @@ def sweep(
     - `method`: `"periodic"` (the exact fast path, [`jaxfatigue.periodic_summary`][];
       `ma2009` and `ma-recovery`, cost independent of the shift length), `"piecewise"` (the
       three-compartment models' exact piecewise-linear engine, see [`jaxfatigue.simulate`][];
-      `3cc` and `3cc-r`; exact risk times), `"ode"` (diffrax through
-      [`jaxfatigue.simulate`][]; any model) or `"auto"` (periodic or piecewise where they
-      apply).
+      `3cc` and `3cc-r`; exact risk times; it needs `LD == LR`, and a case with other gains
+      is flagged), `"ode"` (diffrax through [`jaxfatigue.simulate`][]; any model) or
+      `"auto"` (periodic or piecewise where they apply; `"ode"` when `LD` or `LR` is swept
+      or fixed).
     - `chunk`: cases per compiled batch (default 2048 periodic, the fastest on a 2-core CPU
       among 256 to 32768; 256 piecewise; 16 ode).
     - `samples_per_phase`, `rtol`, `atol`: the ODE engine's resolution and tolerances.
@@ -358,7 +361,9 @@ def sweep(
     exact = get_model(model).exact_periodic
     piecewise = piecewise_applies(get_model(model).preset())
     if method == "auto":
-        method = "periodic" if exact else "piecewise" if piecewise else "ode"
+        # The piecewise engine needs LD == LR: cases that vary the gains go through diffrax.
+        gains = any(k in ("LD", "LR") for k in (*(axes or {}), *(fixed or {})))
+        method = "periodic" if exact else "piecewise" if piecewise and not gains else "ode"
     if method == "periodic" and not exact:
         raise ValueError(
             f"method='periodic' needs a model linear in Γcem ('ma2009' or 'ma-recovery'), "

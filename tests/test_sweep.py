@@ -175,6 +175,13 @@ def test_other_models_use_the_ode_engine():
     np.testing.assert_allclose(t.cem_final, o.cem_final, rtol=1e-8)
     with pytest.raises(ValueError, match="method='piecewise' needs a three-compartment"):
         jf.sweep({"minutes": [0.2]}, model="ma2009", method="piecewise")
+    # Other controller gains: diffrax by default; the piecewise engine flags them.
+    g = jf.sweep({"LR": [10.0, 5.0]}, fixed={"minutes": 0.2}, model="3cc")
+    assert g.method == "ode" and g.valid.all()
+    f = jf.sweep({"LR": [10.0, 5.0]}, fixed={"minutes": 0.2}, model="3cc", method="piecewise")
+    assert f.valid.tolist() == [True, False]
+    assert "LD == LR" in f.reason[1]
+    np.testing.assert_allclose(f.cem_final[0], g.cem_final[0], rtol=1e-8)
 
 
 _SHARDED = """

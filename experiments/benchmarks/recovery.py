@@ -7,8 +7,9 @@ said, every ratio against a baseline run in this same process:
   `simulate` (diffrax);
 - `design_rest` (both schedule parts free, 2,880 candidate periods), cold and warm, without
   and with its `simulate` verification;
-- for the record, the three-compartment models (no fast path yet): one `simulate` of a
-  10-minute shift with `3cc-r`, to scale to 8 hours.
+- for the record, the three-compartment models through diffrax (`method="ode"`): one
+  `simulate` of a 10-minute shift with `3cc-r`, to scale to 8 hours (their piecewise-linear
+  engine is timed in `compartment.py`).
 
 Run: `python experiments/benchmarks/recovery.py` (writes experiments/RECOVERY_BENCHMARK.md).
 """
@@ -82,11 +83,11 @@ def main():
     rows.append(f"| design_rest, 2,880 periods, no verify | {cold_d:.2f} s | {warm_d:.2f} s |")
     rows.append(f"| design_rest, with simulate verify | {cold_v:.2f} s | {warm_v:.2f} s |")
 
-    # 4. 3CC-r, 10 minutes through diffrax (no fast path).
+    # 4. 3CC-r, 10 minutes through diffrax (the piecewise engine: compartment.py).
     three = jf.get_model("3cc-r").preset()
     short = jf.Task(duration=600.0)
-    cold_3, _ = timed(lambda: jf.simulate(short, op, three).summary)
-    warm_3, _ = timed(lambda: jf.simulate(short, op, three).summary)
+    cold_3, _ = timed(lambda: jf.simulate(short, op, three, method="ode").summary)
+    warm_3, _ = timed(lambda: jf.simulate(short, op, three, method="ode").summary)
     rows.append(f"| 10-min 3cc-r, simulate (diffrax) | {cold_3:.2f} s | {warm_3:.2f} s |")
 
     lines += [
@@ -101,9 +102,9 @@ def main():
         f"- design_rest found {d.rest_s:g} s every {d.every_cycles} cycles "
         f"({d.rest_min_per_hour:.2f} min/h); with verification: verified={dv.verified}, "
         f"10 % below the bound at risk={dv.less_rest_at_risk}.",
-        f"- 3cc-r: {warm_3:.2f} s for 10 minutes warm, so about {48 * warm_3:.0f} s for 8 h "
-        "if it scales linearly (not run): the target of ≤ 2 s per 8-h `simulate` and 1,000 "
-        "layouts × 8 h in ≤ 60 s is **not met**; the 3CC fast path is still to do.",
+        f"- 3cc-r through diffrax: {warm_3:.2f} s for 10 minutes warm, so about "
+        f"{48 * warm_3:.0f} s for 8 h if it scales linearly; the piecewise-linear engine (the "
+        "default of `simulate` for the 3CC) is timed in `COMPARTMENT_BENCHMARK.md`.",
         "",
         f"jax {jax.__version__}, 2-core CPU, float64. Run: `python "
         "experiments/benchmarks/recovery.py`.",
