@@ -20,8 +20,16 @@ by Newton steps on the closed forms. No step size depends on the controller's 0.
 time constant: a phase costs the same whatever its length, and the result is exact up to the
 interpolation of the load and rounding.
 
-The shift is a `lax.scan` over its phases (push, pull, rest), `pieces` closed-form updates
-each; records of every piece's segments give the state at any time afterwards.
+Until the first switch (any group) a shift is affine phase by phase: one associative scan of
+the phases' maps gives every phase's start, and the nodes' maps the first phase that
+switches. From there the pieces are advanced one by one (`lax.scan`, or `lax.while_loop` for
+a sweep), switches located only in the pieces whose nodes show one. Records of every piece's
+segments give the state at any time afterwards.
+
+References: T. Xia, L. A. Frey-Law, J. Biomech. 41(14):3046-3052, 2008,
+doi:10.1016/j.jbiomech.2008.07.013 (the model); M. Hochbruck, A. Ostermann, *Exponential
+integrators*, Acta Numerica 19:209-286, 2010, doi:10.1017/S0962492910000048 (the φ
+functions).
 """
 
 import math

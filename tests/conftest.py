@@ -9,3 +9,26 @@ def operator():
     import jaxfatigue as jf
 
     return jf.winter_operator()
+
+
+def _mappings() -> int:
+    try:
+        with open("/proc/self/maps") as f:
+            return sum(1 for _ in f)
+    except OSError:  # not Linux
+        return 0
+
+
+@pytest.fixture(autouse=True)
+def _release_compiled_programs():
+    """Free the compiled programs when a worker holds many: every XLA CPU executable keeps
+    ~3 memory mappings per compiled module (~600 for a `simulate`), and at the kernel's
+    `vm.max_map_count` (65,530 here) the next compile dies inside XLA (SIGSEGV or abort in
+    `backend_compile_and_load`), as CI's slow set did after ~80 compile-heavy tests in one
+    worker. `jax.clear_caches()` releases them."""
+    yield
+    if _mappings() > 30_000:
+        import gc
+
+        jax.clear_caches()
+        gc.collect()

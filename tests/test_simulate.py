@@ -1,6 +1,3 @@
-import subprocess
-import sys
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -82,47 +79,25 @@ def test_gradient_wrt_k_matches_closed_form_at_static_posture():
     )
 
 
-_TRACED_DURATIONS = """
-import jax
-import numpy as np
-import pytest
-
-jax.config.update("jax_enable_x64", True)
-import jaxfatigue as jf
-
-
-def f(t_push, max_phases):
-    return jf.simulate(
-        jf.Task(t_push=t_push, duration=20.0),
-        max_phases=max_phases,
-        samples_per_phase=5,
-        rtol=1e-12,
-        atol=1e-12,  # tight, so that the finite difference is not solver noise
-    ).summary.cem_final[0, 0]
-
-
-with pytest.raises(ValueError, match="pass max_phases="):
-    jax.grad(f)(5.0, None)
-# At t_push = 4.3 s the 20 s of work end inside the third push phase (no kink nearby).
-g = jax.grad(f)(4.3, 6)
-h = 1e-3
-fd = (f(4.3 + h, 6) - f(4.3 - h, 6)) / (2 * h)
-np.testing.assert_allclose(g, fd, rtol=1e-5)
-np.testing.assert_allclose(f(4.3, 6), f(4.3, None), rtol=1e-9)
-print("ok")
-"""
-
-
 @pytest.mark.slow
 def test_traced_durations_need_and_accept_max_phases():
-    # In its own process: in CI's slow set, after some 70 compile-heavy tests in the same
-    # worker, XLA twice crashed (SIGSEGV in backend_compile_and_load) compiling this
-    # program, which compiles and passes in a fresh process (see the stop notes of issue 15).
-    out = subprocess.run(
-        [sys.executable, "-c", _TRACED_DURATIONS], capture_output=True, text=True, timeout=900
-    )
-    assert out.returncode == 0, out.stderr[-3000:]
-    assert out.stdout.strip().endswith("ok")
+    def f(t_push, max_phases):
+        return jf.simulate(
+            jf.Task(t_push=t_push, duration=20.0),
+            max_phases=max_phases,
+            samples_per_phase=5,
+            rtol=1e-12,
+            atol=1e-12,  # tight, so that the finite difference is not solver noise
+        ).summary.cem_final[0, 0]
+
+    with pytest.raises(ValueError, match="pass max_phases="):
+        jax.grad(f)(5.0, None)
+    # At t_push = 4.3 s the 20 s of work end inside the third push phase (no kink nearby).
+    g = jax.grad(f)(4.3, 6)
+    h = 1e-3
+    fd = (f(4.3 + h, 6) - f(4.3 - h, 6)) / (2 * h)
+    np.testing.assert_allclose(g, fd, rtol=1e-5)
+    np.testing.assert_allclose(f(4.3, 6), f(4.3, None), rtol=1e-9)
 
 
 @pytest.mark.slow
