@@ -19,13 +19,15 @@ def _mappings() -> int:
         return 0
 
 
-@pytest.fixture(autouse=True)
+@pytest.fixture(autouse=True, scope="module")
 def _release_compiled_programs():
     """Free the compiled programs when a worker holds many: every XLA CPU executable keeps
     ~3 memory mappings per compiled module (~600 for a `simulate`), and at the kernel's
     `vm.max_map_count` (65,530 here) the next compile dies inside XLA (SIGSEGV or abort in
     `backend_compile_and_load`), as CI's slow set did after ~80 compile-heavy tests in one
-    worker. `jax.clear_caches()` releases them."""
+    worker. `jax.clear_caches()` releases them. Only between test modules: cleared in the
+    middle of `test_fit_population.py` (per test), a later NumPyro run failed inside its
+    sampler's vmap."""
     yield
     if _mappings() > 30_000:
         import gc
