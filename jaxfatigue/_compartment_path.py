@@ -550,18 +550,14 @@ def summary(
     (Γcem = Γ_joint), located on the closed forms; `risk_cycles` counts the cycles before
     it (`inf` if not within the shift: beyond it the 3CC is not extrapolated)."""
     c_end, kind_end, u_end = locate(task, task.duration)
-    idx = jnp.arange(n)
-    last_j = jnp.clip(jnp.searchsorted(phase_starts(task, n), task.duration, "left") - 1, 0, n - 1)
+    starts = phase_starts(task, n)
+    last_j = jnp.clip(jnp.searchsorted(starts, task.duration, "left") - 1, 0, n - 1)
     sh, push, pull = shift(
         task, operator, model, strength, mode=mode, mvc_c=mvc_c, n=n, pieces=pieces,
         nodes=nodes, max_roots=max_roots, n_needed=last_j + 1, loop=loop,
     )  # fmt: skip
-    kind_last = phase_kind(task, idx)[last_j]
-    u_last = jnp.clip(
-        (task.duration - phase_starts(task, n)[last_j]) / phase_durations(task, n)[last_j],
-        0.0,
-        1.0,
-    )
+    kind_last = phase_kind(task, last_j)
+    u_last = jnp.clip((task.duration - starts[last_j]) / phase_durations(task, n)[last_j], 0, 1)
     mf_end = state_at(sh, last_j, kind_last, u_last)[:, 1].reshape(2, 2)
     if mvc_c is None:
         _, q_push = phase_torque(task, operator, PUSH, u_last, angles=True)
