@@ -366,6 +366,29 @@ def _compose(a, b):
     return b[0] @ a[0], jnp.einsum("...ij,...j->...i", b[0], a[1]) + b[1]
 
 
+def regime_d(pcs: Piece, groups: Group, kinds, nodes: int):
+    """Every phase of kinds `kinds` (`n`) from `MA = MF = 0` assuming regime D throughout
+    (exact until the first switch): the maps from a phase's start to its pieces' starts
+    (per kind), every phase's start state `(n, 4, 2)`, and at every node `(n, 4, P, N)` the
+    switching function `TL − (1 − MF)` where the group works (−1 elsewhere; a positive
+    value is a node past the risk) and `TL` (0 where the group does not work)."""
+    s_nodes = jnp.asarray(lobatto_tables(nodes)[0])
+    maps = jax.vmap(jax.vmap(_kind_maps, in_axes=(0, 0, None)), in_axes=(0, None, None))
+    starts_m, nodes_m = maps(pcs, groups, s_nodes)  # (3, 4, P+1 | P, N, ...)
+    phase_maps = jax.tree_util.tree_map(lambda a: a[:, :, -1][kinds], starts_m)  # (n, 4, ...)
+    cum = jax.lax.associative_scan(_compose, phase_maps)
+    x_starts = jnp.concatenate([jnp.zeros((1, 4, 2)), cum[1][:-1]])  # from MA = MF = 0
+
+    def phase_mf(x, kind):  # MF at the nodes of a phase of kind `kind` starting at `x`
+        phi, w = nodes_m[0][kind][..., 1, :], nodes_m[1][kind][..., 1]  # (4, P, N, (2))
+        return jnp.einsum("gpnj,gj->gpn", phi, x) + w
+
+    mf_nodes = jax.vmap(phase_mf)(x_starts, kinds)  # (n, 4, P, N)
+    pc_k = jax.tree_util.tree_map(lambda a: a[kinds], pcs)  # (n, 4, P, ...)
+    sig = jnp.where(pc_k.works[..., None], pc_k.tl_nodes - 1.0 + mf_nodes, -1.0)
+    return starts_m, x_starts, sig, pc_k.tl_nodes
+
+
 def integrate(
     b, pcs: Piece, groups: Group, kinds, t_starts, durations, nodes, n_needed, *, loop="scan"
 ) -> Shift:  # fmt: skip
@@ -380,19 +403,7 @@ def integrate(
     are advanced one by one with their switches located (`_segments`)."""
     s_nodes = jnp.asarray(lobatto_tables(nodes)[0])
     n = kinds.shape[0]
-    maps = jax.vmap(jax.vmap(_kind_maps, in_axes=(0, 0, None)), in_axes=(0, None, None))
-    starts_m, nodes_m = maps(pcs, groups, s_nodes)  # (3, 4, P+1 | P, N, ...)
-    phase_maps = jax.tree_util.tree_map(lambda a: a[:, :, -1][kinds], starts_m)  # (n, 4, ...)
-    cum = jax.lax.associative_scan(_compose, phase_maps)
-    x_starts = jnp.concatenate([jnp.zeros((1, 4, 2)), cum[1][:-1]])  # from MA = MF = 0
-
-    def phase_nodes(x, kind):
-        phi, w = jax.tree_util.tree_map(lambda a: a[kind], nodes_m)  # (4, P, N, ...)
-        return jnp.einsum("gpnij,gj->gpni", phi, x) + w
-
-    xs_nodes = jax.vmap(phase_nodes)(x_starts, kinds)  # (n, 4, P, N, 2)
-    pc_k = jax.tree_util.tree_map(lambda a: a[kinds], pcs)  # (n, 4, P, ...)
-    sig = jnp.where(pc_k.works[..., None], pc_k.tl_nodes - 1.0 + xs_nodes[..., 1], -1.0)
+    starts_m, x_starts, sig, _ = regime_d(pcs, groups, kinds, nodes)
     switching = jnp.any(sig > 0, axis=(1, 2, 3)) & (jnp.arange(n) < n_needed)
     j_star = jnp.where(jnp.any(switching), jnp.argmax(switching), n)
     y_starts = jax.vmap(
@@ -488,12 +499,10 @@ def state_at(shift: Shift, j, kind, u) -> Float[Array, "4 2"]:
     return jax.vmap(one)(jnp.arange(4))
 
 
-def shift(
-    task, operator, model, strength, *, mode, mvc_c, n, pieces, nodes, max_roots, n_needed=None,
-    loop="scan",
-):  # fmt: skip
-    """Integrate a task's first `n` phases for a [`jaxfatigue.ThreeCompartment`][] model
-    (`LD = LR`, `r_rule="rest"`): the `Shift` and the push and pull phases' samples."""
+def tables(task, operator, model, strength, *, mode, mvc_c, pieces, nodes, max_roots):
+    """The pieces of the three phase kinds for a [`jaxfatigue.ThreeCompartment`][] model:
+    breakpoints `b` `(3, P+1)`, the `Piece`s `(3, 4, P)` (push, pull, rest of
+    `task.rest_duration`), the groups `(4,)`, and the push and pull phases' samples."""
     push, pull = (
         phase_samples(task, operator, strength, kind, None, mode, mvc_c, pieces, nodes, max_roots)
         for kind in (PUSH, PULL)
@@ -516,17 +525,30 @@ def shift(
         )
 
     b_rest = jnp.linspace(0.0, 1.0, n_p + 1)
-    rest = jax.vmap(pieces_table, in_axes=(None, None, None, None, 0, None))(
-        b_rest,
-        jnp.zeros((n_p, nodes)),
-        jnp.zeros(n_p, bool),
-        task.rest_duration,
-        groups,
-        nodes,
-    )
+    rest = rest_table(b_rest, groups, task.rest_duration, nodes)
     tables = [kind_table(push, task.t_push), kind_table(pull, task.t_pull), rest]
     pcs = jax.tree_util.tree_map(lambda *a: jnp.stack(a), *tables)
-    b = jnp.stack([push.b, pull.b, b_rest])
+    return jnp.stack([push.b, pull.b, b_rest]), pcs, groups, push, pull
+
+
+def rest_table(b_rest, groups: Group, duration, nodes: int) -> Piece:
+    """The `Piece`s `(4, P)` of a rest of `duration` s (no load) on breakpoints `b_rest`."""
+    n_p = b_rest.shape[0] - 1
+    return jax.vmap(pieces_table, in_axes=(None, None, None, None, 0, None))(
+        b_rest, jnp.zeros((n_p, nodes)), jnp.zeros(n_p, bool), duration, groups, nodes
+    )
+
+
+def shift(
+    task, operator, model, strength, *, mode, mvc_c, n, pieces, nodes, max_roots, n_needed=None,
+    loop="scan",
+):  # fmt: skip
+    """Integrate a task's first `n` phases for a [`jaxfatigue.ThreeCompartment`][] model
+    (`LD = LR`, `r_rule="rest"`): the `Shift` and the push and pull phases' samples."""
+    b, pcs, groups, push, pull = tables(
+        task, operator, model, strength, mode=mode, mvc_c=mvc_c, pieces=pieces, nodes=nodes,
+        max_roots=max_roots,
+    )  # fmt: skip
     idx = jnp.arange(n)
     out = integrate(
         b,

@@ -47,11 +47,17 @@ def cumulative_integral(values, half, nodes: int):
     qmat = integration_matrix(nodes)
     shape = values.shape[2:]
     hb = half.reshape(half.shape + (1,) * len(shape))
-    piece_int = hb * jnp.einsum("n,pn...->p...", jnp.asarray(w), values)
+    # The weights as unrolled multiply-adds rather than `einsum`s: under `vmap` a small
+    # contraction over the nodes axis costs XLA two transposes of the whole batch on CPU.
+    cols = [values[:, n] for n in range(nodes)]
+
+    def weighted(weights):
+        return sum(float(c) * v for c, v in zip(weights, cols, strict=True))
+
+    piece_int = hb * weighted(w)
     cum_b = jnp.concatenate([jnp.zeros((1, *shape)), jnp.cumsum(piece_int, axis=0)])
-    cum_x = cum_b[:-1, None] + hb[:, None] * jnp.einsum(
-        "mn,pn...->pm...", jnp.asarray(qmat[:-1]), values
-    )
+    inner = jnp.stack([weighted(q) for q in qmat[:-1]], axis=1)  # (P, N − 1, ...)
+    cum_x = cum_b[:-1, None] + hb[:, None] * inner
     return cum_b, jnp.concatenate([cum_x.reshape(-1, *shape), cum_b[-1:]])
 
 

@@ -9,14 +9,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _recovery_periodic as rp
+from . import _rest_design_compartment as rdc
 from ._anthropometry import Operator
 from ._fatigue import AbstractFatigueModel, Ma2009
 from ._kinematics import check_path_reachable
-from ._periodic import FLAG_MVC, MAX_ROOTS, _result_messages, recovery_cycle
+from ._periodic import FLAG_MVC, MAX_ROOTS, _initial_mvc, _result_messages, recovery_cycle
 from ._range_of_motion import RangeOfMotion, warn_outside_range
 from ._range_of_motion import resolve as resolve_range_of_motion
-from ._simulate import GROUPS, JOINTS, MODES, MVC_MODES, simulate
+from ._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies, simulate
 from ._strength import AbstractStrength, ChaffinStrength
+from ._three_compartment import ThreeCompartment
 from ._trajectory import Task
 from ._validation import check_choice, warn_if_float32
 
@@ -162,12 +164,17 @@ def _check_options(model, margin, resolution, every_cycles, every_s, rest_s, max
         )
     if not isinstance(model, AbstractFatigueModel):
         raise TypeError(f"model must be a fatigue model, got {type(model).__name__}")
-    if not model.exact_periodic:
+    if isinstance(model, ThreeCompartment):
+        if not piecewise_applies(model):
+            raise ValueError(
+                "design_rest needs the three-compartment model's exact piecewise-linear "
+                f"engine: LD == LR and r_rule='rest' (got LD={float(model.LD):g}, "
+                f"LR={float(model.LR):g}, r_rule={model.r_rule!r})"
+            )
+    elif not model.exact_periodic:
         raise ValueError(
-            f"design_rest needs a model with the exact periodic fast path and recovery "
-            f"(MaRecovery), got {type(model).__name__}; the three-compartment models' shifts "
-            "are exact and fast (simulate, method='piecewise') but have no closed form over "
-            "the schedule, and a schedule search over them is not built yet"
+            f"design_rest needs a model with recovery and a fast path (MaRecovery, or "
+            f"ThreeCompartment with LD == LR), got {type(model).__name__}"
         )
     for name, value in (("margin", margin), ("resolution", resolution)):
         if not (isinstance(value, (int, float)) and math.isfinite(value)):
@@ -224,18 +231,27 @@ def design_rest(
     - neither: the pair with the least total rest in the shift, over `every_cycles` from 1
       to `max_every_cycles` (default: the cycles in the shift, at most 4096).
 
-    The search runs on the exact periodic path (one cycle's integrals, then closed forms
-    per schedule, all candidates at once): a bracket on the exact criterion (no risk in the
-    shift) with Newton steps on the smooth least margin. The rest found is rounded up to
-    `resolution` s (a rest a supervisor can time). With `verify`, `simulate` (the ODE
-    engine) replays the schedule: no risk must be reached; with 10 % less rest (or one more
+    For [`jaxfatigue.MaRecovery`][] the search runs on the exact periodic path (one cycle's
+    integrals, then closed forms per schedule, all candidates at once): a bracket on the
+    exact criterion (no risk in the shift) with Newton steps on the smooth least margin.
+    For the three-compartment models it runs on their exact piecewise-linear engine: until
+    a group's risk the model is linear (regime D), so any schedule's shift is one
+    associative scan of the phases' affine maps, and a schedule is safe when no working
+    Gauss–Lobatto node of the shift has `(1 + margin) TL > 1 − MF`; the least rest is
+    bisected (32 schedules per compiled call), and with neither part of the schedule given
+    the candidates between rests are 1–30 cycles and 5–240 minutes of work (what a
+    supervisor schedules; `max_every_cycles` caps them). The rest found is rounded up to
+    `resolution` s (a rest a supervisor can time). With `verify`, `simulate` replays the
+    schedule (the ODE engine for MaRecovery; the 3CC's engine, which also locates regime
+    switches between the nodes): no risk must be reached; with 10 % less rest (or one more
     cycle between rests) it should be.
 
     **Arguments:**
 
     - `task`, `operator`: the task (its own rest schedule is replaced) and operator.
-    - `model`: a model with recovery and the exact periodic path
-      ([`jaxfatigue.MaRecovery`][]). Ma2009 has no recovery: rest cannot help it.
+    - `model`: a model with recovery: [`jaxfatigue.MaRecovery`][], or a
+      [`jaxfatigue.ThreeCompartment`][] with `LD == LR` and `r_rule="rest"` (`3cc`,
+      `3cc-r`: every preset). Ma2009 has no recovery: rest cannot help it.
     - `strength`: default [`jaxfatigue.ChaffinStrength`][] of the operator's sex.
     - `mode`, `mvc`: as in [`jaxfatigue.simulate`][].
     - `every_cycles`, `every_s`, `rest_s`: the fixed part of the schedule (see above).
@@ -248,14 +264,16 @@ def design_rest(
 
     **Returns:** a [`jaxfatigue.RestDesign`][].
 
-    **Raises:** `ValueError` for Ma2009 (no recovery), a model without the fast path, bad
+    **Raises:** `ValueError` for Ma2009 (no recovery), a 3CC with `LD ≠ LR` or the
+    `"recovering"` rule (no exact engine: use `simulate` with `method="ode"`), bad
     options, an unreachable or otherwise invalid task, or an infeasible request: a load that
     a rested operator cannot hold through the cycles between rests (lower the force or
     change the layout, or rest more often), or a fixed rest too short for even one cycle
     between rests.
 
     **References:** L. Ma et al., Virtual and Physical Prototyping 5(3):123-137, 2010,
-    doi:10.1080/17452759.2010.504056 (the recovery model)
+    doi:10.1080/17452759.2010.504056 (the recovery model); T. Xia, L. A. Frey-Law,
+    J. Biomech. 41(14):3046-3052, 2008, doi:10.1016/j.jbiomech.2008.07.013 (3CC)
     """
     warn_if_float32()
     _check_options(model, margin, resolution, every_cycles, every_s, rest_s, max_every_cycles)
@@ -274,6 +292,12 @@ def design_rest(
         every_cycles = math.floor(every_s / period + 1e-9)
         if every_cycles < 1:
             raise ValueError(f"every_s={every_s!r} s is shorter than one cycle ({period:g} s)")
+    if isinstance(model, ThreeCompartment):
+        return _design_compartment(
+            base, operator, model, strength, mode=mode, mvc=mvc, every_cycles=every_cycles,
+            rest_s=rest_s, margin=margin, max_every_cycles=max_every_cycles,
+            resolution=resolution, verify=verify,
+        )  # fmt: skip
     cyc, flags = _cycle(base, operator, model, strength, mode=mode, mvc=mvc)
     flags = int(flags)
     if flags:
@@ -286,8 +310,8 @@ def design_rest(
         ][0]
     ):
         return _result(
-            base, operator, model, strength, cyc, 0, 0.0, 0.0, margin, "none", True,
-            verify, mode=mode, mvc=mvc,
+            base, operator, model, strength, _fast_outcome(cyc, duration, 0, 0.0, margin, mode),
+            0, 0.0, 0.0, margin, "none", True, verify, mode=mode, mvc=mvc,
         )  # fmt: skip
 
     if rest_s is not None and every_cycles is None:
@@ -344,8 +368,26 @@ def design_rest(
         bound = float(r_least[best])
         edge = rest == 0.0
 
+    fast = _fast_outcome(cyc, duration, every, rest, margin, mode)
     return _result(
-        base, operator, model, strength, cyc, every, rest, bound, margin, family, edge,
+        base, operator, model, strength, fast, every, rest, bound, margin, family, edge,
+        verify, mode=mode, mvc=mvc,
+    )  # fmt: skip
+
+
+def _design_compartment(
+    base, operator, model, strength, *, mode, mvc, every_cycles, rest_s, margin,
+    max_every_cycles, resolution, verify,
+):  # fmt: skip
+    """`design_rest` for a three-compartment model (see `_rest_design_compartment`)."""
+    every, rest, bound, family, edge, fast = rdc.search(
+        base, operator, model, strength, mode=mode, mvc_c=_initial_mvc(base, operator,
+        strength, mvc), every_cycles=every_cycles, rest_s=rest_s, margin=margin,
+        max_every_cycles=max_every_cycles, resolution=resolution,
+        messages=_result_messages(MAX_ROOTS),
+    )  # fmt: skip
+    return _result(
+        base, operator, model, strength, fast, every, rest, bound, margin, family, edge,
         verify, mode=mode, mvc=mvc,
     )  # fmt: skip
 
@@ -366,18 +408,24 @@ def _with_rest(task, every, rest):
     return dataclasses.replace(task, rest_every=int(every), rest_duration=float(rest))
 
 
-def _result(
-    base, operator, model, strength, cyc, every, rest, bound, margin, family, edge, verify,
-    *, mode, mvc,
-):  # fmt: skip
-    factor = 1.0 + margin
-    duration = float(base.duration)
+def _fast_outcome(cyc, duration, every, rest, margin, mode):
+    """The fast path's least margin, per group `(2, 2)`, and the rest in the shift (s)."""
     _, margin_fast, total, per_group = _padded(
-        lambda e, r: _safe_many(cyc, jnp.asarray(duration), e, r, factor, mode),
+        lambda e, r: _safe_many(cyc, jnp.asarray(duration), e, r, 1.0 + margin, mode),
         np.array([float(every)]),
         np.array([rest]),
     )
-    margin_min, per_group = float(margin_fast[0]), np.asarray(per_group[0])
+    return float(margin_fast[0]), np.asarray(per_group[0]), float(total[0])
+
+
+def _result(
+    base, operator, model, strength, fast, every, rest, bound, margin, family, edge, verify,
+    *, mode, mvc,
+):  # fmt: skip
+    """The [`RestDesign`][] of a schedule found, `fast` the fast path's `(least margin,
+    margin per group (2, 2), rest in the shift)`; with `verify`, replayed by `simulate`."""
+    duration = float(base.duration)
+    margin_min, per_group, total_rest = fast
     task = _with_rest(base, every, rest)
     verified = less = less_rest = None
     if verify:
@@ -402,7 +450,6 @@ def _result(
             less = bool(np.any(np.isfinite(np.asarray(sim2.summary.risk_time))) or m2 < margin)
     j, g = np.unravel_index(int(np.argmin(per_group)), (2, 2))
     limiting = f"{JOINTS[j]} {GROUPS[g]}"
-    total_rest = float(total[0])
     period = float(base.period)
     if rest == 0:
         note = "no rest needed: no group reaches its risk within the shift"

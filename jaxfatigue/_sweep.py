@@ -280,6 +280,13 @@ def ode_budget(p: dict, model: str) -> tuple[int, int]:
     return n_phases, 32 * n_phases + 1024 + math.ceil(stiff * longest)
 
 
+def default_chunk(method: str, model: str) -> int:
+    """The default cases per compiled batch (measured in experiments/benchmarks/)."""
+    if method == "periodic":
+        return 512 if model == "ma-recovery" else 2048
+    return {"piecewise": 256}.get(method, 16)
+
+
 def sweep(
     axes: Mapping[str, object] | None = None,
     *,
@@ -327,8 +334,9 @@ def sweep(
       is flagged), `"ode"` (diffrax through [`jaxfatigue.simulate`][]; any model) or
       `"auto"` (periodic or piecewise where they apply; `"ode"` when `LD` or `LR` is swept
       or fixed).
-    - `chunk`: cases per compiled batch (default 2048 periodic, the fastest on a 2-core CPU
-      among 256 to 32768; 256 piecewise; 16 ode).
+    - `chunk`: cases per compiled batch (default, the fastest on a 2-core CPU: 2048
+      periodic, among 256 to 32768, but 512 for `ma-recovery`, whose larger working set
+      leaves the cache beyond it; 256 piecewise; 16 ode).
     - `samples_per_phase`, `rtol`, `atol`: the ODE engine's resolution and tolerances.
     - `part`: `(i, n)`: evaluate only the i-th of n contiguous slices of the cases (for one
       host of a multi-host run; see the README).
@@ -401,7 +409,7 @@ def sweep(
         table = {k: v[lo:hi] for k, v in table.items()}
         shape = None
     n = hi - lo
-    chunk = int(chunk or {"periodic": 2048, "piecewise": 256}.get(method, 16))
+    chunk = int(chunk or default_chunk(method, model))
     if chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
     num = derived(table)

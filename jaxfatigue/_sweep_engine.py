@@ -1,6 +1,7 @@
 """One sweep case, checked and evaluated inside `jit`: invalid inputs are flagged and replaced
 by a safe case, so that they can never abort the batch or put NaN into the other cases."""
 
+import functools
 from collections.abc import Callable
 
 import equinox as eqx
@@ -210,21 +211,24 @@ def _safe_value(key: str, st: Static):
     return getattr(get_model(st.model).preset(), key)
 
 
-@eqx.filter_jit
-def evaluate_batch(
-    params: jax.Array, keys: tuple[str, ...], st: Static, model_keys: tuple[str, ...]
-) -> dict:
-    """`evaluate_case` over the cases: `params` is `(len(keys), cases)`, one row per
-    parameter named in `keys` (static). Vectorised (`vmap`), except for the piecewise
-    engine: its cost is in the phases past a case's first crossing, which a batch would
-    pay for every case, so the cases run one after the other (`lax.map`)."""
+@functools.lru_cache(maxsize=16)
+def batch_program(keys: tuple[str, ...], st: Static, model_keys: tuple[str, ...]):
+    """The compiled `evaluate_case` over the cases, for one set of static options: a
+    function of `params` `(len(keys), cases)`, one row per parameter named in `keys`.
+    Vectorised (`vmap`), except for the piecewise engine: its cost is in the phases past a
+    case's first crossing, which a batch would pay for every case, so the cases run one
+    after the other (`lax.map`). A plain `jax.jit` of the array alone, cached here, so that
+    a chunk's dispatch costs no pytree filtering (it is paid once per chunk)."""
 
     def one(col):
         return evaluate_case(dict(zip(keys, col, strict=True)), st, model_keys)
 
-    if st.method == "piecewise":
-        return jax.lax.map(one, params.T)
-    return jax.vmap(one, in_axes=1)(params)
+    def batch(params):
+        if st.method == "piecewise":
+            return jax.lax.map(one, params.T)
+        return jax.vmap(one, in_axes=1)(params)
+
+    return jax.jit(batch)
 
 
 def run_cases(
@@ -249,6 +253,7 @@ def run_cases(
     out["flags"] = np.zeros(n, dtype=np.int64)
     out["r_min"], out["r_max"] = np.zeros(n), np.zeros(n)
     pending = None
+    program = batch_program(keys, st, model_keys)
     with jax.enable_x64(True):
         for start in range(0, n + chunk, chunk):
             sel = np.arange(start, min(start + chunk, n))
@@ -256,7 +261,7 @@ def run_cases(
             if len(sel):
                 pad = np.concatenate([sel, np.full(chunk - len(sel), sel[0])])
                 batch = jax.device_put(np.asarray(matrix[:, pad], dtype=float), sharding)
-                running = (sel, evaluate_batch(batch, keys, st, model_keys))
+                running = (sel, program(batch))
             if pending is not None:
                 done, res = pending[0], jax.device_get(pending[1])
                 for k in out:

@@ -75,3 +75,16 @@ def test_errors_exit_2_with_a_message(capsys, args, match):
 def test_parse_error_type():
     with pytest.raises(CliError):
         parse_pattern("every")
+
+
+@pytest.mark.slow  # the 3CC engine compiles its schedule search and its simulate
+def test_three_compartment_schedule_replays_in_simulate(capsys):
+    base = ["--model", "3cc", "--minutes", "10"]
+    assert main(["schedule", "--json", *base, "--pattern", "? every 3 cycles"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["verified"] is True and out["less_rest_at_risk"] is True
+    assert out["every_cycles"] == 3 and out["rest_s"] > 0
+    assert main(["simulate", "--json", *base, "--rest", out["rest"]]) == 0
+    replay = json.loads(capsys.readouterr().out)
+    risks = [g["risk_time_min"] for j in replay["joints"].values() for g in j.values()]
+    assert risks == [None] * 4

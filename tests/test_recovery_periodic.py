@@ -12,7 +12,7 @@ import pytest
 
 import jaxfatigue as jf
 from jaxfatigue import _recovery_periodic as rp
-from jaxfatigue._periodic import _periodic_summary_jit
+from jaxfatigue._periodic import _periodic_summary_jit, recovery_cycle
 
 STRENGTH = jf.ChaffinStrength()
 FAST = eqx.filter_jit(jf.periodic_summary)
@@ -238,3 +238,24 @@ def test_sweep_uses_the_fast_path_for_ma_recovery():
         s = jf.periodic_summary(task, op, model, STRENGTH, range_of_motion=False)
         np.testing.assert_allclose(res.cem_final[i], s.cem_final, rtol=1e-12)
         np.testing.assert_allclose(res.risk_time[i], s.risk_time, rtol=1e-12)
+
+
+def test_static_schedule_equals_the_traced_one(operator):
+    """A schedule known when tracing (the sweep, `periodic_summary`) compiles only its own
+    closed forms; one traced (the rest search) selects between them: the same outcome."""
+    task = jf.Task(push_force=60.0, duration=1000.0)
+    model = jf.MaRecovery(15.0, 6.0, 1.0, 1.5)
+    cyc, _, _ = recovery_cycle(task, operator, model, STRENGTH, mode="phase", mvc="variable")
+    traced = jax.jit(lambda e, r: rp.outcome(cyc, task.duration, e, r, mode="phase"))
+    static = {
+        every: jax.jit(lambda r, e=every: rp.outcome(cyc, task.duration, e, r, mode="phase"))
+        for every in (0.0, 7.0)
+    }
+    for every, rest in ((0.0, 0.0), (7.0, 3.0), (7.0, 0.0)):
+        fixed = static[every](jnp.asarray(rest))
+        dynamic = traced(jnp.asarray(every), jnp.asarray(rest))
+        assert np.isfinite(np.asarray(fixed.risk_time)).any()  # a risk inside the shift
+        for field in ("cem_final", "risk_time", "risk_cycles", "margin", "rest_time"):
+            np.testing.assert_allclose(
+                getattr(fixed, field), getattr(dynamic, field), rtol=1e-12, err_msg=field
+            )

@@ -122,7 +122,8 @@ def test_no_rest_needed(operator):
     "kw, match",
     [
         ({"model": jf.Ma2009()}, "rest cannot help Ma2009"),
-        ({"model": jf.get_model("3cc").preset()}, "no closed form over the schedule"),
+        ({"model": jf.ThreeCompartment(LD=10.0, LR=20.0)}, r"LD == LR and r_rule='rest'"),
+        ({"model": jf.ThreeCompartment(r_rule="recovering")}, "r_rule='recovering'"),
         ({"margin": -0.1}, "margin must be >= 0"),
         ({"resolution": 0.0}, "resolution must be > 0 s"),
         ({"every_cycles": 0}, "every_cycles must be an int >= 1"),

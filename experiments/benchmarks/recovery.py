@@ -25,6 +25,7 @@ jax.config.update("jax_enable_x64", True)
 import jaxfatigue as jf  # noqa: E402
 
 OUT = Path(__file__).parents[1] / "RECOVERY_BENCHMARK.md"
+REPEAT = 6
 
 
 def timed(fn, repeat=1):
@@ -42,24 +43,46 @@ def main():
     lines = ["# Recovery models: fast path and rest design, timed", ""]
     rows = []
 
-    # 1. Sweep per-case cost, ma-recovery vs ma2009.
+    # 1. Sweep per-case cost, ma-recovery vs ma2009: each model at each chunk size, the
+    # runs interleaved (this machine's timings drift), best of REPEAT.
     axes = {
         "p0_x": {"start": 0.3, "stop": 0.45, "num": 64},
         "push_force": {"start": 10.0, "stop": 60.0, "num": 64},
     }
     fixed = {"minutes": 480, "rest": "5min every 55min"}
     n = 64 * 64
-    sweep_t = {}
-    for model in ("ma2009", "ma-recovery"):
-        cold, _ = timed(lambda m=model: jf.sweep(axes, fixed=fixed, model=m))
-        warm, res = timed(lambda m=model: jf.sweep(axes, fixed=fixed, model=m), repeat=3)
+    models = ("ma2009", "ma-recovery")
+    chunks = (256, 512, 1024, 2048)
+    cold = {}
+    for model in models:
+        cold[model], res = timed(lambda m=model: jf.sweep(axes, fixed=fixed, model=m))
         assert res.method == "periodic" and res.valid.all()
-        sweep_t[model] = warm
+        for c in chunks:
+            jf.sweep(axes, fixed=fixed, model=model, chunk=c)
+    best = {}
+    for _ in range(REPEAT):
+        for c in chunks:
+            for model in models:
+                t, _ = timed(lambda m=model, c=c: jf.sweep(axes, fixed=fixed, model=m, chunk=c))
+                best[model, c] = min(best.get((model, c), np.inf), t)
+    fastest = {m: min(chunks, key=lambda c, m=m: best[m, c]) for m in models}
+    for model in models:
+        t = best[model, fastest[model]]
         rows.append(
-            f"| sweep {n} × 8 h, {model} | {cold:.2f} s | {warm:.3f} s "
-            f"({1e6 * warm / n:.1f} µs per case) |"
+            f"| sweep {n} × 8 h, {model} (chunk {fastest[model]}, its fastest) "
+            f"| {cold[model]:.2f} s | {t:.3f} s ({1e6 * t / n:.1f} µs per case) |"
         )
-    ratio = sweep_t["ma-recovery"] / sweep_t["ma2009"]
+    ratio = best["ma-recovery", fastest["ma-recovery"]] / best["ma2009", fastest["ma2009"]]
+    chunk_table = [
+        "| chunk | " + " | ".join(f"{m} µs per case" for m in models) + " | ratio |",
+        "|---|---|---|---|",
+        *(
+            f"| {c} | "
+            + " | ".join(f"{1e6 * best[m, c] / n:.1f}" for m in models)
+            + f" | {best['ma-recovery', c] / best['ma2009', c]:.2f} |"
+            for c in chunks
+        ),
+    ]
 
     # 2. One 8-hour shift with MaRecovery.
     op, strength = jf.winter_operator(), jf.ChaffinStrength()
@@ -95,8 +118,13 @@ def main():
         "|---|---|---|",
         *rows,
         "",
-        f"- **ma-recovery / ma2009 sweep cost: {ratio:.2f}×** (target ≤ 1.5×; same cases, "
-        "chunks and schedule, best of 3).",
+        f"- **ma-recovery / ma2009 sweep cost: {ratio:.2f}×**, each at its fastest chunk "
+        f"(target ≤ 1.5×; same cases and schedule, runs interleaved, best of {REPEAT}). The "
+        "defaults are 2048 (ma2009) and 512 (ma-recovery). By chunk size (on this shared "
+        "machine the same run varies by up to 25 % between repeats):",
+        "",
+        *chunk_table,
+        "",
         f"- 8-h MaRecovery: the fast path is {warm_s / warm_p:.0f}× faster than diffrax warm; "
         f"Γcem at the end agrees to {agree:.1e} relative.",
         f"- design_rest found {d.rest_s:g} s every {d.every_cycles} cycles "

@@ -14,7 +14,7 @@ from .._models import MODELS
 from .._range_of_motion import RangeOfMotion
 from .._range_of_motion import resolve as resolve_range_of_motion
 from .._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies
-from .._sweep import case_reasons, ode_budget
+from .._sweep import case_reasons, default_chunk, ode_budget
 from .._sweep_engine import BODY_KEYS, STRENGTH_KEYS, TASK_KEYS, Static, rom_limits, run_groups
 from .._trajectory import Task
 from .._validation import check_choice, warn_if_float32
@@ -260,7 +260,7 @@ def population_risk(
                     f"{name} model's: {', '.join(known)}"
                 )
     mix.counts(n)  # n checked before any work
-    chunk = int(chunk or {"periodic": 2048, "piecewise": 256}.get(method, 16))
+    chunk = int(chunk or default_chunk(method, name))
     if chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
     rom = resolve_range_of_motion(range_of_motion)

@@ -24,7 +24,8 @@ def add_schedule_parser(sub) -> None:
         help="the least rest that keeps the shift safe (default model ma-recovery)",
         description="Find the least rest that keeps every working muscle group from reaching "
         "its risk before the end of the shift (jf.design_rest), over rests of R after every "
-        "P of work. The model must recover (default ma-recovery); ma2009 cannot.",
+        "P of work. The model must recover (default ma-recovery; 3cc and 3cc-r too); ma2009 "
+        "cannot.",
     )
     add_task_options(s)
     s.add_argument(
