@@ -4,7 +4,8 @@ For the paper's 20 cm task and heavier variants at a few duty cycles (the push g
 `t_push / (t_push + t_pull)` of each cycle), over an 8-hour shift:
 
 - **the model**: `jf.design_rest` with Ma's recovery model (`MaRecovery`, both schedule
-  parts free, and "every 30 cycles"), with and without recovery while working;
+  parts free, and "every 30 cycles"), with and without recovery while working, and with the
+  three-compartment models (`3cc`, `3cc-r`: their published rates);
 - **Rohmert's rest allowance** for static work (each work phase treated as a hold of
   `t` s at its peak relative load `f`, endurance `T(f)` from Rohmert's 1960 curve):
   `RA = 18 (t/T)^1.4 (f − 0.15)^0.5` as a fraction of the holding time (0 for f ≤ 0.15);
@@ -72,6 +73,8 @@ def main():
     models = {
         "MaRecovery k=1, R=0.3 /min": jf.MaRecovery(),
         "MaRecovery, recovery while working": jf.MaRecovery(recover_while_working=True),
+        "3CC (Frey-Law 2012)": jf.get_model("3cc").preset(),
+        "3CC-r (Looft 2018)": jf.get_model("3cc-r").preset(),
     }
     rows = []
     t0 = time.perf_counter()
@@ -158,7 +161,11 @@ def write_report(rows, models, elapsed):
         "fixes the period. MaRecovery's rates are the placeholders of its preset (k = 1, "
         "R = 0.3 min⁻¹: the order of the measured k, R not a published value; see "
         "`jf.MaRecovery`). Without recovery while working, the other phase of each cycle is "
-        "already a micro-rest for each group, which is why the paper's light task needs none.",
+        "already a micro-rest for each group, which is why the paper's light task needs none. "
+        "The 3CC models use their published rates (Frey-Law et al. 2012's shoulder and elbow "
+        "F, R; 3CC-r: Looft et al. 2018's r = 15 at rest); their search runs on the exact "
+        "piecewise-linear engine, with the periods between rests among 1-30 cycles and "
+        "5-240 min of work.",
         "- **Rohmert's rest allowance** RA = 18 (t/T)^1.4 (f − 0.15)^0.5 (share of the holding "
         "time t; T the endurance at f from Rohmert's 1960 curve "
         "T = −1.5 + 2.1/f − 0.6/f² + 0.1/f³ min), applied to each work phase as a static hold at "
@@ -193,16 +200,23 @@ def write_report(rows, models, elapsed):
         "",
         "## Reading",
         "",
-        "The three answers differ in kind, and by an order of magnitude here: Potvin's "
-        "duty-cycle limit asks for 26-45 min of rest per hour (its MAE at these duty cycles, "
-        "0.05-0.15 of MVC, is far below the peak loads of 0.26-0.32), Rohmert's allowance for "
-        "1-3 min per hour, and the recovery model for none, except at the highest duty cycle "
-        "(0.80) of the paper's forces: 3 s every 5 cycles, 5.3 min per hour (7.3 min per hour "
-        "as 26 s every 30 cycles). With recovery while working it never needs rest for these "
-        "tasks. The model's answer moves with R, which is a placeholder, not identified for "
-        "these muscles yet: a fit of R to intermittent-hold data would make that column a "
-        "prediction. Potvin's limit is about what people accept doing all day and is the most "
-        "conservative; Rohmert's is for static holds, which these phases are not.",
+        "The answers differ in kind, and by an order of magnitude. Potvin's duty-cycle limit "
+        "asks for 26-45 min of rest per hour (its MAE at these duty cycles, 0.05-0.15 of MVC, "
+        "is far below the peak loads of 0.26-0.32), Rohmert's allowance for 1-3 min per hour. "
+        "Ma's recovery model asks for none, except at the highest duty cycle (0.80) of the "
+        "paper's forces: 3 s every 5 cycles, 5.3 min per hour (7.3 min per hour as 26 s every "
+        "30 cycles); with recovery while working it never needs rest for these tasks. The "
+        "plain 3CC, with its published shoulder rates, asks for the most: 24-42 min per hour "
+        "as short rests every 2-3 cycles (30-50 min per hour if the rests come only every 30 "
+        "cycles), the same order as Potvin's limit; its rates F and R are fitted to the "
+        "endurance times of sustained isometric contractions (Frey-Law et al. 2012), where the "
+        "shoulder tires within minutes. 3CC-r "
+        "needs none: its recovery at rest (r = 15 times R, Looft et al. 2018) applies to each "
+        "group whenever it carries no load, that is during the other phase of every cycle, "
+        "which is already enough rest. Ma's R is a placeholder, not identified for these "
+        "muscles yet: a fit of R to intermittent-hold data would make those columns a "
+        "prediction. Potvin's limit is about what people accept doing all day; Rohmert's is "
+        "for static holds, which these phases are not.",
     ]
     (HERE / "REST_GUIDANCE.md").write_text("\n".join(lines) + "\n")
 
