@@ -73,7 +73,9 @@ def capacity_at(
     - `strength`, `mode`, `mvc`, `max_phases`, `rtol`, `atol`, `max_steps`: as for `simulate`.
     - `range_of_motion`: as for `simulate` (default: warn outside the AAOS ranges).
     - `adjoint`: diffrax adjoint (default `diffrax.RecursiveCheckpointAdjoint()`, for
-      reverse mode); pass `diffrax.ForwardMode()` for `jax.jvp`/`jax.jacfwd`.
+      reverse mode); pass `diffrax.ForwardMode()` for `jax.jvp`/`jax.jacfwd` and for second
+      order, as `jax.jacfwd(jax.jacfwd(...))` (what [`jaxfatigue.fit`][]'s Laplace Hessian
+      uses). Reverse over reverse is not supported through the solver (it raises).
 
     **Returns:** Γcem, shape `(N, 2, 2)`: joint (shoulder, elbow) × group (push, pull).
 

@@ -23,7 +23,17 @@ from jaxtyping import Array
 from . import _compartment_path as _cp
 from . import _recovery_periodic as _rp
 from ._anthropometry import Operator
+from ._engine import (
+    PROBLEM_ENGINE,
+    PROBLEM_SWITCHES,
+    PROBLEMS,
+    check_phase_count,
+    constant_mvc,
+    piecewise_applies,
+    resolve_method,
+)
 from ._fatigue import Ma2009, MaRecovery
+from ._groups import MODES, MVC_MODES
 from ._kinematics import check_path_reachable, is_reachable
 from ._phase_samples import FLAG_MVC as FLAG_MVC
 from ._phase_samples import FLAG_ROOTS as FLAG_ROOTS
@@ -43,17 +53,6 @@ from ._quadrature import (
 )
 from ._range_of_motion import RangeOfMotion, warn_outside_range
 from ._range_of_motion import resolve as resolve_range_of_motion
-from ._simulate import (
-    MODES,
-    MVC_MODES,
-    PROBLEM_ENGINE,
-    PROBLEM_SWITCHES,
-    PROBLEMS,
-    check_phase_count,
-    constant_mvc,
-    piecewise_applies,
-    resolve_method,
-)
 from ._strength import AbstractStrength
 from ._three_compartment import ThreeCompartment
 from ._trajectory import PULL, PUSH, REST, Task

@@ -12,6 +12,19 @@ from jaxtyping import Array, Bool, Float, Int
 from . import _compartment_path as _cp
 from ._anthropometry import Operator, winter_operator
 from ._dynamics import inverse_dynamics
+from ._engine import MAX_PHASES as MAX_PHASES
+from ._engine import METHODS as METHODS
+from ._engine import PROBLEM_ENGINE as PROBLEM_ENGINE
+from ._engine import PROBLEM_MVC0 as PROBLEM_MVC0
+from ._engine import PROBLEM_MVC_PATH as PROBLEM_MVC_PATH
+from ._engine import PROBLEM_PHASES as PROBLEM_PHASES
+from ._engine import PROBLEM_SOLVE as PROBLEM_SOLVE
+from ._engine import PROBLEM_SWITCHES as PROBLEM_SWITCHES
+from ._engine import PROBLEMS as PROBLEMS
+from ._engine import check_phase_count as check_phase_count
+from ._engine import constant_mvc as constant_mvc
+from ._engine import piecewise_applies as piecewise_applies
+from ._engine import resolve_method as resolve_method
 from ._fatigue import AbstractFatigueModel, Ma2009
 from ._groups import GROUPS as GROUPS
 from ._groups import JOINTS as JOINTS
@@ -27,12 +40,13 @@ from ._kinematics import (
     inverse_kinematics,
     joint_motion,
 )
+from ._periodic import _periodic_summary
 from ._phase_samples import MAX_ROOTS, NODES, PIECES
 from ._quadrature import torque_zeros
 from ._range_of_motion import RangeOfMotion, warn_outside_range
 from ._range_of_motion import resolve as resolve_range_of_motion
 from ._strength import AbstractStrength, ChaffinStrength
-from ._three_compartment import CompartmentState, ThreeCompartment
+from ._three_compartment import CompartmentState
 from ._trajectory import (
     PULL,
     PUSH,
@@ -44,23 +58,6 @@ from ._trajectory import (
     phase_starts,
 )
 from ._validation import check, check_choice, is_traced, positive, warn_if_float32
-
-#: The most phases one simulation allocates (memory grows with it: an 8-h shift of 5 s
-#: phases is 5,760); a task that needs more is refused up front with its count.
-MAX_PHASES = 100_000
-
-
-def check_phase_count(task: Task) -> int:
-    """The number of phases of a task with concrete durations, refused when it exceeds
-    `MAX_PHASES` (tiny phase durations would otherwise end in an out-of-memory error)."""
-    n = num_phases(task)
-    if n > MAX_PHASES:
-        raise ValueError(
-            f"the task needs {n:,} phases (t_push={float(task.t_push):g} s, "
-            f"t_pull={float(task.t_pull):g} s over {float(task.duration):g} s), more than "
-            f"the {MAX_PHASES:,} a simulation allocates: use longer phases or a shorter duration"
-        )
-    return n
 
 
 class PointState(eqx.Module):
@@ -110,7 +107,7 @@ class Summary(eqx.Module):
     - `torque_peak`: the largest load Γ_joint while the group works, N·m (signed in
       `phase_signed` mode; 0 for a group that never works).
     - `risk_time`: first time (s) the working group's Γcem falls to its Γ_joint;
-      `inf` when not reached within the work time.
+      `inf` when not reached within the work time (its derivative is then 0).
     - `elbow_displacement`: elbow motion `[dx, dz]` (m) when the hand goes from P0 to Pf.
     """
 
@@ -148,26 +145,6 @@ class Simulation(eqx.Module):
     cem: Float[Array, "N 2 2"]
     remaining: Float[Array, "N 2 2"]
     summary: Summary
-
-
-def constant_mvc(
-    task: Task,
-    operator: Operator,
-    strength: AbstractStrength,
-    *,
-    samples: int = 1025,
-    check: bool = True,
-) -> Float[Array, "2"]:
-    """Per joint, the minimum Γ_MVC (N·m) over the configurations of one cycle, both groups
-    (the paper's constant-capacity variant), evaluated on `samples` points of the hand path."""
-    u = jnp.linspace(0.0, 1.0, samples)
-
-    def one(ui):
-        p = hand_state(task, PUSH, ui).p
-        q = inverse_kinematics(p, operator.arm, name="hand position", check=check)
-        return strength(q)
-
-    return jnp.min(jax.vmap(one)(u), axis=(0, 2))
 
 
 def _risk_time(t, m, mask, spp):
@@ -289,25 +266,6 @@ class _Problem(eqx.Module):
 
 
 _MAX_ROOTS = 2  # torque zeros per joint and phase given to the solver as jump times
-
-
-#: Problems found inside the compiled core when it does not throw (code → message); the
-#: public functions raise them eagerly, or compile them in when called under a trace.
-PROBLEMS = (
-    "",
-    "Γ_MVC (Chaffin capacity at the start postures) must be > 0 N·m",
-    "Γ_MVC (Chaffin capacity along the path) must be > 0 N·m",
-    "max_phases is smaller than the number of phases the work needs",
-    "the ODE solve failed (maximum number of solver steps reached): pass max_steps= or a "
-    "larger rtol",
-    "method='piecewise' needs a three-compartment model with LD == LR and real regime "
-    "eigenvalues: pass method='ode'",
-    "method='piecewise' found more load/capacity crossings in a piece than it locates (a "
-    "load that dips across the capacity within ~0.2 s): pass method='ode'",
-)
-PROBLEM_MVC0, PROBLEM_MVC_PATH, PROBLEM_PHASES, PROBLEM_SOLVE = 1, 2, 3, 4
-PROBLEM_ENGINE, PROBLEM_SWITCHES = 5, 6
-METHODS = ("auto", "ode", "piecewise")
 
 
 def raise_problem(out, problem):
@@ -445,6 +403,8 @@ def _simulate(
         risk_time=risk,
         elbow_displacement=elbow_position(qf, arm) - elbow_position(q0, arm),
     )
+    if method == "ode" and getattr(pb.model, "exact_periodic", False):
+        summary = exact_derivatives(summary, (task, operator, pb.model, strength), mode, mvc_mode)
     return Simulation(
         t=t_grid,
         phase=phase_kind(task, j_eff),
@@ -461,6 +421,46 @@ def _simulate(
         remaining=cem / cem[0],
         summary=summary,
     ), problem
+
+
+#: The summary's fields whose derivatives `exact_derivatives` takes from the periodic path.
+EXACT_FIELDS = ("mvc_initial", "cem_final", "torque_peak", "risk_time")
+
+
+def exact_derivatives(summary: Summary, inputs, mode: str, mvc: str) -> Summary:
+    """The ODE's `summary` with its derivatives (forward or reverse, any order) taken from the
+    exact periodic path of the same inputs `(task, operator, model, strength)` (Ma2009,
+    MaRecovery), which is traced only under differentiation.
+
+    The values stay the ODE's (they agree with the periodic path to ~1e-10). Their
+    derivatives through the adaptive solve are not the integral's where a joint torque's
+    zero moves inside a phase (`|Γ_joint|` has a kink there): differentiating the solver's
+    steps across a moving kink is off by up to a few percent (issue 19), while the periodic
+    path integrates piece by piece between the zeros and differentiates exactly. A field
+    that is infinite (a risk time not reached) has derivative 0."""
+    dynamic, static = eqx.partition(inputs, eqx.is_array)
+
+    @jax.custom_jvp
+    def exact(values, dynamic):
+        return values
+
+    @exact.defjvp
+    def exact_jvp(primals, tangents):
+        values, dynamic = primals
+
+        def periodic(dynamic):
+            from_periodic = _periodic_summary(*eqx.combine(dynamic, static), mode=mode, mvc=mvc)
+            return tuple(getattr(from_periodic, f) for f in EXACT_FIELDS)
+
+        _, dots = jax.jvp(periodic, (dynamic,), (tangents[1],))
+        dots = tuple(jnp.where(jnp.isfinite(v), d, 0.0) for v, d in zip(values, dots, strict=True))
+        return values, dots
+
+    # The ODE's values enter without their own derivatives: a summary-only objective never
+    # differentiates through the solver.
+    values = tuple(jax.lax.stop_gradient(getattr(summary, f)) for f in EXACT_FIELDS)
+    values = exact(values, dynamic)
+    return eqx.tree_at(lambda s: [getattr(s, f) for f in EXACT_FIELDS], summary, list(values))
 
 
 def simulate(
@@ -488,6 +488,19 @@ def simulate(
     jit-compiled (no recompilation for new values of the same shapes and options), and
     differentiable with respect to every continuous input (fatigue rates, forces, positions,
     durations, anthropometry, tool mass). Batch it with `jax.vmap` (pass `max_phases`).
+
+    **Derivatives.** For [`jaxfatigue.Ma2009`][] and [`jaxfatigue.MaRecovery`][] the
+    summary's `mvc_initial`, `cem_final`, `torque_peak` and `risk_time` take their
+    derivatives from the exact periodic path ([`jaxfatigue.periodic_summary`][]; the values
+    stay the ODE's, which agree with it to ~1e-10): differentiating the adaptive solve across
+    a torque zero that moves inside a phase is off by up to a few percent, the periodic path
+    is exact, and a summary-only objective then never differentiates through the solver. The
+    time series keep the solver's derivatives. A risk time that is not reached (`inf`) has
+    derivative 0 by definition; a finite one has its exact, non-zero derivative. Supported:
+    `jax.grad`/`jax.jacrev`, and `jax.jacrev(jax.jacrev(...))` for second order with the
+    default adjoint; `jax.jvp`, `jax.jacfwd`, `jax.hessian` and `jax.jacfwd(jax.jacfwd(...))`
+    need `adjoint=diffrax.ForwardMode()` (the default adjoint cannot be differentiated in
+    forward mode).
 
     **Arguments:**
 
@@ -567,36 +580,6 @@ def simulate(
         method,
     )
     return raise_problem(sim, problem)
-
-
-def piecewise_applies(model: AbstractFatigueModel) -> bool:
-    """Whether the exact piecewise-linear engine can integrate `model`: a
-    [`jaxfatigue.ThreeCompartment`][] with the `"rest"` rule and `LD == LR` (assumed when
-    traced; checked inside the program)."""
-    if not isinstance(model, ThreeCompartment) or model.r_rule != "rest":
-        return False
-    if is_traced((model.LD, model.LR)):
-        return True
-    return bool(jnp.all(model.LD == model.LR))
-
-
-def resolve_method(model: AbstractFatigueModel, method: str) -> str:
-    """`"ode"` or `"piecewise"` for `simulate`'s `method` (see there)."""
-    check_choice("method", method, METHODS)
-    if method == "auto":
-        return "piecewise" if piecewise_applies(model) else "ode"
-    if method == "piecewise" and not piecewise_applies(model):
-        raise ValueError(
-            "method='piecewise' needs a ThreeCompartment model with r_rule='rest' and "
-            f"LD == LR, got {type(model).__name__}"
-            + (
-                f" (r_rule={model.r_rule!r}, LD={float(model.LD):g}, LR={float(model.LR):g})"
-                if isinstance(model, ThreeCompartment)
-                else ""
-            )
-            + ": use method='ode'"
-        )
-    return method
 
 
 def check_inputs(

@@ -48,3 +48,32 @@ def test_between_samples_it_matches_the_static_closed_form():
 def test_bad_times(t, match):
     with pytest.raises(ValueError, match=match):
         jf.capacity_at(TASK, None, MODEL, t)
+
+
+@pytest.mark.slow
+def test_second_order_in_k_matches_the_static_closed_form():
+    """Fixed posture: Γcem = Γ_MVC exp(−k f t_active), so d²Γcem/dk² = (f t_active/60)² Γcem;
+    forward over forward with `adjoint=diffrax.ForwardMode()` (what `fit`'s Laplace Hessian
+    uses); reverse over reverse raises."""
+    import diffrax
+    import jax
+    import jax.numpy as jnp
+
+    task = jf.Task(p0=(0.4, 0.1), pf=(0.4, 0.1), duration=23.0)
+    t = jnp.array([13.3])
+
+    def cem(k, adjoint=None):
+        model = jf.Ma2009(k, 2.5)
+        return jf.capacity_at(task, None, model, t, adjoint=adjoint)[0, 0, 0]  # shoulder push
+
+    k = jnp.asarray(1.5)
+    value = float(cem(k))
+    sim = jf.simulate(task, model=MODEL, samples_per_phase=3)
+    f = float(np.asarray(sim.load / sim.mvc)[0, 0, 0])
+    active = 5.0 + 3.3  # push time up to 13.3 s: one whole push, then 3.3 s of the next
+    want = (f * active / 60.0) ** 2 * value
+    fwd = jax.jit(jax.jacfwd(jax.jacfwd(lambda k: cem(k, diffrax.ForwardMode()))))(k)
+    np.testing.assert_allclose(fwd, want, rtol=1e-7)
+    # Reverse over reverse is not supported through the solver (documented).
+    with pytest.raises(ValueError, match="Reverse-mode differentiation does not work"):
+        jax.jit(jax.grad(jax.grad(cem)))(k)

@@ -1,10 +1,11 @@
-"""Gradients of the ODE engine across torque zeros (issue 19): `jax.grad` through `simulate`
-against the exact periodic path's gradient and central differences of the periodic path, on
-seeded random layouts. The battery is an expected failure (strict: it reports when it starts
-passing); the issue's own case passes."""
+"""Gradients of `simulate`'s summary across torque zeros (issue 19): `jax.grad` through
+`simulate` against the exact periodic path's gradient and central differences of the
+periodic path, on seeded random layouts (torque zeros inside phases, every assignment mode,
+rests, Ma2009 and MaRecovery); risk-time gradients; second order."""
 
 import math
 
+import diffrax
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -17,6 +18,7 @@ NAMES = ("p0_x", "p0_z", "pf_x", "pf_z", "push_force", "pull_force", "t_push", "
          "k_shoulder", "k_elbow", "stature", "mass", "tool_mass")  # fmt: skip
 DURATION = 60.0
 MAX_PHASES = 2 * math.ceil(DURATION / 7.0) + 2  # t_push + t_pull >= 7 s below
+STRENGTH = jf.ChaffinStrength()
 WEIGHTS = np.array([[1.0, 0.7], [1.3, 0.9]])  # a fixed mix of the four groups' Γcem(end)
 
 
@@ -40,7 +42,7 @@ def layouts(n, seed=0):
     return np.stack(out)
 
 
-def build(v, rest=False):
+def build(v, rest=False, model="ma2009"):
     p = dict(zip(NAMES, v, strict=True))
     task = jf.Task(
         p0=jnp.stack([p["p0_x"], p["p0_z"]]),
@@ -55,17 +57,19 @@ def build(v, rest=False):
         rest_every=2 if rest else 0,
     )
     op = jf.winter_operator(p["stature"], p["mass"])
+    if model == "ma-recovery":
+        return task, op, jf.MaRecovery(10 * p["k_shoulder"], 10 * p["k_elbow"], 0.5, 0.7)
     return task, op, jf.Ma2009(p["k_shoulder"], p["k_elbow"])
 
 
-def objective(engine, mode="phase", rest=False):
+def objective(engine, mode="phase", rest=False, model="ma2009"):
     def f(v):
-        task, op, model = build(v, rest)
+        task, op, model_ = build(v, rest, model)
         if engine == "ode":
             phases = MAX_PHASES + (MAX_PHASES // 4 if rest else 0)
-            s = jf.simulate(task, op, model, mode=mode, max_phases=phases).summary
+            s = jf.simulate(task, op, model_, mode=mode, max_phases=phases).summary
         else:
-            s = jf.periodic_summary(task, op, model, jf.ChaffinStrength(), mode=mode)
+            s = jf.periodic_summary(task, op, model_, jf.ChaffinStrength(), mode=mode)
         return jnp.sum(WEIGHTS * s.cem_final)
 
     return f
@@ -79,10 +83,10 @@ def _close(a, b, tol, scale, what):
     assert not where, f"{what}: (layout, parameter, got, want) {where[:5]}"
 
 
-def check_battery(n, mode="phase", rest=False, seed=0):
+def check_battery(n, mode="phase", rest=False, seed=0, model="ma2009"):
     xs = jnp.asarray(layouts(n, seed))
-    g_ode = np.asarray(jax.jit(jax.vmap(jax.grad(objective("ode", mode, rest))))(xs))
-    per = objective("periodic", mode, rest)
+    g_ode = np.asarray(jax.jit(jax.vmap(jax.grad(objective("ode", mode, rest, model))))(xs))
+    per = objective("periodic", mode, rest, model)
     g_per = np.asarray(jax.jit(jax.vmap(jax.grad(per)))(xs))
     scale = np.max(np.abs(g_per), axis=0)  # per parameter, over the layouts
     _close(g_ode, g_per, 1e-6, scale, "simulate vs periodic")
@@ -99,24 +103,89 @@ def check_battery(n, mode="phase", rest=False, seed=0):
     return xs
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="open (issue 19): with the torque zeros as (fixed) jump times, simulate's value "
-    "agrees with the periodic path to ~1e-10 but on some layouts its jax.grad is still ~0.5 % "
-    "off, and forward mode (ForwardMode) disagrees with reverse mode: the derivative through "
-    "diffrax's jump handling is not the integral's. Splitting each phase at the zeros into "
-    "separate pieces is the next thing to try.",
-)
+def _zeros_inside(xs, rest=False):
+    """Phases (of the layouts `xs`) with a joint torque zero strictly inside them."""
+    inside = 0
+    for v in np.asarray(xs):
+        task, op, _ = build(v, rest)
+        for kind in (0, 1):
+            inside += int(np.any(np.asarray(torque_zeros(task, op, kind, 2)[0]) < 1.0))
+    return inside
+
+
 def test_simulate_gradients_across_torque_zeros_match_the_periodic_path():
     xs = check_battery(20)
     # The battery includes layouts where a joint torque changes sign inside a phase.
-    inside = 0
-    for v in np.asarray(xs):
-        task, op, _ = build(v)
-        for kind in (0, 1):
-            inside += int(np.any(np.asarray(torque_zeros(task, op, kind, 2)[0]) < 1.0))
-    assert inside >= 5
+    assert _zeros_inside(xs) >= 5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "mode, rest, model",
+    [("phase_signed", True, "ma2009"), ("torque_direction", True, "ma-recovery")],
+)
+def test_battery_in_every_mode_with_rests_and_recovery(mode, rest, model):
+    xs = check_battery(8, mode=mode, rest=rest, seed=1, model=model)
+    assert _zeros_inside(xs, rest) >= 2
+
+
+@pytest.mark.slow
+def test_finite_risk_times_have_their_exact_gradient():
+    op = jf.winter_operator()
+    model = jf.Ma2009(12.0, 12.0)
+
+    def risk(x, engine):
+        task = jf.Task(p0=jnp.stack([x[0], 0.1]), push_force=x[1], duration=150.0)
+        if engine == "ode":
+            s = jf.simulate(task, op, model, max_phases=30).summary
+        else:
+            s = jf.periodic_summary(task, op, model, jf.ChaffinStrength())
+        return s.risk_time
+
+    x = jnp.array([0.42, 40.0])
+    r = np.asarray(risk(x, "per"))
+    finite = np.isfinite(r)
+    assert finite.any() and not finite.all()
+    j, g = np.argwhere(finite)[0]
+    jn, gn = np.argwhere(~finite)[0]
+    both = [jax.jit(jax.grad(lambda y, a=a, b=b: risk(y, "ode")[a, b]))(x)
+            for a, b in ((j, g), (jn, gn))]  # fmt: skip
+    grad_per = jax.jit(jax.grad(lambda y: risk(y, "per")[j, g]))(x)
+    np.testing.assert_allclose(both[0], grad_per, rtol=1e-8)
+    h = np.array([1e-6, 1e-4])
+    fd = [(risk(x.at[i].add(h[i]), "per")[j, g] - risk(x.at[i].add(-h[i]), "per")[j, g])
+          / (2 * h[i]) for i in range(2)]  # fmt: skip
+    np.testing.assert_allclose(grad_per, np.asarray(fd), rtol=1e-5)
+    assert np.all(np.abs(np.asarray(both[0])) > 0)  # a finite risk time: never a silent zero
+    assert np.all(np.asarray(both[1]) == 0)  # not reached: 0 by definition
+
+
+@pytest.mark.slow  # each second-order program compiles for about a minute
+def test_second_order_of_the_summary():
+    op = jf.winter_operator()
+
+    def f(x, adjoint=None, engine="ode"):
+        task = jf.Task(p0=jnp.stack([x[0], 0.1]), push_force=x[1], duration=120.0)
+        if engine == "ode":
+            s = jf.simulate(task, op, jf.Ma2009(2.0, 3.0), max_phases=24, adjoint=adjoint)
+            return jnp.sum(s.summary.cem_final)
+        return jnp.sum(jf.periodic_summary(task, op, jf.Ma2009(2.0, 3.0), STRENGTH).cem_final)
+
+    x = jnp.array([0.4, 60.0])
+    want = np.asarray(jax.jit(jax.hessian(lambda y: f(y, engine="periodic")))(x))
+    # The periodic path's Hessian against central differences of its gradient.
+    grad = jax.jit(jax.grad(lambda y: f(y, engine="periodic")))
+    h = np.array([1e-6, 1e-4])
+    fd = np.stack([(grad(x.at[i].add(h[i])) - grad(x.at[i].add(-h[i]))) / (2 * h[i])
+                   for i in range(2)])  # fmt: skip
+    np.testing.assert_allclose(want, fd, rtol=1e-5, atol=1e-8)
+    got = jax.jit(jax.jacrev(jax.jacrev(f)))(x)  # reverse over reverse: the default adjoint
+    np.testing.assert_allclose(got, want, rtol=1e-8)
+    fwd = diffrax.ForwardMode()
+    got = jax.jit(jax.hessian(lambda y: f(y, fwd)))(x)  # forward over reverse: ForwardMode
+    np.testing.assert_allclose(got, want, rtol=1e-8)
+    with pytest.raises(TypeError, match="forward-mode autodiff"):
+        jax.jit(jax.hessian(f))(x)  # the default adjoint cannot be forward-differentiated
 
 
 @pytest.mark.slow

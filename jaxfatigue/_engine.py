@@ -1,0 +1,101 @@
+"""What the simulation engines share: the problem codes the compiled cores report, the phase
+budget, the constant-Γ_MVC variant, and which engine integrates a model (`simulate`'s
+`method`)."""
+
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ._anthropometry import Operator
+from ._fatigue import AbstractFatigueModel
+from ._kinematics import inverse_kinematics
+from ._strength import AbstractStrength
+from ._three_compartment import ThreeCompartment
+from ._trajectory import PUSH, Task, hand_state, num_phases
+from ._validation import check_choice, is_traced
+
+#: The most phases one simulation allocates (memory grows with it: an 8-h shift of 5 s
+#: phases is 5,760); a task that needs more is refused up front with its count.
+MAX_PHASES = 100_000
+
+
+def check_phase_count(task: Task) -> int:
+    """The number of phases of a task with concrete durations, refused when it exceeds
+    `MAX_PHASES` (tiny phase durations would otherwise end in an out-of-memory error)."""
+    n = num_phases(task)
+    if n > MAX_PHASES:
+        raise ValueError(
+            f"the task needs {n:,} phases (t_push={float(task.t_push):g} s, "
+            f"t_pull={float(task.t_pull):g} s over {float(task.duration):g} s), more than "
+            f"the {MAX_PHASES:,} a simulation allocates: use longer phases or a shorter duration"
+        )
+    return n
+
+
+def constant_mvc(
+    task: Task,
+    operator: Operator,
+    strength: AbstractStrength,
+    *,
+    samples: int = 1025,
+    check: bool = True,
+) -> Float[Array, "2"]:
+    """Per joint, the minimum Γ_MVC (N·m) over the configurations of one cycle, both groups
+    (the paper's constant-capacity variant), evaluated on `samples` points of the hand path."""
+    u = jnp.linspace(0.0, 1.0, samples)
+
+    def one(ui):
+        p = hand_state(task, PUSH, ui).p
+        q = inverse_kinematics(p, operator.arm, name="hand position", check=check)
+        return strength(q)
+
+    return jnp.min(jax.vmap(one)(u), axis=(0, 2))
+
+
+#: Problems found inside the compiled core when it does not throw (code → message); the
+#: public functions raise them eagerly, or compile them in when called under a trace.
+PROBLEMS = (
+    "",
+    "Γ_MVC (Chaffin capacity at the start postures) must be > 0 N·m",
+    "Γ_MVC (Chaffin capacity along the path) must be > 0 N·m",
+    "max_phases is smaller than the number of phases the work needs",
+    "the ODE solve failed (maximum number of solver steps reached): pass max_steps= or a "
+    "larger rtol",
+    "method='piecewise' needs a three-compartment model with LD == LR and real regime "
+    "eigenvalues: pass method='ode'",
+    "method='piecewise' found more load/capacity crossings in a piece than it locates (a "
+    "load that dips across the capacity within ~0.2 s): pass method='ode'",
+)
+PROBLEM_MVC0, PROBLEM_MVC_PATH, PROBLEM_PHASES, PROBLEM_SOLVE = 1, 2, 3, 4
+PROBLEM_ENGINE, PROBLEM_SWITCHES = 5, 6
+METHODS = ("auto", "ode", "piecewise")
+
+
+def piecewise_applies(model: AbstractFatigueModel) -> bool:
+    """Whether the exact piecewise-linear engine can integrate `model`: a
+    [`jaxfatigue.ThreeCompartment`][] with the `"rest"` rule and `LD == LR` (assumed when
+    traced; checked inside the program)."""
+    if not isinstance(model, ThreeCompartment) or model.r_rule != "rest":
+        return False
+    if is_traced((model.LD, model.LR)):
+        return True
+    return bool(jnp.all(model.LD == model.LR))
+
+
+def resolve_method(model: AbstractFatigueModel, method: str) -> str:
+    """`"ode"` or `"piecewise"` for `simulate`'s `method` (see there)."""
+    check_choice("method", method, METHODS)
+    if method == "auto":
+        return "piecewise" if piecewise_applies(model) else "ode"
+    if method == "piecewise" and not piecewise_applies(model):
+        raise ValueError(
+            "method='piecewise' needs a ThreeCompartment model with r_rule='rest' and "
+            f"LD == LR, got {type(model).__name__}"
+            + (
+                f" (r_rule={model.r_rule!r}, LD={float(model.LD):g}, LR={float(model.LR):g})"
+                if isinstance(model, ThreeCompartment)
+                else ""
+            )
+            + ": use method='ode'"
+        )
+    return method
