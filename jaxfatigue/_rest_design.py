@@ -16,6 +16,7 @@ from ._kinematics import check_path_reachable
 from ._periodic import FLAG_MVC, MAX_ROOTS, _initial_mvc, _result_messages, recovery_cycle
 from ._range_of_motion import RangeOfMotion, warn_outside_range
 from ._range_of_motion import resolve as resolve_range_of_motion
+from ._rest_search import least_total, no_rest_helps, rest_too_short
 from ._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies, simulate
 from ._strength import AbstractStrength, ChaffinStrength
 from ._three_compartment import ThreeCompartment
@@ -323,11 +324,7 @@ def design_rest(
             np.full(c_max, float(rest_s)),
         )[0]
         if not safe[0]:
-            raise ValueError(
-                f"infeasible: even with a rest of {rest_s:g} s after every cycle a group "
-                f"reaches its risk (margin {margin:g}); lengthen the rest, lower the force or "
-                "change the layout"
-            )
+            raise rest_too_short(rest_s, margin)
         c = int(np.argmin(safe)) if not safe.all() else c_max  # first unsafe → c − 1 safe
         every, rest, family = c, float(rest_s), "rest"
         bound = rest
@@ -344,12 +341,7 @@ def design_rest(
             size=1 if len(cands) == 1 else _MAX_CANDIDATES,
         )
         if not safe_hi.any():
-            which = f"{int(cands[0])} cycles" if len(cands) == 1 else "even one cycle"
-            raise ValueError(
-                f"infeasible: a rested operator reaches the risk within {which} of work "
-                f"(margin {margin:g}); no rest between them can help: lower the force, change "
-                "the layout, or rest more often"
-            )
+            raise no_rest_helps(cands, margin)
         rounded = np.where(safe_hi, np.ceil(r_least / resolution - 1e-9) * resolution, np.inf)
         fin = np.isfinite(rounded)
         cands, rounded, r_least = cands[fin], rounded[fin], r_least[fin]
@@ -362,8 +354,7 @@ def design_rest(
             rounded = np.where(ok, rounded, rounded + resolution)
             ok, _, total, _ = check(rounded)
         total = np.where(ok, total, np.inf)
-        best = int(np.argmin(total[::-1]))  # ties: the fewest rests (most cycles between)
-        best = len(total) - 1 - best
+        best = least_total(total)
         every, rest, family = int(cands[best]), float(rounded[best]) + 0.0, "every"
         bound = float(r_least[best])
         edge = rest == 0.0

@@ -21,6 +21,7 @@ import numpy as np
 from . import _compartment_path as cp
 from ._phase_samples import FLAG_MVC, MAX_ROOTS, NODES, PIECES
 from ._quadrature import lobatto_tables
+from ._rest_search import least_total, no_rest_helps, rest_too_short
 from ._trajectory import PULL, PUSH, REST
 
 #: Candidates between rests when neither part of the schedule is given: micro-pauses every
@@ -199,11 +200,7 @@ def search(
         c_max = min(max_every_cycles or cycles_in_shift, cycles_in_shift)
         every, edge = s.most_cycles(float(rest_s), c_max)
         if every == 0:
-            raise ValueError(
-                f"infeasible: even with a rest of {rest_s:g} s after every cycle a group "
-                f"reaches its risk (margin {margin:g}); lengthen the rest, lower the force or "
-                "change the layout"
-            )
+            raise rest_too_short(rest_s, margin)
         return every, float(rest_s), float(rest_s), "rest", edge, fast(every, float(rest_s))
     if every_cycles is not None:
         cands = np.asarray([every_cycles], dtype=np.int64)
@@ -212,15 +209,10 @@ def search(
     rounded, bound = s.least_rest(cands, duration, resolution)
     fin = np.isfinite(rounded)
     if not fin.any():
-        which = f"{int(cands[0])} cycles" if len(cands) == 1 else "even one cycle"
-        raise ValueError(
-            f"infeasible: a rested operator reaches the risk within {which} of work "
-            f"(margin {margin:g}); no rest between them can help: lower the force, change "
-            "the layout, or rest more often"
-        )
+        raise no_rest_helps(cands, margin)
     cands, rounded, bound = cands[fin], rounded[fin], bound[fin]
     safe, _, total = s(cands, rounded)
     total = np.where(safe, total, np.inf)
-    best = len(total) - 1 - int(np.argmin(total[::-1]))  # ties: the fewest rests
+    best = least_total(total)
     every, rest = int(cands[best]), float(rounded[best]) + 0.0
     return every, rest, float(bound[best]), "every", rest == 0.0, fast(every, rest)
