@@ -23,6 +23,7 @@ def _parser() -> Parser:
     from ._models import add_model_parsers
     from ._parts import add_merge_parser
     from ._population import add_population_parser
+    from ._report import add_report_parser
     from ._schedule import add_schedule_parser
     from ._simulate import add_simulate_parser
     from ._sweep import add_sweep_parser
@@ -34,6 +35,7 @@ def _parser() -> Parser:
     add_merge_parser(sub)
     add_population_parser(sub)
     add_schedule_parser(sub)
+    add_report_parser(sub)
     add_cache_parser(sub)
     return p
 
@@ -59,6 +61,10 @@ def _run(args) -> int:
         from ._schedule import run_schedule
 
         return run_schedule(args)
+    if args.command == "report":
+        from ._report import run_report
+
+        return run_report(args)
     if args.command == "population":
         from ._population import run_population
 

@@ -1,0 +1,101 @@
+"""`jaxfatigue report [--task T.toml] [--population POP.toml] [--out report.html] [--pdf]`:
+the ergonomist's report, one self-contained HTML file (a thin layer over
+`jaxfatigue.reporting`)."""
+
+import sys
+
+from ._common import (
+    CliError,
+    add_task_options,
+    check_output_file,
+    cli_task,
+    population_from_config,
+    progress_bar,
+    read_toml,
+    task_settings,
+)
+
+
+def add_report_parser(sub) -> None:
+    s = sub.add_parser(
+        "report",
+        help="an HTML report of a task for a plant manager (default: the paper's task)",
+        description="Compute and write one self-contained HTML report: the task, fatigue "
+        "over the shift, who is at risk (with --population), what to change (layout, force, "
+        "rest), how sure we are, and a published acceptable-effort limit beside the model.",
+    )
+    add_task_options(s)
+    s.add_argument(
+        "--population",
+        metavar="POP.toml",
+        help="a [population] table (as in `jaxfatigue population --config`): adds 'who is "
+        "at risk'",
+    )
+    s.add_argument("--n", type=int, default=2000, help="operators sampled (default 2000)")
+    s.add_argument("--seed", type=int, default=0, help="random seed of the population")
+    s.add_argument(
+        "--box", type=float, default=0.10, help="half-width of the layout search box, m"
+    )
+    s.add_argument("--grid", type=int, default=21, help="layout search points per axis")
+    s.add_argument("--out", default="report.html", help="the HTML file (default report.html)")
+    s.add_argument("--force", action="store_true", help="replace existing output files")
+    s.add_argument(
+        "--pdf", action="store_true", help="also print it to PDF (needs Chromium) beside --out"
+    )
+
+
+def _population(path: str, sex: str, settings: dict):
+    """The population of a `--population` file (its `[population]` table)."""
+    data = read_toml(path, "--population")
+    unknown = set(data) - {"population", "model", "n", "seed", "task", "method"}
+    if unknown or not isinstance(data.get("population"), dict):
+        raise CliError(f"--population: {path} needs a [population] table")
+    fill = {"stature": settings["stature"], "mass": settings["mass"]}
+    if settings["model"].startswith("ma"):
+        fill.update(k_shoulder=settings["k_shoulder"], k_elbow=settings["k_elbow"])
+    return population_from_config(data["population"], sex, path, fill)
+
+
+def run_report(args) -> int:
+    cfg = task_settings(args)
+    if args.n < 1:
+        raise CliError(f"--n must be >= 1, got {args.n}")
+    out = check_output_file(args.out, "--out", force=args.force)
+    if out.suffix.lower() not in (".html", ".htm"):
+        raise CliError(f"--out must be an .html file, got {args.out!r}")
+    pdf = None
+    if args.pdf:
+        from jaxfatigue._report._render import find_chromium
+
+        pdf = check_output_file(str(out.with_suffix(".pdf")), "--pdf", force=args.force)
+        if find_chromium() is None:
+            raise CliError("--pdf needs Chromium (Debian: apt-get install chromium)")
+    import jax
+
+    with jax.enable_x64(True):  # scoped: the CLI leaves the global JAX config alone
+        import jaxfatigue as jf
+        from jaxfatigue import reporting
+
+        task, _ = cli_task(cfg)
+        info = jf.get_model(cfg["model"])
+        params = {}
+        if cfg["model"].startswith("ma"):
+            params = {k: cfg[k] for k in info.units if k in cfg}
+        population = None
+        if args.population:
+            population = _population(args.population, cfg["sex"], cfg)
+        report = reporting.build_report(
+            task, cfg["model"], params=params, stature=cfg["stature"], mass=cfg["mass"],
+            sex=cfg["sex"], mode=cfg["mode"], mvc=cfg["mvc"], population=population,
+            n=args.n, key=args.seed, box=args.box, grid=args.grid,
+            progress=progress_bar("report", "steps"),
+        )  # fmt: skip
+        print(file=sys.stderr)
+        path = reporting.write_report(report, out, force=args.force)
+    print(f"wrote {path}")
+    if pdf is not None:
+        try:
+            print(f"wrote {reporting.write_pdf(path, pdf)}")
+        except RuntimeError as e:
+            raise CliError(str(e)) from None
+    return 0
