@@ -29,6 +29,7 @@ import numpy as np
 jax.config.update("jax_enable_x64", True)
 
 import jaxfatigue as jf  # noqa: E402
+from jaxfatigue.reporting import potvin_mae, potvin_max_duty_cycle  # noqa: E402
 
 HERE = Path(__file__).parent
 OUT = HERE / "output" / "rest_guidance"
@@ -46,15 +47,6 @@ def rohmert_rest_fraction(f, hold_s):
         return 0.0
     t_end = 60.0 * rohmert_endurance_min(f)
     return 18.0 * (hold_s / t_end) ** 1.4 * (f - 0.15) ** 0.5
-
-
-def potvin_mae(dc):
-    return 1.0 - (dc + 1.0 / 28800.0) ** 0.24
-
-
-def potvin_max_dc(f):
-    """The largest duty cycle whose MAE is at least f."""
-    return max((1.0 - f) ** (1.0 / 0.24) - 1.0 / 28800.0, 0.0)
 
 
 def cases():
@@ -87,7 +79,7 @@ def main():
         hold = float(task.t_push if g == 0 else task.t_pull)
         dc_g = float((task.t_push if g == 0 else task.t_pull) / task.period)
         rohmert = rohmert_rest_fraction(f, hold) * hold / float(task.period)  # per s of work
-        max_dc = potvin_max_dc(f)
+        max_dc = potvin_max_duty_cycle(f)
         potvin = max(0.0, 1.0 - max_dc / dc_g) if dc_g > 0 else 0.0
         row = {
             "case": label,
@@ -95,7 +87,7 @@ def main():
             "peak": f,
             "group": f"{jf.JOINTS[j]} {jf.GROUPS[g]}",
             "rohmert_min_per_h": 60.0 * rohmert / (1.0 + rohmert),
-            "potvin_mae": potvin_mae(dc_g),
+            "potvin_mae": float(potvin_mae(dc_g)),
             "potvin_min_per_h": 60.0 * potvin,
         }
         for name, model in models.items():
