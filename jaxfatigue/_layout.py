@@ -164,10 +164,14 @@ def optimize_layout(
     lo = {k: jnp.asarray(box[k][0], float) for k in params}
     width = {k: jnp.asarray(box[k][1] - box[k][0], float) for k in params}
     for k in params:
-        if not box[k][0] <= float(x0[k]) <= box[k][1]:
+        # a start on a bound may round outside it (|pf − p0| = 0.099999994 in float32)
+        lo_k, hi_k = box[k]
+        tol = 64 * float(jnp.finfo(jnp.result_type(x0[k])).eps) * max(abs(lo_k), abs(hi_k), 1)
+        if not lo_k - tol <= float(x0[k]) <= hi_k + tol:
             raise ValueError(
                 f"the start layout's {k} = {float(x0[k])!r} m is outside bounds {box[k]}"
             )
+        x0[k] = jnp.clip(x0[k], lo_k, hi_k)
     rmax = reach_bounds(operator.arm)[1]
 
     def full(z):

@@ -1,4 +1,5 @@
-"""Figure of a grid sweep: a heatmap of the earliest risk time over two axes."""
+"""Figures of a grid sweep: a heatmap of the earliest risk time over two axes, or the risk
+times over one axis."""
 
 import numpy as np
 
@@ -78,5 +79,53 @@ def figure_sweep_heatmap(result: SweepResult, x: str | None = None, y: str | Non
     if others:
         title += "\n(worst case over " + ", ".join(result.names[i] for i in others) + ")"
     ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def figure_sweep_line(result: SweepResult, x: str | None = None):
+    """Each muscle group's risk time (min) over one grid axis `x` (default: the first): the
+    figure of a one-axis sweep. Cases that do not reach risk within the shift are marked at
+    the top edge, invalid cases left out; with more axes, the worst case over the others.
+
+    **Returns:** a matplotlib `Figure`.
+
+    **Raises:** `ValueError` for a list sweep or an unknown axis.
+    """
+    import matplotlib.pyplot as plt
+
+    if result.shape is None:
+        raise ValueError("a line plot needs a grid sweep (grid=True)")
+    x = x or result.names[0]
+    if x not in result.names:
+        raise ValueError(f"axis {x!r} is not swept; axes: {list(result.names)}")
+    i = result.names.index(x)
+    risk = np.moveaxis(result.grid("risk_time"), i, 0) / 60.0  # (nx, ..., 2, 2)
+    valid = np.moveaxis(result.grid("valid"), i, 0)
+    others = tuple(range(1, valid.ndim))
+    if others:  # the earliest over the other axes' valid cases
+        risk = np.min(np.where(valid[..., None, None], risk, np.inf), axis=others)
+        valid = np.any(valid, axis=others)
+    risk = np.where(valid[:, None, None], risk, np.nan)
+    xs = np.asarray(result.grid_values(x), dtype=float)
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    top = np.nanmax(np.where(np.isfinite(risk), risk, np.nan)) if np.isfinite(risk).any() else 1.0
+    for j, joint in enumerate(("shoulder", "elbow")):
+        for g, group in enumerate(("push", "pull")):
+            t = risk[:, j, g]
+            style = "-" if g == 0 else "--"
+            (line,) = ax.plot(
+                xs, np.where(np.isfinite(t), t, np.nan), style, marker="o", ms=3,
+                label=f"{joint} {group}",
+            )  # fmt: skip
+            never = valid & np.isinf(t)
+            if never.any():  # at the top edge, in the group's colour
+                ax.plot(xs[never], np.full(never.sum(), (1.03 + 0.03 * (2 * j + g)) * top),
+                        "^", color=line.get_color(), ms=5)  # fmt: skip
+    ax.set_xlabel(_label(x))
+    ax.set_ylabel("risk time (min)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("risk time per muscle group; triangles at the top: not reached", fontsize=9)
     fig.tight_layout()
     return fig

@@ -45,6 +45,7 @@ from ._phase_samples import MAX_ROOTS, NODES, PIECES
 from ._quadrature import torque_zeros
 from ._range_of_motion import RangeOfMotion, warn_outside_range
 from ._range_of_motion import resolve as resolve_range_of_motion
+from ._repr import values_repr
 from ._strength import AbstractStrength, ChaffinStrength
 from ._three_compartment import CompartmentState
 from ._trajectory import (
@@ -116,6 +117,10 @@ class Summary(eqx.Module):
     torque_peak: Float[Array, "2 2"]
     risk_time: Float[Array, "2 2"]
     elbow_displacement: Float[Array, "2"]
+
+    def __repr__(self) -> str:
+        units = {"mvc_initial": "N·m", "cem_final": "N·m", "torque_peak": "N·m"}
+        return values_repr(self, {**units, "risk_time": "s", "elbow_displacement": "m"})
 
 
 class Simulation(eqx.Module):

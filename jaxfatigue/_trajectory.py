@@ -8,10 +8,25 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float, Int
 
+from ._repr import values_repr
 from ._validation import as_float_array as _as_float_array
 from ._validation import check, finite, is_traced, non_negative, positive
 
 PUSH, PULL, REST = 0, 1, 2
+
+
+TASK_UNITS = {
+    "p0": "m",
+    "pf": "m",
+    "push_force": "N",
+    "pull_force": "N",
+    "t_push": "s",
+    "t_pull": "s",
+    "duration": "s",
+    "tool_mass": "kg",
+    "rest_duration": "s",
+    "rest_every": "cycles",
+}
 
 
 class Task(eqx.Module):
@@ -50,6 +65,9 @@ class Task(eqx.Module):
     tool_mass: Float[Array, ""] = eqx.field(converter=_as_float_array, default=2.0)
     rest_duration: Float[Array, ""] = eqx.field(converter=_as_float_array, default=0.0)
     rest_every: int = eqx.field(static=True, default=0)
+
+    def __repr__(self) -> str:
+        return values_repr(self, TASK_UNITS)
 
     def __check_init__(self):
         if self.p0.shape != (2,) or self.pf.shape != (2,):
@@ -189,8 +207,10 @@ def rest_schedule(spec: str, task: Task | None = None) -> dict:
 
     **Arguments:**
 
-    - `spec`: `"<rest> every <work>"` with `<rest>` a time (`30s`, `10min`, `1h`) and `<work>`
-      a time or a number of cycles (`6 cycles`), e.g. `"10min every 50min"`; `"none"` for none.
+    - `spec`: `"<rest> every <work>"` with `<rest>` a time (`30s`, `10min`, `10 minutes`,
+      `1h`) and `<work>` a time or a number of cycles (`50min`, `hour`, `2 hours`,
+      `6 cycles`), e.g. `"10min every 50min"` or `"10min every hour"` (the hour is work
+      time: the rest comes after it); `"none"` for none.
     - `task`: the task whose cycle period converts a work time into cycles (a whole number of
       cycles, rounded down; default: the paper's 10 s cycle).
 
@@ -200,27 +220,37 @@ def rest_schedule(spec: str, task: Task | None = None) -> dict:
     """
     import re
 
-    units = {"s": 1.0, "sec": 1.0, "min": 60.0, "m": 60.0, "h": 3600.0}
+    units = {"s": 1.0, "sec": 1.0, "second": 1.0, "min": 60.0, "minute": 60.0, "m": 60.0}
+    units.update(h=3600.0, hr=3600.0, hour=3600.0)
     text = spec.strip().lower()
     if text in ("", "none", "0"):
         return {"rest_duration": 0.0, "rest_every": 0}
-    num = r"(\d+(?:\.\d+)?)\s*"
+    unit = r"(s|secs?|seconds?|mins?|minutes?|m|h|hrs?|hours?)"
     match = re.fullmatch(
-        num + r"(s|sec|min|m|h)\s+every\s+" + num + r"(s|sec|min|m|h|cycles?)", text
+        r"(\d+(?:\.\d+)?)\s*" + unit + r"\s+every\s+(\d+(?:\.\d+)?)?\s*"
+        r"(s|secs?|seconds?|mins?|minutes?|m|h|hrs?|hours?|cycles?)",
+        text,
     )
     if not match:
         raise ValueError(
-            f"rest must look like '10min every 50min' or '30s every 6 cycles', got {spec!r}"
+            "rest must look like '10min every 50min', '10min every hour' or '30s every 6 "
+            f"cycles', got {spec!r}"
         )
-    rest = float(match.group(1)) * units[match.group(2)]
+
+    def seconds(number, word):
+        word = word.rstrip("s") if len(word) > 1 and word not in ("s",) else word
+        return float(number) * units[word]
+
+    rest = seconds(match.group(1), match.group(2))
+    count = match.group(3) or "1"  # "every hour": one hour
     if match.group(4).startswith("cycle"):
-        every = float(match.group(3))
+        every = float(count)
         if every != int(every):
             raise ValueError(f"rest: a whole number of cycles is needed, got {spec!r}")
         every = int(every)
     else:
         period = float((task or Task()).period)
-        every = math.floor(float(match.group(3)) * units[match.group(4)] / period + 1e-9)
+        every = math.floor(seconds(count, match.group(4)) / period + 1e-9)
     if rest <= 0 or every < 1:
         raise ValueError(f"rest: needs a rest > 0 s after at least one whole cycle, got {spec!r}")
     return {"rest_duration": rest, "rest_every": every}

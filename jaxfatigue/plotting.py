@@ -22,3 +22,4 @@ from ._plotting_population import plot_population as plot_population
 from ._plotting_schedule import figure_schedule as figure_schedule
 from ._plotting_schedule import plot_schedule as plot_schedule
 from ._plotting_sweep import figure_sweep_heatmap as figure_sweep_heatmap
+from ._plotting_sweep import figure_sweep_line as figure_sweep_line

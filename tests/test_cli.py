@@ -203,3 +203,14 @@ def test_console_warning_is_one_line():
     assert r.stderr.startswith("jaxfatigue: warning: the task's posture leaves the joints' range")
     assert r.stderr.count("\n") == 1
     json.loads(r.stdout)
+
+
+def test_rest_with_a_model_that_does_not_recover_warns(capsys):
+    with pytest.warns(UserWarning, match="model ma2009 does not recover: a rest only pauses"):
+        assert main(["simulate", "--minutes", "5", "--rest", "1min every hour"]) == 0
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        args = ["simulate", "--minutes", "5", "--rest", "1min every hour", "--model"]
+        assert main([*args, "ma-recovery"]) == 0

@@ -183,3 +183,20 @@ def test_ctrl_c_while_writing_keeps_the_previous_file(tmp_path):
     assert err.strip().endswith("jaxfatigue: interrupted (no output file was changed)")
     assert out.read_text() == "previous results\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.csv", "run.py", "sweep.toml"]
+
+
+def test_one_axis_sweep_draws_a_line_plot(tmp_path, capsys):
+    cfg = _write(tmp_path, "[fixed]\nminutes = 480\n[axes]\npush_force = [10, 40, 80]\n")
+    out, fig = tmp_path / "r.csv", tmp_path / "fig"
+    assert main(["sweep", "--config", cfg, "--out", str(out), "--plot", str(fig)]) == 0
+    assert (fig / "sweep_line.png").stat().st_size > 1000
+    assert not (fig / "sweep_heatmap.png").exists()
+
+
+def test_one_axis_sweep_refuses_a_y_axis_before_the_computation(tmp_path, capsys):
+    text = '[axes]\npush_force = [10, 40]\n[plot]\ny = "push_force"\n'
+    out = tmp_path / "r.csv"
+    assert main(["sweep", "--config", _write(tmp_path, text), "--out", str(out), "--plot",
+                 str(tmp_path)]) == 2  # fmt: skip
+    assert "a one-axis sweep draws a line plot" in capsys.readouterr().err
+    assert not out.exists()

@@ -102,3 +102,18 @@ def test_layout_for_the_tenth_percentile_of_a_workforce():
         jf.optimize_layout(task, model=model, population=pop, quantile=0.0)
     with pytest.raises(ValueError, match="n must be an int >= 2"):
         jf.optimize_layout(task, model=model, population=pop, n=1)
+
+
+@pytest.mark.slow
+def test_a_start_on_a_bound_is_inside_in_float32():
+    import warnings
+
+    import jax
+
+    with jax.enable_x64(False), warnings.catch_warnings():
+        warnings.simplefilter("ignore", jf.Float32Warning)
+        task = jf.paper_task("10cm")  # |pf − p0| = 0.099999994 m in float32: the bound 0.1
+        assert float(jnp.linalg.norm(task.pf - task.p0)) < 0.1
+        res = jf.optimize_layout(task, jf.winter_operator(), jf.Ma2009(), steps=3)
+    amplitude = float(jnp.linalg.norm(res.task.pf - res.task.p0))
+    assert 0.1 - 1e-6 <= amplitude <= 0.3 + 1e-6

@@ -72,6 +72,10 @@ def test_rest_schedule_parses_and_rejects():
     assert jf.rest_schedule("none") == {"rest_duration": 0.0, "rest_every": 0}
     task = jf.Task(t_push=4.0, t_pull=3.0)
     assert jf.rest_schedule("1h every 1h", task)["rest_every"] == 514  # floor(3600 / 7)
+    # words a supervisor writes: "every hour" is one hour of work
+    assert jf.rest_schedule("10min every hour") == {"rest_duration": 600.0, "rest_every": 360}
+    assert jf.rest_schedule("10 minutes every 2 hours")["rest_every"] == 720
+    assert jf.rest_schedule("45 secs every cycle") == {"rest_duration": 45.0, "rest_every": 1}
     for bad in ("10 minutes", "every 5 cycles", "10s every 2.5 cycles", "5s every 3s"):
         with pytest.raises(ValueError, match="rest"):
             jf.rest_schedule(bad)

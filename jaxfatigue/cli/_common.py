@@ -143,6 +143,46 @@ def check_task_table(data: dict, where: str) -> dict:
     return data
 
 
+def read_fit(path: str, option: str = "--fit") -> dict:
+    """The fatigue rates (1/min) of a `jaxfatigue fit --json` file of one subject, e.g.
+    `{"k_shoulder": 1.19, "k_elbow": 0.71}`; a `CliError` for a file of several subjects, a
+    population fit, a fit that did not converge or a value that is not a positive number."""
+    import json
+
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = json.load(f)
+    except OSError as e:
+        raise CliError(f"{option}: cannot read {path}: {e.strerror}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise CliError(f"{option}: {path} is not JSON (the output of fit --json): {e}") from None
+    if not isinstance(data, dict):
+        raise CliError(f"{option}: {path} is not the output of `jaxfatigue fit --json`")
+    if "population" in data:
+        raise CliError(
+            f"{option}: {path} is a population fit: use `from_fit` in a [population] table"
+        )
+    if "subjects" in data:
+        names = ", ".join(sorted(data["subjects"]))
+        raise CliError(
+            f"{option}: {path} holds several subjects ({names}): fit one subject, or give "
+            "--k-shoulder/--k-elbow"
+        )
+    if "params" not in data:
+        raise CliError(f"{option}: {path} is not the output of `jaxfatigue fit --json`")
+    if data.get("converged") is not True:
+        raise CliError(f"{option}: the fit in {path} did not converge: its rates are not used")
+    rates = {}
+    for name, entry in data["params"].items():
+        value = entry.get("value") if isinstance(entry, dict) else None
+        if name not in FIELDS or not name.startswith(("k_", "R_")):
+            raise CliError(f"{option}: {path}: unknown parameter {name!r}")
+        if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+            raise CliError(f"{option}: {path}: {name} must be a number > 0, got {value!r}")
+        rates[name] = float(value)
+    return rates
+
+
 def defaults() -> dict:
     """The library's own defaults (the paper's task, operator and rates), in CLI units."""
     import inspect
@@ -194,13 +234,24 @@ def finish_settings(cfg: dict) -> dict:
     cfg["assign"] = cfg["mode"]
     from .._models import get_model
 
-    get_model(cfg["model"])  # a clear error for an unknown name, before any work
+    model = get_model(cfg["model"])  # a clear error for an unknown name, before any work
+    if cfg["rest"].strip().lower() not in ("", "none", "0") and not type(model.factory()).recovers:
+        import warnings
+
+        warnings.warn(
+            f"model {cfg['model']} does not recover: a rest only pauses its fatigue (use "
+            "--model ma-recovery, 3cc or 3cc-r for recovery during rests)",
+            stacklevel=2,
+        )
     return cfg
 
 
 def add_task_options(parser) -> None:
     """`--task FILE` and one option per task field (`--push-force`, `--p0 X Z`, …)."""
     parser.add_argument("--task", metavar="FILE", help="TOML task file with the fields below")
+    parser.add_argument(
+        "--fit", metavar="FIT.json", help="take k from `jaxfatigue fit --json` (one subject)"
+    )
     for key, help_ in FIELDS.items():
         opt = "--" + key.replace("_", "-")
         if key in PAIRS:
@@ -219,6 +270,12 @@ def task_settings(args, *, default_model: str | None = None) -> dict:
     cfg.update(file)
     if default_model is not None and "model" not in file:
         cfg["model"] = default_model
+    if getattr(args, "fit", None):
+        rates = read_fit(args.fit)
+        both = sorted(k for k in rates if getattr(args, k, None) is not None)
+        if both:
+            raise CliError(f"--fit and --{both[0].replace('_', '-')} both set {both[0]}")
+        cfg.update(rates)
     for key in FIELDS:
         value = getattr(args, key)
         if value is not None:

@@ -19,6 +19,7 @@ from ._common import (
     population_from_config,
     progress_bar,
     read_config_file,
+    read_fit,
 )
 
 TOP_LEVEL = {"model", "n", "seed", "task", "population", "method"}
@@ -47,6 +48,9 @@ def add_population_parser(sub) -> None:
         "replace)",
     )
     s.add_argument("--force", action="store_true", help="replace an existing --out file")
+    s.add_argument(
+        "--fit", metavar="FIT.json", help="take k from `jaxfatigue fit --json` (one subject)"
+    )
 
 
 def read_config(path: str, args) -> dict:
@@ -58,6 +62,12 @@ def read_config(path: str, args) -> dict:
         if not isinstance(cfg["model"], str):
             raise CliError(f"--config: {path}: model must be a string, got {cfg['model']!r}")
         settings["model"] = cfg["model"]
+    if getattr(args, "fit", None):
+        rates = read_fit(args.fit)
+        both = sorted(set(rates) & set(cfg.get("task", {})))
+        if both:
+            raise CliError(f"--fit and the config's [task] {both[0]} both set {both[0]}")
+        settings.update(rates)
     settings = finish_settings(settings)
     out = {}
     for key, default in (("n", 10_000), ("seed", 0)):

@@ -15,6 +15,7 @@ from ._common import (
     population_from_config,
     progress_bar,
     read_config_file,
+    read_fit,
 )
 
 TOP_LEVEL = {
@@ -53,6 +54,9 @@ def add_sweep_parser(sub) -> None:
         help="write the risk-time heatmap PNG into DIR (replacing sweep_heatmap.png)",
     )
     s.add_argument("--json", action="store_true", help="print a JSON summary")
+    s.add_argument(
+        "--fit", metavar="FIT.json", help="take k from `jaxfatigue fit --json` (one subject)"
+    )
     s.add_argument(
         "--part",
         metavar="I/N",
@@ -151,6 +155,13 @@ def run_sweep(args) -> int:
     import jaxfatigue as jf
 
     cfg = read_config(args.config)
+    if args.fit:
+        rates = read_fit(args.fit)
+        sw = cfg["sweep"]
+        both = sorted(set(rates) & (set(sw["fixed"]) | set(sw["axes"])))
+        if both:
+            raise CliError(f"--fit and the config's {both[0]} both set {both[0]}")
+        sw["fixed"] = {**sw["fixed"], **rates}
     if part is not None:
         cfg["sweep"]["part"] = part
         args.out = part_out(args.out, part[0])
@@ -160,6 +171,8 @@ def run_sweep(args) -> int:
         check_output_dir(args.plot, "--plot")
         if cfg["sweep"].get("grid", True) is False:
             raise CliError("--plot: a heatmap needs a grid sweep (grid = true)")
+        if len(cfg["sweep"]["axes"]) == 1 and "y" in cfg["plot"]:
+            raise CliError("--plot: a one-axis sweep draws a line plot: [plot] y is not used")
     t0 = time.perf_counter()
     res = jf.sweep(**cfg["sweep"], progress=progress_bar("sweep", "cases"))
     print(file=sys.stderr)
@@ -175,12 +188,15 @@ def run_sweep(args) -> int:
     out = summary_dict(res, seconds)
     if args.plot:
         from jaxfatigue._io import save_figure
-        from jaxfatigue.plotting import figure_sweep_heatmap
+        from jaxfatigue.plotting import figure_sweep_heatmap, figure_sweep_line
 
         p = cfg["plot"]
-        fig = figure_sweep_heatmap(res, p.get("x"), p.get("y"))
+        if len(res.names) == 1:
+            fig, name = figure_sweep_line(res, p.get("x")), "sweep_line.png"
+        else:
+            fig, name = figure_sweep_heatmap(res, p.get("x"), p.get("y")), "sweep_heatmap.png"
         Path(args.plot).mkdir(parents=True, exist_ok=True)
-        path = save_figure(fig, Path(args.plot) / "sweep_heatmap.png", dpi=120)
+        path = save_figure(fig, Path(args.plot) / name, dpi=120)
         out["plot"] = str(path)
     if args.json:
         print(json.dumps(out))

@@ -1,0 +1,33 @@
+"""Readable `repr`s of the library's Modules: values with their units, not array shapes."""
+
+import dataclasses
+
+import jax
+import numpy as np
+
+
+def _value(x, unit: str) -> str:
+    if isinstance(x, jax.core.Tracer):
+        return f"<traced {x.dtype}{list(x.shape)}>"
+    if isinstance(x, jax.Array | np.ndarray | np.generic | float | int):
+        a = np.asarray(x)
+        text = (
+            f"{a.item():.6g}"
+            if a.ndim == 0
+            else np.array2string(a, precision=6, separator=", ", max_line_width=10**6).replace(
+                "\n", ""
+            )
+        )
+    else:
+        text = repr(x)
+    return f"{text} {unit}" if unit else text
+
+
+def values_repr(module, units: dict[str, str]) -> str:
+    """`Name(field=value unit, …)` over the module's dataclass fields (`units[field]`, or no
+    unit); traced values show as `<traced dtype[shape]>`."""
+    parts = [
+        f"{f.name}={_value(getattr(module, f.name), units.get(f.name, ''))}"
+        for f in dataclasses.fields(module)
+    ]
+    return f"{type(module).__name__}({', '.join(parts)})"
