@@ -86,7 +86,7 @@ def test_best_layout_is_the_best_of_the_grid_and_replays(report, operator):
 
 
 @pytest.mark.slow
-def test_force_changes_replay_and_the_slope_is_within_cycle(report, operator):
+def test_force_changes_replay_and_the_trend_is_the_gradient(report, operator):
     fo = report.sections["change"]["forces"]
     assert fo["group"] == "shoulder push" and fo["step"] == 0.1
     strength = jf.ChaffinStrength()
@@ -100,14 +100,19 @@ def test_force_changes_replay_and_the_slope_is_within_cycle(report, operator):
     assert push["more_s"] == pytest.approx(first(push_force=22.0), rel=1e-12)
     pull = fo["pull_force"]
     assert pull["more_s"] == pytest.approx(first(pull_force=11.0), rel=1e-12)
-    # the slope: central differences small enough to stay within the cycle
-    h = 1e-4
-    d = (first(push_force=20 + h) - first(push_force=20 - h)) / (2 * h)
-    assert push["slope_s_per_N"] == pytest.approx(d, rel=1e-4)
-    assert pull["slope_s_per_N"] == 0.0  # the pull force does not load the push group
-    # and the trend is far from it: the risk jumps by whole cycles
-    trend = (push["more_s"] - push["less_s"]) / 4.0
-    assert trend > 10 * push["slope_s_per_N"]
+
+    # the trend from jax.grad of the smooth risk (cycles to the risk × the cycle's time)
+    def smooth(push):
+        task = jf.Task(push_force=push, duration=fo["horizon_s"])
+        s = jf.periodic_summary(task, operator, jf.Ma2009(), strength)
+        return float(s.risk_cycles[0, 0]) * 10.0
+
+    d = (smooth(20.5) - smooth(19.5)) / 1.0
+    assert push["trend_s_per_N"] == pytest.approx(d, rel=1e-5)
+    assert pull["trend_s_per_N"] == 0.0  # the pull force does not load the push group
+    # and the recomputed ±10 % shifts agree with the trend (they jump by whole cycles)
+    secant = (push["more_s"] - push["less_s"]) / 4.0
+    assert secant == pytest.approx(push["trend_s_per_N"], abs=2 * 10.0 / 4.0)
 
 
 @pytest.mark.slow

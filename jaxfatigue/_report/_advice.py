@@ -124,13 +124,15 @@ def layout(jf, settings, task, info, model, horizon, box, n):
 
 def force_sensitivity(jf, task, operator, model, kw, horizon, *, step=0.1):
     """How the earliest risk time moves with each hand force: the exact summary at the
-    force × (1 ∓ `step`), all else kept.
+    force × (1 ∓ `step`), all else kept, and (for the models with the exact periodic path)
+    the derivative of the smooth risk time by `jax.grad`.
 
-    Finite changes, not the derivative: a risk time is reached in some cycle at the instant
-    the capacity first meets the load, and a change of the force can move that to the cycle
-    before, a jump of up to one cycle; between jumps it moves only within its cycle. The
-    derivative `jax.grad` gives (also returned, `slope_*`) is that within-cycle slope, which
-    can be far from the trend (paper's task: 1 s/N against about 30 s/N).
+    The risk time itself is a sawtooth in the force: the risk is reached in some cycle at the
+    instant the capacity first meets the load, and a change of force can move it to the cycle
+    before, a jump of up to one cycle; between jumps it moves only within its cycle (paper's
+    task: 1 s/N). Its trend is the derivative of the real-valued number of cycles to the risk
+    (`PeriodicSummary.risk_cycles`) times the time a cycle takes (rests included):
+    `trend_s_per_N` (paper's task: 32 s/N).
     """
     import jax
 
@@ -147,15 +149,19 @@ def force_sensitivity(jf, task, operator, model, kw, horizon, *, step=0.1):
     if group is not None and type(model).exact_periodic:
         j, g = JOINTS.index(group.split()[0]), GROUPS.index(group.split()[1])
         strength = jf.ChaffinStrength(operator.sex)
+        period = float(task.t_push + task.t_pull)
+        every, rest_s = int(task.rest_every), float(task.rest_duration)
+        cycle_time = period if every == 0 else period + rest_s / every
 
-        def risk_of(forces):
+        def smooth_risk(forces):
             tk = eqx.tree_at(lambda x: (x.push_force, x.pull_force), longer, tuple(forces))
-            return jf.periodic_summary(tk, operator, model, strength, **kw).risk_time[j, g]
+            s = jf.periodic_summary(tk, operator, model, strength, **kw)
+            return s.risk_cycles[j, g] * cycle_time
 
         forces = jax.numpy.stack([longer.push_force, longer.pull_force])
-        slope = np.asarray(jax.grad(risk_of)(forces))
-        out["push_force"]["slope_s_per_N"] = float(slope[0])
-        out["pull_force"]["slope_s_per_N"] = float(slope[1])
+        trend = np.asarray(jax.grad(smooth_risk)(forces))
+        out["push_force"]["trend_s_per_N"] = float(trend[0])
+        out["pull_force"]["trend_s_per_N"] = float(trend[1])
     return out
 
 
