@@ -5,6 +5,7 @@ import importlib.metadata as _metadata
 from ._anthropometry import Arm as Arm
 from ._anthropometry import Operator as Operator
 from ._anthropometry import Segment as Segment
+from ._anthropometry import shoulder_height as shoulder_height
 from ._anthropometry import winter_operator as winter_operator
 from ._capacity import capacity_at as capacity_at
 from ._data import CapacityData as CapacityData

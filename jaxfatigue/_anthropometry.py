@@ -125,6 +125,27 @@ WINTER_FOREARM = (0.146, 0.016, 0.430, 0.303)
 WINTER_HAND = (0.108, 0.006, 0.506, 0.297)
 
 
+#: Shoulder (acromion) height / stature: Winter (2009), Fig. 4.1 (after Drillis & Contini).
+WINTER_SHOULDER_HEIGHT = 0.818
+
+
+def shoulder_height(stature: Real[ArrayLike, ""]) -> Array:
+    """The height of the shoulder joint above the floor for a standing operator, m:
+    `0.818 × stature` (the origin of the task's frame, from a workstation's floor).
+
+    **Arguments:**
+
+    - `stature`: body height, m.
+
+    **Returns:** the height, m (the same shape).
+
+    **References:** D. A. Winter, *Biomechanics and Motor Control of Human Movement*, 4th ed.,
+    Wiley 2009, Fig. 4.1 (segment lengths as fractions of the body height, after Drillis &
+    Contini 1966), doi:10.1002/9780470549148.
+    """
+    return WINTER_SHOULDER_HEIGHT * jnp.asarray(stature)
+
+
 def winter_arm_lengths(stature: float) -> tuple[float, float]:
     """The upper-arm and fore (elbow to hand point) lengths (m) of
     [`winter_operator`][]`(stature)`'s arm, in plain floats: `0.186 H` and

@@ -87,3 +87,9 @@ def test_building_inputs_from_python_values_compiles_nothing(caplog):
         jf.EnduranceData(["shoulder", "elbow"], [0.5, 0.4], [60.0, 90.0])
     compiled = [r.getMessage() for r in caplog.records if "Compiling" in r.getMessage()]
     assert compiled == []
+
+
+def test_shoulder_height_is_winters_fraction_of_stature():
+    # Winter (2009), Fig. 4.1: the shoulder at 0.818 H
+    assert float(jf.shoulder_height(1.88)) == pytest.approx(0.818 * 1.88, rel=1e-12)
+    np.testing.assert_allclose(jf.shoulder_height(np.array([1.5, 1.9])), [1.227, 1.5542])

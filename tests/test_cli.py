@@ -214,3 +214,24 @@ def test_rest_with_a_model_that_does_not_recover_warns(capsys):
         warnings.simplefilter("error")
         args = ["simulate", "--minutes", "5", "--rest", "1min every hour", "--model"]
         assert main([*args, "ma-recovery"]) == 0
+
+
+def test_floor_frame_is_the_shoulder_frame_moved_by_the_shoulder_height(capsys):
+    height = 0.818 * 1.7  # Winter (2009), Fig. 4.1: shoulder height / stature
+    common = ["--minutes", "1", "--stature", "1.7"]
+    floor = run_json(capsys, *common, "--frame", "floor", "--p0", "0.35", str(height + 0.05),
+                     "--pf", "0.5", str(height + 0.05))  # fmt: skip
+    shoulder = run_json(capsys, *common, "--p0", "0.35", "0.05", "--pf", "0.5", "0.05")
+    for joint in ("shoulder", "elbow"):
+        for group in ("push", "pull"):
+            a, b = floor["joints"][joint][group], shoulder["joints"][joint][group]
+            assert a["cem_final"] == pytest.approx(b["cem_final"], rel=1e-12)
+    assert (
+        main(
+            ["simulate", *common, "--frame", "floor", "--p0", "0.35", "1.4", "--pf", "0.5", "1.4"]
+        )
+        == 0
+    )
+    assert "shoulder height 1.391 m" in capsys.readouterr().out
+    assert main(["simulate", "--frame", "bench"]) == 2
+    assert "frame must be one of shoulder, floor, got 'bench'" in capsys.readouterr().err

@@ -123,6 +123,7 @@ def build_report(
         fatigue_model = info.preset(**params)
         operator = jf.winter_operator(stature, mass, sex=sex)
         jf.check_inputs(task, operator, fatigue_model, mode=mode, mvc=mvc)
+        shoulder_height = float(jf.shoulder_height(stature))
         settings = _settings(task, model, info, fatigue_model, stature, mass, sex, mode, mvc)
         kw = {"mode": mode, "mvc": mvc}
 
@@ -150,7 +151,7 @@ def build_report(
             )
             step()
     sections = {
-        "task": {"shoulder_height_m": 0.818 * stature},
+        "task": {"shoulder_height_m": shoulder_height},
         "fatigue": fatigue,
         "population": pop,
         "change": {"layout": layout, "forces": forces, "rest": rest},

@@ -31,8 +31,12 @@ FIELDS = {
     "model": "ma2009, ma-recovery, 3cc or 3cc-r (k applies to the Ma models)",
     "assign": "muscle-group assignment: phase, phase_signed or torque_direction",
     "rest": "work/rest schedule, e.g. '10min every 50min' or '30s every 6 cycles'",
+    "frame": "p0/pf relative to the shoulder (default) or the floor (z up from the floor "
+    "the operator stands on, x forward of the shoulder; converted with the shoulder height "
+    "0.818 x stature)",
 }
-STRINGS = {"sex", "mode", "mvc", "model", "assign", "rest"}
+STRINGS = {"sex", "mode", "mvc", "model", "assign", "rest", "frame"}
+FRAMES = ("shoulder", "floor")
 PAIRS = {"p0", "pf"}
 
 
@@ -215,6 +219,7 @@ def defaults() -> dict:
         model="ma2009",
         assign=None,
         rest="none",
+        frame="shoulder",
     )
     return cfg
 
@@ -229,6 +234,20 @@ def finish_settings(cfg: dict) -> dict:
         values = value if key in PAIRS else [value]
         if not all(math.isfinite(v) for v in values):
             raise ValueError(f"{key} must be finite ({FIELDS[key]}), got {value!r}")
+    if cfg["frame"] not in FRAMES:
+        raise ValueError(f"frame must be one of {', '.join(FRAMES)}, got {cfg['frame']!r}")
+    if cfg["frame"] == "floor":  # to the library's frame: the shoulder is the origin
+        import jax
+
+        import jaxfatigue as jf
+
+        with jax.enable_x64(True):
+            height = float(jf.shoulder_height(cfg["stature"]))
+        cfg["shoulder_height"] = height
+        cfg["p0_floor"], cfg["pf_floor"] = list(cfg["p0"]), list(cfg["pf"])
+        cfg["p0"] = [cfg["p0"][0], cfg["p0"][1] - height]
+        cfg["pf"] = [cfg["pf"][0], cfg["pf"][1] - height]
+        cfg["frame"] = "shoulder"
     if cfg["assign"] is not None:
         cfg["mode"] = cfg["assign"]
     cfg["assign"] = cfg["mode"]

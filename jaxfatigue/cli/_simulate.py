@@ -48,9 +48,13 @@ def summary_dict(mvc_initial, cem_final, torque_peak, risk_time, elbow_displacem
     return {"joints": joints, "elbow_displacement": [float(v) for v in elbow_displacement]}
 
 
+def _xz(p) -> str:
+    return f"[{p[0]:.4g}, {p[1]:.4g}]"
+
+
 def _table(cfg: dict, out: dict) -> str:
     lines = [
-        f"jaxfatigue: push/pull task P0={cfg['p0']} m -> Pf={cfg['pf']} m, "
+        f"jaxfatigue: push/pull task P0={_xz(cfg['p0'])} m -> Pf={_xz(cfg['pf'])} m, "
         f"{cfg['push_force']:g} N push / {cfg['pull_force']:g} N pull, "
         f"{cfg['t_push']:g} s + {cfg['t_pull']:g} s, {cfg['minutes']:g} min",
         f"operator: {cfg['sex']}, {cfg['stature']:g} m, {cfg['mass']:g} kg, tool "
@@ -73,6 +77,13 @@ def _table(cfg: dict, out: dict) -> str:
                 f"{joint:<9}{group:<6}{v['mvc_initial']:>13.2f}{v['cem_final']:>14.2f}"
                 f"{v['torque_peak']:>15.2f}{risk_s:>12}"
             )
+    if "shoulder_height" in cfg:
+        lines.insert(
+            2,
+            f"positions from the floor: P0={_xz(cfg['p0_floor'])} m, "
+            f"Pf={_xz(cfg['pf_floor'])} m; "
+            f"shoulder height {cfg['shoulder_height']:.3f} m (0.818 x stature, Winter)",
+        )
     dx, dz = out["elbow_displacement"]
     lines += [
         "",
