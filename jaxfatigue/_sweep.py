@@ -40,6 +40,24 @@ from ._validation import check_choice
 METHODS = ("auto", "periodic", "piecewise", "ode")
 
 
+#: The units of the per-case outputs (xarray attributes; the CSV gives risk times in min).
+OUTPUT_UNITS = {
+    "mvc_initial": "N·m",
+    "cem_final": "N·m",
+    "risk_time": "s",
+    "peak_load": "1 (Γ_joint/Γ_MVC)",
+    "torque_peak": "N·m",
+}
+
+
+def _unit(name: str, model: str) -> str:
+    """A swept parameter's unit (`NUMERIC`'s text after its last comma, the model's table)."""
+    if name in NUMERIC:
+        text = NUMERIC[name][1].split(" (")[0]
+        return text.rpartition(", ")[2] if ", " in text else ""
+    return model_parameters(model).get(name, "")
+
+
 class SweepResult(eqx.Module):
     """The outcome of a [`jaxfatigue.sweep`][], one row per case (NumPy arrays).
 
@@ -77,6 +95,39 @@ class SweepResult(eqx.Module):
         return len(self.valid)
 
     @property
+    def end_margin(self) -> np.ndarray:
+        """Per case, joint × group `(N, 2, 2)`: Γcem at the end of the shift over the group's
+        peak load Γ_joint, minus 1 (≤ 0: at risk by the end; for a model without recovery a
+        lower bound of the least margin over the shift); NaN for a group that carries no load
+        and for invalid cases."""
+        load = np.asarray(self.torque_peak, dtype=float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            m = np.asarray(self.cem_final, dtype=float) / load - 1.0
+        return np.where(self.valid[:, None, None] & (load > 0), m, np.nan)
+
+    @property
+    def limiting_group(self) -> tuple[str, ...]:
+        """Per case, the group that limits the job (e.g. `"shoulder push"`): the one that
+        reaches its risk first, or where none does, the one with the least end margin; `""`
+        for an invalid case."""
+        out = []
+        margin = self.end_margin
+        for i in range(len(self)):
+            if not self.valid[i]:
+                out.append("")
+                continue
+            risk = np.asarray(self.risk_time[i], dtype=float)
+            if np.isfinite(risk).any():
+                j, g = np.unravel_index(np.argmin(risk), risk.shape)
+            elif np.isfinite(margin[i]).any():
+                j, g = np.unravel_index(np.nanargmin(margin[i]), margin[i].shape)
+            else:
+                out.append("")
+                continue
+            out.append(f"{JOINTS[j]} {GROUPS[g]}")
+        return tuple(out)
+
+    @property
     def earliest_risk_time(self) -> np.ndarray:
         """Per case, the first time (s) any group reaches risk (`inf`: none within the
         shift; NaN: invalid case)."""
@@ -100,14 +151,19 @@ class SweepResult(eqx.Module):
     def rows(self) -> list[dict]:
         """One dict per case in the CSV layout (risk times in min; `None` where empty)."""
         out = []
+        limiting, earliest, margin = self.limiting_group, self.earliest_risk_time, self.end_margin
         for i in range(len(self)):
             row = {n: _py(self.values[n][i]) for n in self.names}
             row["valid"] = bool(self.valid[i])
             row["reason"] = self.reason[i]
+            row["limiting_group"] = limiting[i]
+            first = float(earliest[i])
+            row["earliest_risk_time_min"] = first / 60.0 if math.isfinite(first) else None
             for kind, arr, scale in (
                 ("risk_time_min", self.risk_time, 60.0),
                 ("cem_final", self.cem_final, 1.0),
                 ("peak_load", self.peak_load, 1.0),
+                ("end_margin", margin, 1.0),
             ):
                 for j, joint in enumerate(JOINTS):
                     for g, group in enumerate(GROUPS):
@@ -126,9 +182,12 @@ class SweepResult(eqx.Module):
         return out
 
     def to_csv(self, path) -> None:
-        """Write one row per case: the swept parameters, `valid`, `reason`, then
-        `<joint>_<group>_risk_time_min`, `<joint>_<group>_cem_final` (N·m) and
-        `<joint>_<group>_peak_load`, empty where not reached or invalid."""
+        """Write one row per case: the swept parameters, `valid`, `reason`,
+        `limiting_group`, `earliest_risk_time_min`, then `<joint>_<group>_risk_time_min`,
+        `<joint>_<group>_cem_final` (N·m), `<joint>_<group>_peak_load` (Γ_joint/Γ_MVC) and
+        `<joint>_<group>_end_margin` (see [`end_margin`][jaxfatigue.SweepResult.end_margin]),
+        empty where not reached or invalid. The units of every column are in
+        [`column_units`][jaxfatigue.SweepResult.column_units]."""
         rows = self.rows()
         fields = list(rows[0]) if rows else list(self.names)
 
@@ -140,6 +199,19 @@ class SweepResult(eqx.Module):
                     w.writerow({k: "" if v is None else v for k, v in row.items()})
 
         atomic_write(path, write)  # an interrupted write leaves the previous file intact
+
+    def column_units(self) -> dict[str, str]:
+        """The unit of every CSV column (`""`: dimensionless or text): the swept parameters'
+        (SI, k in 1/min), `min` for risk times, `N·m` for Γcem, `1` for ratios."""
+        units = {n: _unit(n, self.model) for n in self.names}
+        units.update(valid="", reason="", limiting_group="", earliest_risk_time_min="min")
+        for joint in JOINTS:
+            for group in GROUPS:
+                units[f"{joint}_{group}_risk_time_min"] = "min"
+                units[f"{joint}_{group}_cem_final"] = "N·m"
+                units[f"{joint}_{group}_peak_load"] = "1 (Γ_joint/Γ_MVC)"
+                units[f"{joint}_{group}_end_margin"] = "1 (Γcem/Γ_joint − 1)"
+        return units
 
     def to_netcdf(self, path) -> None:
         """Write [`to_xarray`][jaxfatigue.SweepResult.to_xarray]'s Dataset as NetCDF,
@@ -162,10 +234,15 @@ class SweepResult(eqx.Module):
             coords[n] = col
             assert len(col) == size
         dims = [*self.names, "joint", "group"]
-        data = {f: (dims, self.grid(f)) for f in OUTPUTS}
+        data = {f: (dims, self.grid(f), {"units": OUTPUT_UNITS[f]}) for f in OUTPUTS}
         data["valid"] = (list(self.names), self.grid("valid"))
-        data["earliest_risk_time"] = (list(self.names), self.grid("earliest_risk_time"))
-        return xr.Dataset(data, coords={**coords, "joint": list(JOINTS), "group": list(GROUPS)})
+        data["earliest_risk_time"] = (
+            list(self.names), self.grid("earliest_risk_time"), {"units": "s"},
+        )  # fmt: skip
+        ds = xr.Dataset(data, coords={**coords, "joint": list(JOINTS), "group": list(GROUPS)})
+        for n in self.names:
+            ds[n].attrs["units"] = _unit(n, self.model)
+        return ds
 
     def grid_values(self, name: str) -> np.ndarray:
         """The values of one grid axis (length `shape[i]`)."""

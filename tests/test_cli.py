@@ -7,7 +7,7 @@ import pytest
 
 from jaxfatigue.cli import main
 
-KEYS = {"mvc_initial", "cem_final", "torque_peak", "risk_time_min"}
+KEYS = {"mvc_initial", "cem_final", "torque_peak", "risk_time_min", "end_margin"}
 
 
 def run_json(capsys, *args):
@@ -17,13 +17,18 @@ def run_json(capsys, *args):
 
 def test_json_parses_and_has_every_key(capsys):
     out = run_json(capsys, "--minutes", "0.5")
-    assert set(out) == {"joints", "elbow_displacement"}
+    assert set(out) == {"joints", "limiting_group", "elbow_displacement"}
     assert set(out["joints"]) == {"shoulder", "elbow"}
-    for joint in out["joints"].values():
+    margins = {}
+    for name, joint in out["joints"].items():
         assert set(joint) == {"push", "pull"}
-        for group in joint.values():
+        for g, group in joint.items():
             assert set(group) == KEYS
             assert group["risk_time_min"] is None
+            margin = group["cem_final"] / group["torque_peak"] - 1
+            assert group["end_margin"] == pytest.approx(margin, rel=1e-12)
+            margins[f"{name} {g}"] = margin
+    assert out["limiting_group"] == min(margins, key=margins.get)  # none at risk
     assert len(out["elbow_displacement"]) == 2
 
 

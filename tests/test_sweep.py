@@ -116,15 +116,27 @@ def test_grid_layout_csv_and_xarray(tmp_path):
     r.to_csv(path)
     lines = path.read_text().splitlines()
     header = lines[0].split(",")
-    assert header[:4] == ["p0_x", "push_force", "valid", "reason"]
-    assert header[4:8] == [f"{j}_{g}_risk_time_min" for j in jf.JOINTS for g in jf.GROUPS]
-    assert header[8:12] == [f"{j}_{g}_cem_final" for j in jf.JOINTS for g in jf.GROUPS]
+    assert header[:6] == [
+        "p0_x", "push_force", "valid", "reason", "limiting_group", "earliest_risk_time_min",
+    ]  # fmt: skip
+    assert header[6:10] == [f"{j}_{g}_risk_time_min" for j in jf.JOINTS for g in jf.GROUPS]
+    assert header[10:14] == [f"{j}_{g}_cem_final" for j in jf.JOINTS for g in jf.GROUPS]
+    assert header[18:22] == [f"{j}_{g}_end_margin" for j in jf.JOINTS for g in jf.GROUPS]
+    assert set(header) == set(r.column_units())  # every column has its unit
     assert len(lines) == 7
     row = lines[1].split(",")
-    assert row[2] == "True" and row[4] == ""  # paper's k: no risk within 37 min
-    assert float(row[8]) == pytest.approx(r.cem_final[0, 0, 0])
+    assert row[2] == "True" and row[5] == "" and row[6] == ""  # paper's k: no risk in 37 min
+    assert float(row[10]) == pytest.approx(r.cem_final[0, 0, 0])
+    # no risk reached: the limiting group is the one with the least end margin
+    margin = r.cem_final[0] / r.torque_peak[0] - 1
+    j, g = np.unravel_index(np.argmin(margin), (2, 2))
+    assert row[4] == f"{jf.JOINTS[j]} {jf.GROUPS[g]}"
+    assert float(row[18 + 2 * j + g]) == pytest.approx(margin[j, g], rel=1e-12)
+    assert r.limiting_group[4] == "" and np.isnan(r.end_margin[4]).all()  # out of reach
     ds = r.to_xarray()
     assert ds["cem_final"].shape == (3, 2, 2, 2)
+    assert ds["cem_final"].attrs["units"] == "N·m" and ds["risk_time"].attrs["units"] == "s"
+    assert ds["p0_x"].attrs["units"] == "m" and ds["push_force"].attrs["units"] == "N"
     np.testing.assert_array_equal(ds["p0_x"].values, [0.3, 0.4, 0.9])
     ds.to_netcdf(tmp_path / "out.nc")
     assert r.best() in (0, 1, 2, 3)
@@ -274,3 +286,12 @@ print(repr(float(r.cem_final[0, 0, 0])))
     assert float(out.stdout.strip().splitlines()[-1]) == pytest.approx(
         float(s.cem_final[0, 0]), rel=1e-13
     )
+
+
+def test_limiting_group_is_the_first_at_risk():
+    r = jf.sweep({"push_force": [10.0]}, fixed={"minutes": 60})
+    risk = r.risk_time[0]
+    j, g = np.unravel_index(np.argmin(risk), (2, 2))
+    assert np.isfinite(risk[j, g])
+    assert r.limiting_group == (f"{jf.JOINTS[j]} {jf.GROUPS[g]}",)
+    assert r.end_margin[0, j, g] < 0  # at risk before the end: the end margin is negative

@@ -35,17 +35,29 @@ def summary_dict(mvc_initial, cem_final, torque_peak, risk_time, elbow_displacem
     from jaxfatigue import GROUPS, JOINTS
 
     joints = {}
+    first, least = (math.inf, None), (math.inf, None)
     for j, joint in enumerate(JOINTS):
         joints[joint] = {}
         for g, group in enumerate(GROUPS):
             risk = float(risk_time[j, g])
+            load = float(torque_peak[j, g])
+            margin = float(cem_final[j, g]) / load - 1.0 if load > 0 else None
             joints[joint][group] = {
                 "mvc_initial": float(mvc_initial[j, g]),
                 "cem_final": float(cem_final[j, g]),
-                "torque_peak": float(torque_peak[j, g]),
+                "torque_peak": load,
                 "risk_time_min": risk / 60.0 if math.isfinite(risk) else None,
+                "end_margin": margin,
             }
-    return {"joints": joints, "elbow_displacement": [float(v) for v in elbow_displacement]}
+            first = min(first, (risk, f"{joint} {group}"), key=lambda x: x[0])
+            if margin is not None:
+                least = min(least, (margin, f"{joint} {group}"), key=lambda x: x[0])
+    limiting = first[1] if math.isfinite(first[0]) else least[1]
+    return {
+        "joints": joints,
+        "limiting_group": limiting,
+        "elbow_displacement": [float(v) for v in elbow_displacement],
+    }
 
 
 def _xz(p) -> str:
@@ -67,15 +79,17 @@ def _table(cfg: dict, out: dict) -> str:
         + f"; assign={cfg['mode']}, mvc={cfg['mvc']}, rest={cfg['rest']}",
         "",
         f"{'joint':<9}{'group':<6}{'Γcem(0) N·m':>13}{'Γcem end N·m':>14}{'peak load N·m':>15}"
-        f"{'risk time':>12}",
+        f"{'end margin':>12}{'risk time':>13}",
     ]
     for joint, groups in out["joints"].items():
         for group, v in groups.items():
             risk = v["risk_time_min"]
             risk_s = f"{risk:.1f} min" if risk is not None else "not reached"
+            m = v["end_margin"]
+            margin_s = f"{100 * m:.0f} %" if m is not None else "-"
             lines.append(
                 f"{joint:<9}{group:<6}{v['mvc_initial']:>13.2f}{v['cem_final']:>14.2f}"
-                f"{v['torque_peak']:>15.2f}{risk_s:>12}"
+                f"{v['torque_peak']:>15.2f}{margin_s:>12}{risk_s:>13}"
             )
     if "shoulder_height" in cfg:
         lines.insert(
@@ -87,6 +101,8 @@ def _table(cfg: dict, out: dict) -> str:
     dx, dz = out["elbow_displacement"]
     lines += [
         "",
+        f"limiting group: {out['limiting_group']} (the first at risk, else the least end "
+        "margin = Γcem at the end / peak load − 1)",
         f"elbow displacement P0 -> Pf: {100 * dx:+.1f} cm forward, {100 * dz:+.1f} cm up",
     ]
     return "\n".join(lines)
