@@ -142,11 +142,31 @@ class SweepResult(eqx.Module):
         return arr.reshape(self.shape + arr.shape[1:])
 
     def best(self) -> int:
-        """Index of the valid case with the latest earliest risk time."""
-        t = np.where(self.valid, self.earliest_risk_time, -np.inf)
+        """Index of the valid case with the latest earliest risk time; among cases that
+        tie (several never reach risk within the shift), the one with the largest least end
+        margin (see [`end_margin`][jaxfatigue.SweepResult.end_margin]), then the first.
+
+        **Raises:** `ValueError` if no case is valid.
+        """
         if not np.any(self.valid):
             raise ValueError("best(): no valid case in the sweep")
-        return int(np.argmax(t))
+        t = np.where(self.valid, self.earliest_risk_time, -np.inf)
+        margin = np.asarray(self.end_margin).reshape(len(self), -1)
+        least = np.where(np.isfinite(margin), margin, np.inf).min(axis=1)
+        least = np.where(self.valid & np.isfinite(least), least, -np.inf)
+        order = np.lexsort((-np.arange(len(self)), least, t))  # last: largest t, then margin
+        return int(order[-1])
+
+    def on_bound(self, i: int) -> tuple[str, ...]:
+        """The grid axes on whose first or last value case `i` lies (`()` inside the box,
+        and for a list sweep): a best case there may have a better one outside the box."""
+        if self.shape is None:
+            return ()
+        index = np.unravel_index(int(i), self.shape)
+        return tuple(
+            n for n, k, size in zip(self.names, index, self.shape, strict=True)
+            if size > 1 and k in (0, size - 1)
+        )  # fmt: skip
 
     def rows(self) -> list[dict]:
         """One dict per case in the CSV layout (risk times in min; `None` where empty)."""

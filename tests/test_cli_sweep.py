@@ -200,3 +200,30 @@ def test_one_axis_sweep_refuses_a_y_axis_before_the_computation(tmp_path, capsys
                  str(tmp_path)]) == 2  # fmt: skip
     assert "a one-axis sweep draws a line plot" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_simulate_task_file_serves_as_the_sweep_fixed_values(tmp_path, capsys):
+    task = tmp_path / "t.toml"
+    task.write_text(
+        "p0 = [0.35, 0.05]\npf = [0.55, 0.05]\nminutes = 60\npush_force = 30\nk_shoulder = 1.0\n"
+        'assign = "phase"\n'
+    )
+    cfg = _write(tmp_path, "[axes]\npull_force = [10, 20]\n")
+    out = tmp_path / "a.csv"
+    assert main(["sweep", "--config", cfg, "--out", str(out), "--task", str(task)]) == 0
+    rows = list(csv.DictReader(out.open()))
+    # the same cases, simulated one by one from the same task file
+    for row in rows:
+        capsys.readouterr()
+        args = ["simulate", "--json", "--task", str(task), "--pull-force", row["pull_force"]]
+        assert main(args) == 0
+        sim = json.loads(capsys.readouterr().out)["joints"]
+        for j in ("shoulder", "elbow"):
+            for g in ("push", "pull"):
+                assert float(row[f"{j}_{g}_cem_final"]) == pytest.approx(
+                    sim[j][g]["cem_final"], rel=1e-8
+                )
+    both = _write(tmp_path, "[fixed]\nminutes = 30\n[axes]\npull_force = [10, 20]\n")
+    assert main(["sweep", "--config", both, "--out", str(tmp_path / "b.csv"), "--task",
+                 str(task)]) == 2  # fmt: skip
+    assert "--task and the config's minutes both set minutes" in capsys.readouterr().err

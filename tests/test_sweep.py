@@ -295,3 +295,18 @@ def test_limiting_group_is_the_first_at_risk():
     assert np.isfinite(risk[j, g])
     assert r.limiting_group == (f"{jf.JOINTS[j]} {jf.GROUPS[g]}",)
     assert r.end_margin[0, j, g] < 0  # at risk before the end: the end margin is negative
+
+
+def test_best_breaks_ties_by_the_end_margin_and_flags_the_box_edge():
+    # paper's k, 37 min: no case reaches risk, so all tie on the risk time
+    r = jf.sweep({"push_force": [10.0, 20.0, 30.0], "p0_x": [0.35, 0.4]})
+    assert np.isinf(r.earliest_risk_time).all()
+    least = np.nanmin(r.end_margin.reshape(len(r), -1), axis=1)
+    assert r.best() == int(np.argmax(least))
+    i = r.best()
+    k, m = np.unravel_index(i, r.shape)
+    expected = tuple(
+        n for n, idx, size in zip(r.names, (k, m), r.shape, strict=True) if idx in (0, size - 1)
+    )
+    assert r.on_bound(i) == expected
+    assert r.on_bound(2 * 1 + 0) == ("p0_x",)  # push_force 20 is inside, p0_x 0.35 an edge

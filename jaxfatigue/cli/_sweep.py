@@ -12,10 +12,12 @@ from ._common import (
     CliError,
     check_output_dir,
     check_output_file,
+    defaults,
     population_from_config,
     progress_bar,
     read_config_file,
     read_fit,
+    read_task_file,
 )
 
 TOP_LEVEL = {
@@ -56,6 +58,11 @@ def add_sweep_parser(sub) -> None:
     s.add_argument("--json", action="store_true", help="print a JSON summary")
     s.add_argument(
         "--fit", metavar="FIT.json", help="take k from `jaxfatigue fit --json` (one subject)"
+    )
+    s.add_argument(
+        "--task",
+        metavar="T.toml",
+        help="a task file (as simulate --task) whose fields are the sweep's fixed values",
     )
     s.add_argument(
         "--part",
@@ -113,6 +120,39 @@ def read_config(path: str) -> dict:
     return {"sweep": kwargs, "plot": plot, "hash": config_hash(cfg)}
 
 
+def task_fixed(path: str, sweep: dict) -> None:
+    """Put a task file's fields into the sweep's fixed values (`p0 = [x, z]` becomes
+    `p0_x`, `p0_z`; `assign` is `mode`; `frame = "floor"` is converted; `model` is the
+    sweep's model); a field the config sets too is an error."""
+    data = dict(read_task_file(path))
+    if data.pop("frame", "shoulder") == "floor":
+        import jax
+
+        import jaxfatigue as jf
+
+        with jax.enable_x64(True):
+            height = float(jf.shoulder_height(data.get("stature", defaults()["stature"])))
+        for key in ("p0", "pf"):
+            if key in data:
+                data[key] = [data[key][0], data[key][1] - height]
+    fixed = {}
+    for key, value in data.items():
+        if key in ("p0", "pf"):
+            fixed[f"{key}_x"], fixed[f"{key}_z"] = value
+        elif key == "assign":
+            fixed["mode"] = value
+        elif key == "model":
+            if sweep.get("model", value) != value:
+                raise CliError(f"--task sets model {value!r}, the config {sweep['model']!r}")
+            sweep["model"] = value
+        else:
+            fixed[key] = value
+    both = sorted(set(fixed) & (set(sweep["fixed"]) | set(sweep["axes"])))
+    if both:
+        raise CliError(f"--task and the config's {both[0]} both set {both[0]}")
+    sweep["fixed"] = {**fixed, **sweep["fixed"]}
+
+
 def summary_dict(res, seconds: float) -> dict:
     def num(v):
         v = float(v)
@@ -131,6 +171,8 @@ def summary_dict(res, seconds: float) -> dict:
         best = {n: res.values[n][i] for n in res.names}
         best = {k: v.item() if hasattr(v, "item") else v for k, v in best.items()}
         best["earliest_risk_time_min"] = num(res.earliest_risk_time[i] / 60.0)
+        best["limiting_group"] = res.limiting_group[i]
+        best["on_bound"] = list(res.on_bound(i))
         out["best"] = best
     pop = res.population
     if pop and np.any(np.isfinite(pop["risk_time_quantile"])):
@@ -155,6 +197,8 @@ def run_sweep(args) -> int:
     import jaxfatigue as jf
 
     cfg = read_config(args.config)
+    if args.task:
+        task_fixed(args.task, cfg["sweep"])
     if args.fit:
         rates = read_fit(args.fit)
         sw = cfg["sweep"]
@@ -208,12 +252,22 @@ def run_sweep(args) -> int:
         if out["best"]:
             b = dict(out["best"])
             t = b.pop("earliest_risk_time_min")
-            when = "not reached within the shift" if t is None else f"{t:.2f} min"
+            limiting, bound = b.pop("limiting_group"), b.pop("on_bound")
+            when = (
+                "not reached within the shift; ties broken by the largest end margin"
+                if t is None
+                else f"{t:.2f} min"
+            )
             print(
                 "latest earliest risk: "
                 + ", ".join(f"{k}={v}" for k, v in b.items())
-                + f" ({when})"
+                + f" ({when}; limiting group {limiting})"
             )
+            if bound:
+                print(
+                    f"  on the edge of the searched {', '.join(bound)}: a better case may lie "
+                    "outside the grid"
+                )
         if out.get("best_for_population"):
             b = dict(out["best_for_population"])
             extra = {
