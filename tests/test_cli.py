@@ -240,3 +240,15 @@ def test_floor_frame_is_the_shoulder_frame_moved_by_the_shoulder_height(capsys):
     assert "shoulder height 1.391 m" in capsys.readouterr().out
     assert main(["simulate", "--frame", "bench"]) == 2
     assert "frame must be one of shoulder, floor, got 'bench'" in capsys.readouterr().err
+
+
+def test_ode_tolerances_reach_the_solver(capsys, tmp_path):
+    # the series (--plot) come from the ODE solve; the summary alone from the exact path
+    base = ["--minutes", "2", "--k-shoulder", "2", "--plot", str(tmp_path)]
+    tight = run_json(capsys, *base, "--rtol", "1e-10", "--atol", "1e-10")
+    loose = run_json(capsys, *base, "--rtol", "1e-2", "--atol", "1e-2")
+    a = tight["joints"]["shoulder"]["push"]["cem_final"]
+    b = loose["joints"]["shoulder"]["push"]["cem_final"]
+    assert a != b and a == pytest.approx(b, rel=1e-2)
+    assert main(["simulate", "--rtol", "-1"]) == 2
+    assert "--rtol must be a finite number > 0, got -1.0" in capsys.readouterr().err

@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 from ._common import (
+    CliError,
     add_task_options,
     cached_program,
     check_output_dir,
@@ -23,6 +24,12 @@ def add_simulate_parser(sub) -> None:
     s.add_argument(
         "--plot", metavar="DIR", help="write the figures as PNG into DIR (replacing them)"
     )
+    s.add_argument(
+        "--rtol",
+        type=float,
+        help="the ODE's relative tolerance (default 1e-10; the series of --plot)",
+    )
+    s.add_argument("--atol", type=float, help="the ODE's absolute tolerance, N·m")
 
 
 def settings(args) -> dict:
@@ -157,9 +164,18 @@ def run_simulate(args) -> int:
     with jax.enable_x64(True):  # scoped: the CLI leaves the global JAX config alone
         task, operator = cli_task(cfg)
         model = cli_model(cfg)
-        options = jf.check_inputs(task, operator, model, mode=cfg["mode"], mvc=cfg["mvc"])
+        tolerances = {"rtol": args.rtol, "atol": args.atol}
+        tolerances = {k: v for k, v in tolerances.items() if v is not None}
+        for name, value in tolerances.items():
+            if not (math.isfinite(value) and value > 0):
+                raise CliError(f"--{name} must be a finite number > 0, got {value!r}")
+        options = jf.check_inputs(
+            task, operator, model, mode=cfg["mode"], mvc=cfg["mvc"], **tolerances
+        )
         if args.plot:
-            sim = jf.simulate(task, operator, model, mode=cfg["mode"], mvc=cfg["mvc"])
+            sim = jf.simulate(
+                task, operator, model, mode=cfg["mode"], mvc=cfg["mvc"], **tolerances
+            )
             s = sim.summary
             arrays = (s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time)
             arrays += (s.elbow_displacement,)
