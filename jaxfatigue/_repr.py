@@ -6,18 +6,18 @@ import jax
 import numpy as np
 
 
+def _array(a: np.ndarray) -> str:
+    """`[[1, 2.5], [inf, 3]]`: each number to 6 significant digits, on one line."""
+    if a.ndim == 0:
+        return f"{a.item():.6g}"
+    return "[" + ", ".join(_array(v) for v in a) + "]"
+
+
 def _value(x, unit: str) -> str:
     if isinstance(x, jax.core.Tracer):
         return f"<traced {x.dtype}{list(x.shape)}>"
     if isinstance(x, jax.Array | np.ndarray | np.generic | float | int):
-        a = np.asarray(x)
-        text = (
-            f"{a.item():.6g}"
-            if a.ndim == 0
-            else np.array2string(a, precision=6, separator=", ", max_line_width=10**6).replace(
-                "\n", ""
-            )
-        )
+        text = _array(np.asarray(x))
     else:
         text = repr(x)
     return f"{text} {unit}" if unit else text

@@ -210,15 +210,18 @@ def test_console_warning_is_one_line():
     json.loads(r.stdout)
 
 
-def test_rest_with_a_model_that_does_not_recover_warns(capsys):
-    with pytest.warns(UserWarning, match="model ma2009 does not recover: a rest only pauses"):
-        assert main(["simulate", "--minutes", "5", "--rest", "1min every hour"]) == 0
+def test_rest_with_a_model_that_does_not_recover_warns():
     import warnings
 
+    from jaxfatigue.cli._common import defaults, finish_settings
+
+    cfg = {**defaults(), "rest": "1min every hour"}
+    with pytest.warns(UserWarning, match="model ma2009 does not recover: a rest only pauses"):
+        finish_settings(dict(cfg))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        args = ["simulate", "--minutes", "5", "--rest", "1min every hour", "--model"]
-        assert main([*args, "ma-recovery"]) == 0
+        finish_settings({**cfg, "model": "ma-recovery"})
+        finish_settings({**cfg, "rest": "none"})
 
 
 def test_floor_frame_is_the_shoulder_frame_moved_by_the_shoulder_height(capsys):
@@ -242,6 +245,7 @@ def test_floor_frame_is_the_shoulder_frame_moved_by_the_shoulder_height(capsys):
     assert "frame must be one of shoulder, floor, got 'bench'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_ode_tolerances_reach_the_solver(capsys, tmp_path):
     # the series (--plot) come from the ODE solve; the summary alone from the exact path
     base = ["--minutes", "2", "--k-shoulder", "2", "--plot", str(tmp_path)]

@@ -74,6 +74,7 @@ def test_fit_and_k_by_hand_conflict(capsys, tmp_path):
     assert "--fit and --k-elbow both set k_elbow" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_sweep_takes_the_fit_in_its_fixed_values(capsys, tmp_path):
     fit = _fit_file(tmp_path / "fit.json")
     cfg = tmp_path / "s.toml"

@@ -185,6 +185,7 @@ def test_ctrl_c_while_writing_keeps_the_previous_file(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.csv", "run.py", "sweep.toml"]
 
 
+@pytest.mark.slow
 def test_one_axis_sweep_draws_a_line_plot(tmp_path, capsys):
     cfg = _write(tmp_path, "[fixed]\nminutes = 480\n[axes]\npush_force = [10, 40, 80]\n")
     out, fig = tmp_path / "r.csv", tmp_path / "fig"

@@ -18,8 +18,11 @@ def test_traced_task_repr_shows_shapes():
     assert "p0=<traced float64[2]>" in seen[0]
 
 
-def test_summary_repr_is_one_line_of_values(operator):
-    s = jf.simulate(jf.Task(duration=60.0), operator, jf.Ma2009()).summary
+def test_summary_repr_is_one_line_of_values():
+    a = np.array([[77.68151, 104.5823], [65.62885, 70.57906]])
+    s = jf.Summary(a, 0.5 * a, 0.1 * a, np.full((2, 2), np.inf), np.array([0.07, 0.1]))
     text = repr(s)
     assert "\n" not in text and "risk_time=[[inf, inf], [inf, inf]] s" in text
-    assert f"{float(np.asarray(s.mvc_initial)[0, 0]):.6g}" in text
+    first = ", ".join(f"[{x:.6g}, {y:.6g}]" for x, y in a)
+    assert text.startswith(f"Summary(mvc_initial=[{first}] N·m, cem_final=")
+    assert text.endswith("elbow_displacement=[0.07, 0.1] m)")
