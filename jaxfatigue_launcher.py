@@ -36,6 +36,31 @@ def _cache_wanted(argv: list[str]) -> bool:
     return False
 
 
+def _help(argv: list[str]) -> int | None:
+    """`--help` (of the command or a subcommand) without importing the library and JAX:
+    the CLI's parser modules import nothing heavy at their top, so they are loaded under a
+    bare `jaxfatigue` package object. `None` when `argv` does not ask for help."""
+    if not any(a in ("-h", "--help") for a in argv) or "jaxfatigue" in sys.modules:
+        return None
+    import importlib.util
+    import types
+
+    spec = importlib.util.find_spec("jaxfatigue")
+    if spec is None or spec.submodule_search_locations is None:
+        return None
+    bare = types.ModuleType("jaxfatigue")
+    bare.__path__ = list(spec.submodule_search_locations)
+    bare.__spec__ = spec
+    sys.modules["jaxfatigue"] = bare
+    try:
+        from jaxfatigue.cli._main import main as cli_main
+
+        return cli_main(argv)  # argparse prints the help and exits with status 0
+    finally:
+        for name in [n for n in sys.modules if n == "jaxfatigue" or n.startswith("jaxfatigue.")]:
+            del sys.modules[name]
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line `argv` (default `sys.argv[1:]`) as its own process.
 
@@ -46,6 +71,9 @@ def main(argv: list[str] | None = None) -> int:
     documented `EQX_ON_ERROR=nan`), which the CLI refuses with exit 2.
     """
     argv = sys.argv[1:] if argv is None else list(argv)
+    helped = _help(argv)
+    if helped is not None:
+        return helped
     cache = None
     if _cache_wanted(argv):
         try:

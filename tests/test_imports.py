@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 PACKAGE = Path(__file__).resolve().parents[1] / "jaxfatigue"
 
 
@@ -118,3 +120,19 @@ def test_every_subpackage_is_installed():
         if "__pycache__" not in p.parts
     }
     assert found == listed, f"in the source tree but not in pyproject: {found - listed}"
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["report", "--help"], ["sweep", "-h"]])
+def test_help_does_not_import_jax(argv):
+    code = (
+        "import sys, jaxfatigue_launcher\n"
+        "try:\n"
+        f"    jaxfatigue_launcher.main({argv!r})\n"
+        "except SystemExit as e:\n"
+        "    assert e.code == 0, e.code\n"
+        "print('jax' in sys.modules, 'jaxfatigue' in sys.modules)\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert "usage: jaxfatigue" in run.stdout
+    assert run.stdout.strip().splitlines()[-1] == "False False"

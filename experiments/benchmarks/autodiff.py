@@ -5,7 +5,8 @@ start x and the shoulder rate k). All in this one process (baselines in the same
 
 Functions: `periodic_summary` (paper's task, 607 s, earliest risk cycles + elbow-push Γcem at
 the end), `simulate` (60 s, shoulder-push Γcem at the end; `ForwardMode` adjoint for the
-forward-mode columns), `capacity_at` (at 30 s), `endurance_time` (shoulder, f = 0.4; inputs
+forward-mode columns), `simulate (8 h)` (the same over 8 hours, reverse mode only),
+`capacity_at` (at 30 s), `endurance_time` (shoulder, f = 0.4; inputs
 k and f). Run: `python experiments/benchmarks/autodiff.py [--skip-simulate-hessian]`; writes
 experiments/AUTODIFF_BENCHMARK.md.
 """
@@ -37,6 +38,11 @@ def periodic(x, k):
 
 def simulate(x, k, adjoint=None):
     sim = jf.simulate(task_at(x, 60.0), OP, jf.Ma2009(k, 0.70), max_phases=12, adjoint=adjoint)
+    return sim.summary.cem_final[0, 0]
+
+
+def simulate_8h(x, k):
+    sim = jf.simulate(task_at(x, 8 * 3600.0), OP, jf.Ma2009(k, 0.70))
     return sim.summary.cem_final[0, 0]
 
 
@@ -72,6 +78,7 @@ def main():
     cases = {
         "periodic_summary": (periodic, periodic, x0),
         "simulate": (simulate, lambda x, k: simulate(x, k, fwd), x0),
+        "simulate (8 h)": (simulate_8h, None, x0),
         "capacity_at": (capacity, lambda x, k: capacity(x, k, fwd), x0),
         "endurance_time": (endurance, lambda f, k: endurance(f, k, fwd), x0),
     }
@@ -80,13 +87,16 @@ def main():
         both = (0, 1)
         transforms = {
             "value": jax.jit(f_rev),
-            "jacfwd": jax.jit(jax.jacfwd(f_fwd, argnums=both)),
+            "jacfwd": f_fwd and jax.jit(jax.jacfwd(f_fwd, argnums=both)),
             "grad": jax.jit(jax.grad(f_rev, argnums=both)),
             "jacrev": jax.jit(jax.jacrev(f_rev, argnums=both)),
-            "hessian": jax.jit(jax.jacfwd(jax.jacfwd(f_fwd, argnums=both), argnums=both)),
+            "hessian": f_fwd
+            and jax.jit(jax.jacfwd(jax.jacfwd(f_fwd, argnums=both), argnums=both)),
         }
         if name == "simulate" and skip:
             transforms.pop("hessian")
+        if f_fwd is None:  # reverse mode only (an 8-h forward-mode solve is not the point)
+            transforms = {t: transforms[t] for t in ("value", "grad", "jacrev")}
         out = {}
         for tname, fn in transforms.items():
             out[tname] = timed(fn, args)
@@ -112,7 +122,13 @@ def main():
             else:
                 cells.append("–")
         lines.append(f"| `{name}` | " + " | ".join(cells) + " |")
-    lines += ["", "Each cell: cold / warm."]
+    lines += [
+        "",
+        "Each cell: cold / warm. `simulate (8 h)`: the paper's task over an 8-hour shift "
+        "(374,000 saved samples); its summary's derivatives come from the exact periodic "
+        "path (`simulate` stops the solver's gradient for the summary), so reverse mode "
+        "costs about what the forward run does.",
+    ]
     OUT.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
