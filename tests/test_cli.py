@@ -241,8 +241,8 @@ def test_floor_frame_is_the_shoulder_frame_moved_by_the_shoulder_height(capsys):
         == 0
     )
     assert "shoulder height 1.391 m" in capsys.readouterr().out
-    assert main(["simulate", "--frame", "bench"]) == 2
-    assert "frame must be one of shoulder, floor, got 'bench'" in capsys.readouterr().err
+    assert main(["simulate", "--frame", "feet"]) == 2
+    assert "frame must be one of shoulder, floor, bench, got 'feet'" in capsys.readouterr().err
 
 
 @pytest.mark.slow
@@ -256,3 +256,21 @@ def test_ode_tolerances_reach_the_solver(capsys, tmp_path):
     assert a != b and a == pytest.approx(b, rel=1e-2)
     assert main(["simulate", "--rtol", "-1"]) == 2
     assert "--rtol must be a finite number > 0, got -1.0" in capsys.readouterr().err
+
+
+def test_bench_frame_is_the_shoulder_frame_moved_to_the_bench(capsys):
+    height = 0.818 * 1.7  # shoulder height of a 1.7-m operator
+    common = ["--minutes", "1", "--stature", "1.7"]
+    bench = ["--frame", "bench", "--bench-height", "0.9", "--bench-distance", "0.25"]
+    # hand 10 cm beyond the bench edge and 40 cm above its top, pushing 20 cm further
+    a = run_json(capsys, *common, *bench, "--p0", "0.1", "0.4", "--pf", "0.3", "0.4")
+    z = 0.9 + 0.4 - height
+    b = run_json(capsys, *common, "--p0", "0.35", str(z), "--pf", "0.55", str(z))
+    for joint in ("shoulder", "elbow"):
+        for group in ("push", "pull"):
+            x, y = a["joints"][joint][group], b["joints"][joint][group]
+            assert x["cem_final"] == pytest.approx(y["cem_final"], rel=1e-12)
+    assert main(["simulate", "--frame", "bench", "--bench-height", "0.9"]) == 2
+    assert "frame = bench needs bench_height and bench_distance" in capsys.readouterr().err
+    assert main(["simulate", "--bench-height", "0.9"]) == 2
+    assert "bench_height need frame = bench" in capsys.readouterr().err

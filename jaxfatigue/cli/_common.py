@@ -31,12 +31,14 @@ FIELDS = {
     "model": "ma2009, ma-recovery, 3cc or 3cc-r (k applies to the Ma models)",
     "assign": "muscle-group assignment: phase, phase_signed or torque_direction",
     "rest": "work/rest schedule, e.g. '10min every 50min' or '30s every 6 cycles'",
-    "frame": "p0/pf relative to the shoulder (default) or the floor (z up from the floor "
-    "the operator stands on, x forward of the shoulder; converted with the shoulder height "
-    "0.818 x stature)",
+    "frame": "p0/pf relative to: shoulder (default); floor (z up from the floor the operator "
+    "stands on, x forward of the shoulder); bench (x forward of the bench's front edge, z up "
+    "from its top; needs bench_height and bench_distance)",
+    "bench_height": "bench top above the floor, m (frame = bench)",
+    "bench_distance": "bench front edge forward of the shoulder, m (frame = bench)",
 }
 STRINGS = {"sex", "mode", "mvc", "model", "assign", "rest", "frame"}
-FRAMES = ("shoulder", "floor")
+FRAMES = ("shoulder", "floor", "bench")
 PAIRS = {"p0", "pf"}
 
 
@@ -220,6 +222,8 @@ def defaults() -> dict:
         assign=None,
         rest="none",
         frame="shoulder",
+        bench_height=None,
+        bench_distance=None,
     )
     return cfg
 
@@ -236,17 +240,26 @@ def finish_settings(cfg: dict) -> dict:
             raise ValueError(f"{key} must be finite ({FIELDS[key]}), got {value!r}")
     if cfg["frame"] not in FRAMES:
         raise ValueError(f"frame must be one of {', '.join(FRAMES)}, got {cfg['frame']!r}")
-    if cfg["frame"] == "floor":  # to the library's frame: the shoulder is the origin
+    bench = {k: cfg[k] for k in ("bench_height", "bench_distance") if cfg.get(k) is not None}
+    if cfg["frame"] != "bench" and bench:
+        raise ValueError(f"{', '.join(bench)} need frame = bench, got frame {cfg['frame']!r}")
+    if cfg["frame"] == "bench" and len(bench) < 2:
+        raise ValueError("frame = bench needs bench_height and bench_distance (m)")
+    if cfg["frame"] != "shoulder":  # to the library's frame: the shoulder is the origin
         import jax
 
         import jaxfatigue as jf
 
         with jax.enable_x64(True):
             height = float(jf.shoulder_height(cfg["stature"]))
+        dx, dz = (0.0, -height) if cfg["frame"] == "floor" else (
+            bench["bench_distance"], bench["bench_height"] - height
+        )  # fmt: skip
         cfg["shoulder_height"] = height
-        cfg["p0_floor"], cfg["pf_floor"] = list(cfg["p0"]), list(cfg["pf"])
-        cfg["p0"] = [cfg["p0"][0], cfg["p0"][1] - height]
-        cfg["pf"] = [cfg["pf"][0], cfg["pf"][1] - height]
+        cfg["p0_given"], cfg["pf_given"] = list(cfg["p0"]), list(cfg["pf"])
+        cfg["given_frame"] = cfg["frame"]
+        cfg["p0"] = [cfg["p0"][0] + dx, cfg["p0"][1] + dz]
+        cfg["pf"] = [cfg["pf"][0] + dx, cfg["pf"][1] + dz]
         cfg["frame"] = "shoulder"
     if cfg["assign"] is not None:
         cfg["mode"] = cfg["assign"]

@@ -101,8 +101,8 @@ def _table(cfg: dict, out: dict) -> str:
     if "shoulder_height" in cfg:
         lines.insert(
             2,
-            f"positions from the floor: P0={_xz(cfg['p0_floor'])} m, "
-            f"Pf={_xz(cfg['pf_floor'])} m; "
+            f"positions from the {cfg['given_frame']}: P0={_xz(cfg['p0_given'])} m, "
+            f"Pf={_xz(cfg['pf_given'])} m; "
             f"shoulder height {cfg['shoulder_height']:.3f} m (0.818 x stature, Winter)",
         )
     dx, dz = out["elbow_displacement"]

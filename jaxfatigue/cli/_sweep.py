@@ -13,6 +13,7 @@ from ._common import (
     check_output_dir,
     check_output_file,
     defaults,
+    finish_settings,
     population_from_config,
     progress_bar,
     read_config_file,
@@ -125,16 +126,13 @@ def task_fixed(path: str, sweep: dict) -> None:
     `p0_x`, `p0_z`; `assign` is `mode`; `frame = "floor"` is converted; `model` is the
     sweep's model); a field the config sets too is an error."""
     data = dict(read_task_file(path))
-    if data.pop("frame", "shoulder") == "floor":
-        import jax
-
-        import jaxfatigue as jf
-
-        with jax.enable_x64(True):
-            height = float(jf.shoulder_height(data.get("stature", defaults()["stature"])))
+    frame = data.pop("frame", "shoulder")
+    bench = {k: data.pop(k) for k in ("bench_height", "bench_distance") if k in data}
+    if frame != "shoulder" or bench:  # the shoulder frame, as simulate converts it
+        converted = finish_settings({**defaults(), **data, "frame": frame, **bench})
         for key in ("p0", "pf"):
             if key in data:
-                data[key] = [data[key][0], data[key][1] - height]
+                data[key] = converted[key]
     fixed = {}
     for key, value in data.items():
         if key in ("p0", "pf"):
