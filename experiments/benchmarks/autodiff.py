@@ -42,7 +42,7 @@ def simulate(x, k, adjoint=None):
 
 
 def simulate_8h(x, k):
-    sim = jf.simulate(task_at(x, 8 * 3600.0), OP, jf.Ma2009(k, 0.70))
+    sim = jf.simulate(task_at(x, 8 * 3600.0), OP, jf.Ma2009(k, 0.70), max_phases=5760)
     return sim.summary.cem_final[0, 0]
 
 
