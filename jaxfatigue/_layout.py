@@ -18,7 +18,7 @@ from ._range_of_motion import RangeOfMotion
 from ._range_of_motion import resolve as resolve_range_of_motion
 from ._simulate import MODES, MVC_MODES
 from ._strength import ChaffinStrength, ScaledStrength
-from ._sweep_engine import STRENGTH_KEYS
+from ._sweep._engine import STRENGTH_KEYS
 from ._trajectory import Task
 from ._validation import check_choice
 

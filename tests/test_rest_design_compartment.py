@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import jaxfatigue as jf
-from jaxfatigue import _rest_design_compartment as rdc
+from jaxfatigue._rest import _compartment as rdc
 from jaxfatigue._trajectory import phase_durations, phase_kind, phase_starts
 
 STRENGTH = jf.ChaffinStrength()

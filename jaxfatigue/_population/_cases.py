@@ -4,8 +4,8 @@ import dataclasses
 
 import numpy as np
 
-from .._sweep_cases import model_parameters
-from .._sweep_engine import BODY_KEYS, STRENGTH_KEYS, run_cases
+from .._sweep._cases import model_parameters
+from .._sweep._engine import BODY_KEYS, STRENGTH_KEYS, run_cases
 from ._population import as_mix, sample_operators
 from ._stats import percentile, weighted_fraction
 

@@ -14,8 +14,8 @@ from .._models import MODELS
 from .._range_of_motion import RangeOfMotion
 from .._range_of_motion import resolve as resolve_range_of_motion
 from .._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies
-from .._sweep import case_reasons, default_chunk, ode_budget
-from .._sweep_engine import BODY_KEYS, STRENGTH_KEYS, TASK_KEYS, Static, rom_limits, run_groups
+from .._sweep._engine import BODY_KEYS, STRENGTH_KEYS, TASK_KEYS, Static, rom_limits, run_groups
+from .._sweep._sweep import case_reasons, default_chunk, ode_budget
 from .._trajectory import Task
 from .._validation import check_choice, warn_if_float32
 from ._population import (

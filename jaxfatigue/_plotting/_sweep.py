@@ -3,9 +3,9 @@ times over one axis."""
 
 import numpy as np
 
-from ._sweep import SweepResult
-from ._sweep_cases import NUMERIC
-from ._sweep_engine import FLAG_ROM
+from .._sweep._cases import NUMERIC
+from .._sweep._engine import FLAG_ROM
+from .._sweep._sweep import SweepResult
 
 
 def _label(name: str) -> str:

@@ -4,8 +4,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._io import save_figure
-from ._population._risk import GROUP_NAMES, PopulationRisk
+from .._io import save_figure
+from .._population._risk import GROUP_NAMES, PopulationRisk
 
 
 def figure_percent_capable(result: PopulationRisk):

@@ -8,20 +8,20 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _recovery_periodic as rp
-from . import _rest_design_compartment as rdc
-from ._anthropometry import Operator
-from ._fatigue import AbstractFatigueModel, Ma2009
-from ._kinematics import check_path_reachable
-from ._periodic import FLAG_MVC, MAX_ROOTS, _initial_mvc, _result_messages, recovery_cycle
-from ._range_of_motion import RangeOfMotion, warn_outside_range
-from ._range_of_motion import resolve as resolve_range_of_motion
-from ._rest_search import least_total, no_rest_helps, rest_too_short
-from ._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies, simulate
-from ._strength import AbstractStrength, ChaffinStrength
-from ._three_compartment import ThreeCompartment
-from ._trajectory import Task
-from ._validation import check_choice, warn_if_float32
+from .. import _recovery_periodic as rp
+from .._anthropometry import Operator
+from .._fatigue import AbstractFatigueModel, Ma2009
+from .._kinematics import check_path_reachable
+from .._periodic import FLAG_MVC, MAX_ROOTS, _initial_mvc, _result_messages, recovery_cycle
+from .._range_of_motion import RangeOfMotion, warn_outside_range
+from .._range_of_motion import resolve as resolve_range_of_motion
+from .._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies, simulate
+from .._strength import AbstractStrength, ChaffinStrength
+from .._three_compartment import ThreeCompartment
+from .._trajectory import Task
+from .._validation import check_choice, warn_if_float32
+from . import _compartment as rdc
+from ._search import least_total, no_rest_helps, rest_too_short
 
 _STEPS = 40  # bracketing steps per candidate (Newton where it lands inside, else halving)
 
@@ -370,7 +370,7 @@ def _design_compartment(
     base, operator, model, strength, *, mode, mvc, every_cycles, rest_s, margin,
     max_every_cycles, resolution, verify,
 ):  # fmt: skip
-    """`design_rest` for a three-compartment model (see `_rest_design_compartment`)."""
+    """`design_rest` for a three-compartment model (see `_rest._compartment`)."""
     every, rest, bound, family, edge, fast = rdc.search(
         base, operator, model, strength, mode=mode, mvc_c=_initial_mvc(base, operator,
         strength, mvc), every_cycles=every_cycles, rest_s=rest_s, margin=margin,

@@ -4,11 +4,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ._io import save_figure
-from ._plotting import _figure
-from ._rest_design import RestDesign
-from ._simulate import GROUPS, JOINTS, Simulation
-from ._trajectory import REST
+from .._io import save_figure
+from .._rest._design import RestDesign
+from .._simulate import GROUPS, JOINTS, Simulation
+from .._trajectory import REST
+from ._simulation import _figure
 
 
 def _phase_envelope(sim: Simulation, j: int, g: int):

@@ -7,16 +7,17 @@ from collections.abc import Callable, Mapping
 import equinox as eqx
 import numpy as np
 
-from ._anthropometry import winter_arm_lengths
-from ._compartment_path import FLAG_ENGINE, FLAG_SWITCHES
-from ._io import atomic_write
-from ._models import get_model
-from ._periodic import FLAG_MVC, FLAG_ROOTS, MAX_ROOTS
-from ._range_of_motion import RangeOfMotion, describe_violation, postures_between, worst_posture
-from ._range_of_motion import resolve as resolve_range_of_motion
-from ._simulate import GROUPS, JOINTS, piecewise_applies
-from ._sweep_cases import CHOICES, NUMERIC, build_cases, derived, model_parameters
-from ._sweep_engine import (
+from .._anthropometry import winter_arm_lengths
+from .._compartment_path import FLAG_ENGINE, FLAG_SWITCHES
+from .._io import atomic_write
+from .._models import get_model
+from .._periodic import FLAG_MVC, FLAG_ROOTS, MAX_ROOTS
+from .._range_of_motion import RangeOfMotion, describe_violation, postures_between, worst_posture
+from .._range_of_motion import resolve as resolve_range_of_motion
+from .._simulate import GROUPS, JOINTS, piecewise_applies
+from .._validation import check_choice
+from ._cases import CHOICES, NUMERIC, build_cases, derived, model_parameters
+from ._engine import (
     BODY_KEYS,
     FLAG_BODY,
     FLAG_DURATION,
@@ -35,7 +36,6 @@ from ._sweep_engine import (
     rom_limits,
     run_groups,
 )
-from ._validation import check_choice
 
 METHODS = ("auto", "periodic", "piecewise", "ode")
 
@@ -190,7 +190,7 @@ class SweepResult(eqx.Module):
                         v = float(arr[i, j, g])
                         row[f"{joint}_{group}_{kind}"] = v / scale if math.isfinite(v) else None
             if self.population:
-                from ._population._cases import quantile_column
+                from .._population._cases import quantile_column
 
                 pop = self.population
                 for k in ("at_risk_fraction", "unable_fraction"):
@@ -481,7 +481,7 @@ def sweep(
         )
     axes, fixed = dict(axes or {}), dict(fixed or {})
     if population is not None:
-        from ._population._cases import check_population_options
+        from .._population._cases import check_population_options
 
         check_population_options(population, n, quantile, axes, fixed)
     n_operators = n  # `n` is the number of cases below
@@ -549,7 +549,7 @@ def sweep(
     flags, rmin, rmax = res["flags"], res["r_min"], res["r_max"]
     pop_columns = {}
     if population is not None:
-        from ._population._cases import population_columns
+        from .._population._cases import population_columns
 
         pop_columns = population_columns(
             {k: num[k] for k in (*param_keys, "rest_every")},

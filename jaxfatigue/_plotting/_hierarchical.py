@@ -5,9 +5,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ._data import EnduranceData
-from ._hierarchical._result import PopulationFit
-from ._io import save_figure
+from .._data import EnduranceData
+from .._hierarchical._result import PopulationFit
+from .._io import save_figure
 
 
 def figure_population_endurance(data: EnduranceData, result: PopulationFit, joint: str):

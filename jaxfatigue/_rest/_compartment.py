@@ -18,11 +18,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _compartment_path as cp
-from ._phase_samples import FLAG_MVC, MAX_ROOTS, NODES, PIECES
-from ._quadrature import lobatto_tables
-from ._rest_search import least_total, no_rest_helps, rest_too_short
-from ._trajectory import PULL, PUSH, REST
+from .. import _compartment_path as cp
+from .._phase_samples import FLAG_MVC, MAX_ROOTS, NODES, PIECES
+from .._quadrature import lobatto_tables
+from .._trajectory import PULL, PUSH, REST
+from ._search import least_total, no_rest_helps, rest_too_short
 
 #: Candidates between rests when neither part of the schedule is given: micro-pauses every
 #: few cycles, and rests every few minutes to hours of work (whole minutes: what a

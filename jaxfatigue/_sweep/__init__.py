@@ -1,0 +1,1 @@
+"""Sweeps: the cases, the compiled engine that evaluates them in chunks, the result."""
