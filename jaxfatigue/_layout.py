@@ -9,17 +9,17 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from ._anthropometry import Operator, winter_operator
-from ._fatigue import Ma2009
-from ._kinematics import inverse_kinematics, reach_bounds
-from ._periodic import _periodic_summary, path_reachable
+from ._body._anthropometry import Operator, winter_operator
+from ._body._kinematics import inverse_kinematics, reach_bounds
+from ._body._range_of_motion import RangeOfMotion
+from ._body._range_of_motion import resolve as resolve_range_of_motion
+from ._body._strength import ChaffinStrength, ScaledStrength
+from ._fatigue._ma import Ma2009
 from ._population._quantile import smooth_quantile
-from ._range_of_motion import RangeOfMotion
-from ._range_of_motion import resolve as resolve_range_of_motion
-from ._simulate import MODES, MVC_MODES
-from ._strength import ChaffinStrength, ScaledStrength
+from ._solve._periodic import _periodic_summary, path_reachable
+from ._solve._simulate import MODES, MVC_MODES
 from ._sweep._engine import STRENGTH_KEYS
-from ._trajectory import Task
+from ._task._trajectory import Task
 from ._validation import check_choice
 
 LAYOUT_PARAMS = ("p0_x", "p0_z", "amplitude")

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import jaxfatigue as jf
-from jaxfatigue._fit import _Problem, _Residuals, _stack
+from jaxfatigue._fit._fit import _Problem, _Residuals, _stack
 
 K_TRUE = (1.3, 0.7)  # min⁻¹
 
@@ -194,7 +194,7 @@ def test_bad_data():
 
 
 def test_small_spd_inverse_is_exact_and_flags_indefinite_matrices():
-    from jaxfatigue._fit import _spd_inverse
+    from jaxfatigue._fit._fit import _spd_inverse
 
     rng = np.random.default_rng(0)
     for p in (1, 2, 3):

@@ -217,7 +217,7 @@ def test_three_compartment_rates_are_identified():
 def test_the_ode_predictor_equals_the_closed_form_with_its_gradient():
     # The forward-mode wrapped diffrax path (models without a closed form, capacity data)
     # against the closed form, in value and in jax.grad.
-    from jaxfatigue._fit import _stack
+    from jaxfatigue._fit._fit import _stack
     from jaxfatigue._hierarchical._likelihood import Predictor
 
     data, _ = cohort(7, 2, 3)

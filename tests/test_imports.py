@@ -84,7 +84,7 @@ def test_cycle_detector_finds_a_cycle():
 
 def test_no_import_cycle():
     graph = import_graph()
-    assert "jaxfatigue.cli._main" in graph and "jaxfatigue._simulate" in graph
+    assert "jaxfatigue.cli._main" in graph and "jaxfatigue._solve._simulate" in graph
     # The package's __init__ imports every private module, so a private module importing
     # the package itself closes a cycle too.
     cycle = find_cycle(graph)

@@ -54,7 +54,7 @@ def test_bad_options(kw, match):
 def test_optimum_stays_inside_the_range_of_motion(operator):
     # Without the limits the optimum moves towards p0 = [0.10, -0.02] m (elbow flexed 164°);
     # with them every posture of the path stays inside the AAOS ranges.
-    from jaxfatigue._range_of_motion import path_postures
+    from jaxfatigue._body._range_of_motion import path_postures
 
     bounds = {"p0_x": (0.1, 0.5), "p0_z": (-0.2, 0.2)}
     task = jf.Task(p0=(0.2, 0.0), pf=(0.4, 0.0), duration=8 * 3600.0)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import jaxfatigue as jf
-from jaxfatigue._pointwise import phase_torque
-from jaxfatigue._trajectory import PULL, PUSH, hand_state
+from jaxfatigue._body._pointwise import phase_torque
+from jaxfatigue._task._trajectory import PULL, PUSH, hand_state
 
 
 def _reference(task, operator, kind, u):

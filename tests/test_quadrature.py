@@ -8,8 +8,14 @@ import pytest
 from scipy.optimize import brentq
 
 import jaxfatigue as jf
-from jaxfatigue._pointwise import phase_torque
-from jaxfatigue._quadrature import horner, lobatto_tables, secant_point, sorted_small, torque_zeros
+from jaxfatigue._body._pointwise import phase_torque
+from jaxfatigue._solve._quadrature import (
+    horner,
+    lobatto_tables,
+    secant_point,
+    sorted_small,
+    torque_zeros,
+)
 
 
 def test_lobatto_five_points_closed_form():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import jaxfatigue as jf
-from jaxfatigue._range_of_motion import path_postures
+from jaxfatigue._body._range_of_motion import path_postures
 
 # experiments/LAYOUT.md's former optimum, p0 = [0.10, -0.02] m: the recomputation with
 # inverse_kinematics (1.88 m operator) gives 164° of elbow flexion and -19° at the shoulder.

@@ -11,7 +11,7 @@ import pytest
 
 import jaxfatigue as jf
 from jaxfatigue._rest import _compartment as rdc
-from jaxfatigue._trajectory import phase_durations, phase_kind, phase_starts
+from jaxfatigue._task._trajectory import phase_durations, phase_kind, phase_starts
 
 STRENGTH = jf.ChaffinStrength()
 DURATION = 600.0  # s: short, so that the engine compiles and runs quickly

@@ -9,15 +9,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._anthropometry import Operator
-from .._data import CapacityData, EnduranceData
-from .._endurance import DEFAULT_HORIZON
-from .._fatigue import AbstractFatigueModel
-from .._fit import _stack, check_fit_inputs, default_tolerances
-from .._simulate import Mode, MvcMode, _options
-from .._strength import AbstractStrength
-from .._three_compartment import ThreeCompartment
-from .._trajectory import Task
+from .._body._anthropometry import Operator
+from .._body._strength import AbstractStrength
+from .._fatigue._ma import AbstractFatigueModel
+from .._fatigue._three_compartment import ThreeCompartment
+from .._fit._data import CapacityData, EnduranceData
+from .._fit._fit import _stack, check_fit_inputs, default_tolerances
+from .._solve._endurance import DEFAULT_HORIZON
+from .._solve._simulate import Mode, MvcMode, _options
+from .._task._trajectory import Task
 from .._validation import warn_if_float32
 from ._diagnostics import ess_bulk, split_rhat
 from ._likelihood import Predictor, has_exact_hold, numpyro_model

@@ -6,9 +6,9 @@ from collections.abc import Sequence
 import numpy as np
 from jaxtyping import Array, Float
 
-from .._data import EnduranceData
-from .._fatigue import AbstractFatigueModel
-from .._fit import JOINT_SUFFIX, fit
+from .._fatigue._ma import AbstractFatigueModel
+from .._fit._data import EnduranceData
+from .._fit._fit import JOINT_SUFFIX, fit
 
 
 def independent_fits(

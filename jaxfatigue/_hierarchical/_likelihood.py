@@ -5,7 +5,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from .._fit import _Residuals
+from .._fit._fit import _Residuals
 
 
 def with_params(base, names, theta):

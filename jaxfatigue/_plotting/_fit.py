@@ -4,11 +4,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .._data import CapacityData, EnduranceData
-from .._endurance import endurance_time
-from .._fit import FitResult
+from .._fit._data import CapacityData, EnduranceData
+from .._fit._fit import FitResult
 from .._io import save_figure
-from .._simulate import GROUPS, JOINTS
+from .._solve._endurance import endurance_time
+from .._solve._simulate import GROUPS, JOINTS
 from ._simulation import _figure
 
 MAX_SUBJECTS = 8  # subjects drawn per figure

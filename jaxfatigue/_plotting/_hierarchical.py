@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._data import EnduranceData
+from .._fit._data import EnduranceData
 from .._hierarchical._result import PopulationFit
 from .._io import save_figure
 

@@ -6,8 +6,8 @@ import numpy as np
 
 from .._io import save_figure
 from .._rest._design import RestDesign
-from .._simulate import GROUPS, JOINTS, Simulation
-from .._trajectory import REST
+from .._solve._simulate import GROUPS, JOINTS, Simulation
+from .._task._trajectory import REST
 from ._simulation import _figure
 
 

@@ -4,11 +4,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .._anthropometry import Operator
+from .._body._anthropometry import Operator
+from .._body._kinematics import elbow_position, forward_kinematics, inverse_kinematics
 from .._io import save_figure
-from .._kinematics import elbow_position, forward_kinematics, inverse_kinematics
-from .._simulate import GROUPS, JOINTS, Simulation
-from .._trajectory import Task, hand_state
+from .._solve._simulate import GROUPS, JOINTS, Simulation
+from .._task._trajectory import Task, hand_state
 
 _COLORS = {"push": "tab:red", "pull": "tab:blue"}
 

@@ -8,7 +8,7 @@ import jax
 import numpy as np
 from scipy.special import ndtr
 
-from .._anthropometry import SEXES
+from .._body._anthropometry import SEXES
 from .._validation import check_choice
 from ._distributions import (
     AbstractDistribution,

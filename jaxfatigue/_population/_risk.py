@@ -8,15 +8,15 @@ import equinox as eqx
 import jax
 import numpy as np
 
-from .._fatigue import AbstractFatigueModel, Ma2009
+from .._body._range_of_motion import RangeOfMotion
+from .._body._range_of_motion import resolve as resolve_range_of_motion
+from .._fatigue._ma import AbstractFatigueModel, Ma2009
+from .._fatigue._models import MODELS
 from .._io import write_text
-from .._models import MODELS
-from .._range_of_motion import RangeOfMotion
-from .._range_of_motion import resolve as resolve_range_of_motion
-from .._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies
+from .._solve._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies
 from .._sweep._engine import BODY_KEYS, STRENGTH_KEYS, TASK_KEYS, Static, rom_limits, run_groups
 from .._sweep._sweep import case_reasons, default_chunk, ode_budget
-from .._trajectory import Task
+from .._task._trajectory import Task
 from .._validation import check_choice, warn_if_float32
 from ._population import (
     OPERATOR_PARAMETERS,

@@ -18,10 +18,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import _compartment_path as cp
-from .._phase_samples import FLAG_MVC, MAX_ROOTS, NODES, PIECES
-from .._quadrature import lobatto_tables
-from .._trajectory import PULL, PUSH, REST
+from .._solve import _compartment_path as cp
+from .._solve._phase_samples import FLAG_MVC, MAX_ROOTS, NODES, PIECES
+from .._solve._quadrature import lobatto_tables
+from .._task._trajectory import PULL, PUSH, REST
 from ._search import least_total, no_rest_helps, rest_too_short
 
 #: Candidates between rests when neither part of the schedule is given: micro-pauses every

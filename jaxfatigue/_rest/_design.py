@@ -8,17 +8,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import _recovery_periodic as rp
-from .._anthropometry import Operator
-from .._fatigue import AbstractFatigueModel, Ma2009
-from .._kinematics import check_path_reachable
-from .._periodic import FLAG_MVC, MAX_ROOTS, _initial_mvc, _result_messages, recovery_cycle
-from .._range_of_motion import RangeOfMotion, warn_outside_range
-from .._range_of_motion import resolve as resolve_range_of_motion
-from .._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies, simulate
-from .._strength import AbstractStrength, ChaffinStrength
-from .._three_compartment import ThreeCompartment
-from .._trajectory import Task
+from .._body._anthropometry import Operator
+from .._body._kinematics import check_path_reachable
+from .._body._range_of_motion import RangeOfMotion, warn_outside_range
+from .._body._range_of_motion import resolve as resolve_range_of_motion
+from .._body._strength import AbstractStrength, ChaffinStrength
+from .._fatigue._ma import AbstractFatigueModel, Ma2009
+from .._fatigue._three_compartment import ThreeCompartment
+from .._solve import _recovery_periodic as rp
+from .._solve._periodic import FLAG_MVC, MAX_ROOTS, _initial_mvc, _result_messages, recovery_cycle
+from .._solve._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies, simulate
+from .._task._trajectory import Task
 from .._validation import check_choice, warn_if_float32
 from . import _compartment as rdc
 from ._search import least_total, no_rest_helps, rest_too_short

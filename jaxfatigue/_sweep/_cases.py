@@ -6,10 +6,10 @@ from collections.abc import Mapping, Sequence
 import jax
 import numpy as np
 
-from .._anthropometry import SEXES
-from .._models import get_model
-from .._simulate import MODES, MVC_MODES
-from .._trajectory import Task, rest_schedule
+from .._body._anthropometry import SEXES
+from .._fatigue._models import get_model
+from .._solve._simulate import MODES, MVC_MODES
+from .._task._trajectory import Task, rest_schedule
 
 #: Numeric parameters (the `simulate` names in snake case) with their defaults and units.
 NUMERIC: dict[str, tuple[float, str]] = {

@@ -10,13 +10,13 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from .._anthropometry import winter_operator
-from .._kinematics import inverse_kinematics, reach_bounds
-from .._models import get_model
-from .._periodic import FLAG_MVC, _periodic_summary, path_reachable
-from .._simulate import PROBLEM_SOLVE, _simulate, constant_mvc
-from .._strength import ChaffinStrength, ScaledStrength
-from .._trajectory import Task
+from .._body._anthropometry import winter_operator
+from .._body._kinematics import inverse_kinematics, reach_bounds
+from .._body._strength import ChaffinStrength, ScaledStrength
+from .._fatigue._models import get_model
+from .._solve._periodic import FLAG_MVC, _periodic_summary, path_reachable
+from .._solve._simulate import PROBLEM_SOLVE, _simulate, constant_mvc
+from .._task._trajectory import Task
 
 FLAG_P0, FLAG_PF, FLAG_PATH = 1, 2, 4
 FLAG_DURATION, FLAG_FORCE, FLAG_MODEL, FLAG_BODY, FLAG_FINITE = 8, 16, 32, 64, 512

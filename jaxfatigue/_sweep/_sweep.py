@@ -7,14 +7,19 @@ from collections.abc import Callable, Mapping
 import equinox as eqx
 import numpy as np
 
-from .._anthropometry import winter_arm_lengths
-from .._compartment_path import FLAG_ENGINE, FLAG_SWITCHES
+from .._body._anthropometry import winter_arm_lengths
+from .._body._range_of_motion import (
+    RangeOfMotion,
+    describe_violation,
+    postures_between,
+    worst_posture,
+)
+from .._body._range_of_motion import resolve as resolve_range_of_motion
+from .._fatigue._models import get_model
 from .._io import atomic_write
-from .._models import get_model
-from .._periodic import FLAG_MVC, FLAG_ROOTS, MAX_ROOTS
-from .._range_of_motion import RangeOfMotion, describe_violation, postures_between, worst_posture
-from .._range_of_motion import resolve as resolve_range_of_motion
-from .._simulate import GROUPS, JOINTS, piecewise_applies
+from .._solve._compartment_path import FLAG_ENGINE, FLAG_SWITCHES
+from .._solve._periodic import FLAG_MVC, FLAG_ROOTS, MAX_ROOTS
+from .._solve._simulate import GROUPS, JOINTS, piecewise_applies
 from .._validation import check_choice
 from ._cases import CHOICES, NUMERIC, build_cases, derived, model_parameters
 from ._engine import (

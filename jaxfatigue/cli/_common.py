@@ -264,7 +264,7 @@ def finish_settings(cfg: dict) -> dict:
     if cfg["assign"] is not None:
         cfg["mode"] = cfg["assign"]
     cfg["assign"] = cfg["mode"]
-    from .._models import get_model
+    from .._fatigue._models import get_model
 
     model = get_model(cfg["model"])  # a clear error for an unknown name, before any work
     if cfg["rest"].strip().lower() not in ("", "none", "0") and not type(model.factory()).recovers:

@@ -29,7 +29,7 @@ def add_model_parsers(sub) -> None:
 def models_text() -> str:
     import numpy as np
 
-    from .._models import MODELS
+    from .._fatigue._models import MODELS
 
     lines = []
     for name, info in MODELS.items():

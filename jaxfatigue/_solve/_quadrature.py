@@ -6,7 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._pointwise import phase_torque
+from .._body._pointwise import phase_torque
 
 COARSE = 17  # sign-scan points per phase for the torque zeros
 SECANT = 8  # bracketed secant steps per torque zero

@@ -7,8 +7,11 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from ._anthropometry import Operator
-from ._fatigue import AbstractFatigueModel
+from .._body._anthropometry import Operator
+from .._body._strength import AbstractStrength
+from .._fatigue._ma import AbstractFatigueModel
+from .._task._trajectory import Task
+from .._validation import check, finite, is_traced, non_negative, warn_if_float32
 from ._simulate import (
     PROBLEM_MVC_PATH,
     PROBLEM_SOLVE,
@@ -20,9 +23,6 @@ from ._simulate import (
     check_range_of_motion,
     raise_problem,
 )
-from ._strength import AbstractStrength
-from ._trajectory import Task
-from ._validation import check, finite, is_traced, non_negative, warn_if_float32
 
 
 @eqx.filter_jit

@@ -9,8 +9,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
-from ._endurance import JOINT_INDEX
-from ._validation import as_array, as_float_array, check, is_traced
+from .._solve._endurance import JOINT_INDEX
+from .._validation import as_array, as_float_array, check, is_traced
 
 GROUP_INDEX = {"push": 0, "pull": 1}
 ENDURANCE_COLUMNS = ("subject", "joint", "relative_load", "endurance_time_s")

@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float, Real
 
-from ._validation import as_float_array, check, check_choice, is_traced, non_negative, positive
+from .._validation import as_float_array, check, check_choice, is_traced, non_negative, positive
 
 Sex = Literal["male", "female"]
 SEXES: tuple[str, ...] = ("male", "female")

@@ -8,10 +8,10 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
-from ._groups import group_loads, working_groups
-from ._pointwise import phase_torque
+from .._body._pointwise import phase_torque
+from .._task._groups import group_loads, working_groups
+from .._task._trajectory import PULL, PUSH, REST, Task
 from ._quadrature import cumulative_integral, lobatto_tables, sorted_small, torque_zeros
-from ._trajectory import PULL, PUSH, REST, Task
 
 #: Default quadrature: uniform pieces per phase and Gauss–Lobatto nodes per piece (ends
 #: included and shared with the neighbours, so 5 new samples a piece; exact to degree 9). With

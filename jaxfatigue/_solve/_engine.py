@@ -6,13 +6,13 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ._anthropometry import Operator
-from ._fatigue import AbstractFatigueModel
-from ._kinematics import inverse_kinematics
-from ._strength import AbstractStrength
-from ._three_compartment import ThreeCompartment
-from ._trajectory import PUSH, Task, hand_state, num_phases
-from ._validation import check_choice, is_traced
+from .._body._anthropometry import Operator
+from .._body._kinematics import inverse_kinematics
+from .._body._strength import AbstractStrength
+from .._fatigue._ma import AbstractFatigueModel
+from .._fatigue._three_compartment import ThreeCompartment
+from .._task._trajectory import PUSH, Task, hand_state, num_phases
+from .._validation import check_choice, is_traced
 
 #: The most phases one simulation allocates (memory grows with it: an 8-h shift of 5 s
 #: phases is 5,760); a task that needs more is refused up front with its count.

@@ -3,7 +3,7 @@
 import equinox as eqx
 import jax.numpy as jnp
 
-from ._fatigue import AbstractFatigueModel, Ma2009, MaRecovery
+from ._ma import AbstractFatigueModel, Ma2009, MaRecovery
 from ._three_compartment import FREY_LAW_2012, LOOFT_2018, XIA_2008, ThreeCompartment
 
 MA_2009 = (

@@ -10,8 +10,8 @@ import jax.numpy as jnp
 import optimistix as optx
 from jaxtyping import Array, ArrayLike, Float, Int
 
-from ._fatigue import AbstractFatigueModel
-from ._validation import check, check_choice, is_traced, warn_if_float32
+from .._fatigue._ma import AbstractFatigueModel
+from .._validation import check, check_choice, is_traced, warn_if_float32
 
 JOINT_INDEX = {"shoulder": 0, "elbow": 1}
 

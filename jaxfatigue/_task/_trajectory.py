@@ -8,9 +8,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float, Int
 
-from ._repr import values_repr
-from ._validation import as_float_array as _as_float_array
-from ._validation import check, finite, is_traced, non_negative, positive
+from .._repr import values_repr
+from .._validation import as_float_array as _as_float_array
+from .._validation import check, finite, is_traced, non_negative, positive
 
 PUSH, PULL, REST = 0, 1, 2
 

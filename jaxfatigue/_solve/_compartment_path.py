@@ -40,10 +40,10 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
+from .._body._pointwise import phase_torque
+from .._task._trajectory import PULL, PUSH, REST, phase_durations, phase_kind, phase_starts
 from ._phase_samples import PeriodicSummary, locate, peaks, phase_samples
-from ._pointwise import phase_torque
 from ._quadrature import horner, lobatto_tables, secant_point
-from ._trajectory import PULL, PUSH, REST, phase_durations, phase_kind, phase_starts
 
 #: Regime switches located per piece and group (a third one raises `FLAG_SWITCHES`).
 SLOTS = 2

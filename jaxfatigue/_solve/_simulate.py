@@ -9,9 +9,40 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
+from .._body._anthropometry import Operator, winter_operator
+from .._body._dynamics import inverse_dynamics
+from .._body._kinematics import (
+    check_path_reachable,
+    elbow_position,
+    inverse_kinematics,
+    joint_motion,
+)
+from .._body._range_of_motion import RangeOfMotion, warn_outside_range
+from .._body._range_of_motion import resolve as resolve_range_of_motion
+from .._body._strength import AbstractStrength, ChaffinStrength
+from .._fatigue._ma import AbstractFatigueModel, Ma2009
+from .._fatigue._three_compartment import CompartmentState
+from .._repr import values_repr
+from .._task._groups import GROUPS as GROUPS
+from .._task._groups import JOINTS as JOINTS
+from .._task._groups import MODES as MODES
+from .._task._groups import MVC_MODES as MVC_MODES
+from .._task._groups import Mode as Mode
+from .._task._groups import MvcMode as MvcMode
+from .._task._groups import group_loads as group_loads
+from .._task._groups import working_groups as working_groups
+from .._task._trajectory import (
+    PULL,
+    PUSH,
+    Task,
+    hand_state,
+    num_phases,
+    phase_durations,
+    phase_kind,
+    phase_starts,
+)
+from .._validation import check, check_choice, is_traced, positive, warn_if_float32
 from . import _compartment_path as _cp
-from ._anthropometry import Operator, winter_operator
-from ._dynamics import inverse_dynamics
 from ._engine import MAX_PHASES as MAX_PHASES
 from ._engine import METHODS as METHODS
 from ._engine import PROBLEM_ENGINE as PROBLEM_ENGINE
@@ -25,40 +56,9 @@ from ._engine import check_phase_count as check_phase_count
 from ._engine import constant_mvc as constant_mvc
 from ._engine import piecewise_applies as piecewise_applies
 from ._engine import resolve_method as resolve_method
-from ._fatigue import AbstractFatigueModel, Ma2009
-from ._groups import GROUPS as GROUPS
-from ._groups import JOINTS as JOINTS
-from ._groups import MODES as MODES
-from ._groups import MVC_MODES as MVC_MODES
-from ._groups import Mode as Mode
-from ._groups import MvcMode as MvcMode
-from ._groups import group_loads as group_loads
-from ._groups import working_groups as working_groups
-from ._kinematics import (
-    check_path_reachable,
-    elbow_position,
-    inverse_kinematics,
-    joint_motion,
-)
 from ._periodic import _periodic_summary
 from ._phase_samples import MAX_ROOTS, NODES, PIECES
 from ._quadrature import torque_zeros
-from ._range_of_motion import RangeOfMotion, warn_outside_range
-from ._range_of_motion import resolve as resolve_range_of_motion
-from ._repr import values_repr
-from ._strength import AbstractStrength, ChaffinStrength
-from ._three_compartment import CompartmentState
-from ._trajectory import (
-    PULL,
-    PUSH,
-    Task,
-    hand_state,
-    num_phases,
-    phase_durations,
-    phase_kind,
-    phase_starts,
-)
-from ._validation import check, check_choice, is_traced, positive, warn_if_float32
 
 
 class PointState(eqx.Module):

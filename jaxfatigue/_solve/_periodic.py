@@ -20,9 +20,18 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
+from .._body._anthropometry import Operator
+from .._body._kinematics import check_path_reachable, is_reachable
+from .._body._range_of_motion import RangeOfMotion, warn_outside_range
+from .._body._range_of_motion import resolve as resolve_range_of_motion
+from .._body._strength import AbstractStrength
+from .._fatigue._ma import Ma2009, MaRecovery
+from .._fatigue._three_compartment import ThreeCompartment
+from .._task._groups import MODES, MVC_MODES
+from .._task._trajectory import PULL, PUSH, REST, Task
+from .._validation import check_choice, is_traced, warn_if_float32
 from . import _compartment_path as _cp
 from . import _recovery_periodic as _rp
-from ._anthropometry import Operator
 from ._engine import (
     PROBLEM_ENGINE,
     PROBLEM_SWITCHES,
@@ -32,9 +41,6 @@ from ._engine import (
     piecewise_applies,
     resolve_method,
 )
-from ._fatigue import Ma2009, MaRecovery
-from ._groups import MODES, MVC_MODES
-from ._kinematics import check_path_reachable, is_reachable
 from ._phase_samples import FLAG_MVC as FLAG_MVC
 from ._phase_samples import FLAG_ROOTS as FLAG_ROOTS
 from ._phase_samples import MAX_ROOTS as MAX_ROOTS
@@ -51,12 +57,6 @@ from ._quadrature import (
     horner,
     lobatto_tables,
 )
-from ._range_of_motion import RangeOfMotion, warn_outside_range
-from ._range_of_motion import resolve as resolve_range_of_motion
-from ._strength import AbstractStrength
-from ._three_compartment import ThreeCompartment
-from ._trajectory import PULL, PUSH, REST, Task
-from ._validation import check_choice, is_traced, warn_if_float32
 
 _CROSSING_STEPS = 8  # Illinois steps for a risk crossing within a sample interval
 

@@ -25,11 +25,11 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from .._task._trajectory import PULL, PUSH, REST
 from ._phase_samples import columns
 from ._quadrature import first_fall, horner
 from ._recovery_cycle import Cycle, RecoveryPhase
 from ._recovery_cycle import cycle as cycle
-from ._trajectory import PULL, PUSH, REST
 
 _CROSSING_STEPS = 8  # Illinois steps for a risk crossing within a sample interval
 

@@ -8,8 +8,8 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ._fatigue import AbstractFatigueModel, _as_float_array
-from ._validation import check, positive
+from .._validation import check, positive
+from ._ma import AbstractFatigueModel, _as_float_array
 
 RRule = Literal["rest", "recovering"]
 

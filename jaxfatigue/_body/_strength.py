@@ -6,8 +6,8 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
+from .._validation import as_float_array, check, check_choice, positive
 from ._anthropometry import SEXES
-from ._validation import as_float_array, check, check_choice, positive
 
 
 class AbstractStrength(eqx.Module):

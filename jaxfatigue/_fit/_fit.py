@@ -12,16 +12,16 @@ import numpy as np
 import optax
 from jaxtyping import Array, Bool, Float, Int
 
-from . import _programs
-from ._anthropometry import Operator
-from ._capacity import _capacity_at
+from .. import _programs
+from .._body._anthropometry import Operator
+from .._body._strength import AbstractStrength
+from .._fatigue._ma import AbstractFatigueModel
+from .._solve._capacity import _capacity_at
+from .._solve._endurance import DEFAULT_HORIZON, _endurance_time
+from .._solve._simulate import Mode, MvcMode, _options
+from .._task._trajectory import Task
+from .._validation import as_array, as_float_array, check_choice, warn_if_float32
 from ._data import CapacityData, EnduranceData
-from ._endurance import DEFAULT_HORIZON, _endurance_time
-from ._fatigue import AbstractFatigueModel
-from ._simulate import Mode, MvcMode, _options
-from ._strength import AbstractStrength
-from ._trajectory import Task
-from ._validation import as_array, as_float_array, check_choice, warn_if_float32
 
 Loss = Literal["least_squares", "huber"]
 Optimizer = Literal["lbfgs", "adam"]

@@ -17,9 +17,9 @@ The tests check every output against `hand_state` → `joint_motion` → `closed
 
 import jax.numpy as jnp
 
+from .._task._trajectory import PUSH, Task, cubic_time_law
 from ._anthropometry import Operator
 from ._dynamics import two_link_torques
-from ._trajectory import PUSH, Task, cubic_time_law
 
 
 def phase_torque(task: Task, operator: Operator, kind, u, *, angles: bool = False):

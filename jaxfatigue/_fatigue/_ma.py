@@ -7,7 +7,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Bool, Float, PyTree
 
-from ._validation import as_float_array, check, positive
+from .._validation import as_float_array, check, positive
 
 
 class AbstractFatigueModel(eqx.Module):

@@ -11,8 +11,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
+from .._validation import is_traced
 from ._anthropometry import Arm
-from ._validation import is_traced
 
 
 def elbow_position(q: Float[ArrayLike, "2"], arm: Arm) -> Float[Array, "2"]:

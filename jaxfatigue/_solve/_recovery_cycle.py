@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._fatigue import MaRecovery
+from .._fatigue._ma import MaRecovery
 from ._quadrature import cumulative_integral, horner, lobatto_tables
 
 

@@ -1,0 +1,2 @@
+"""The operator's body: anthropometry, kinematics (and reach), dynamics, fast torques,
+strength, range of motion."""

@@ -1,0 +1,1 @@
+"""Fitting fatigue rates to data: the data files and the least-squares fit."""

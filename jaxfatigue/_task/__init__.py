@@ -1,0 +1,1 @@
+"""The task: push/pull phases and rests (the phase clock), the hand path, muscle-group loads."""
