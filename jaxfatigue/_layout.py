@@ -9,6 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from ._batch._engine import STRENGTH_KEYS
 from ._body._anthropometry import Operator, winter_operator
 from ._body._kinematics import inverse_kinematics, reach_bounds
 from ._body._range_of_motion import RangeOfMotion
@@ -18,7 +19,6 @@ from ._fatigue._ma import Ma2009
 from ._population._quantile import smooth_quantile
 from ._solve._periodic import _periodic_summary, path_reachable
 from ._solve._simulate import MODES, MVC_MODES
-from ._sweep._engine import STRENGTH_KEYS
 from ._task._trajectory import Task
 from ._validation import check_choice
 

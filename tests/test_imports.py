@@ -1,5 +1,6 @@
-"""The package's import graph has no cycle (imports inside functions included), importing it
-changes no global JAX setting and does not import matplotlib."""
+"""The package's import graph has no cycle and its folders import only downwards (imports
+inside functions included); importing it changes no global JAX setting and does not import
+matplotlib."""
 
 import ast
 import subprocess
@@ -75,6 +76,46 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
             if found:
                 return found
     return None
+
+
+#: The layers, lowest first (ARCHITECTURE.md): a module may import from its own folder and
+#: from lower layers only, so data flows one way, body → task → model → engines → fit and
+#: design → figures, report, CLI. Top-level modules are their own "folder".
+LAYERS = [
+    {"_validation", "_io", "_repr"},
+    {"_programs"},
+    {"_task"},
+    {"_body"},
+    {"_fatigue"},
+    {"_solve"},
+    {"_batch", "_fit", "_rest"},
+    {"_hierarchical"},
+    {"_population"},
+    {"_sweep", "_layout"},
+    {"_plotting"},
+    # the front ends, on the public API: "" is jaxfatigue/__init__.py; the report is built
+    # from the public functions, as a user would
+    {"", "plotting", "reporting", "_report", "cli", "__main__"},
+]
+
+
+def _folder(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else ""
+
+
+def test_layers_import_only_downwards():
+    level = {folder: i for i, layer in enumerate(LAYERS) for folder in layer}
+    graph = import_graph()
+    assert {_folder(m) for m in graph} <= set(level), "a new folder needs its layer"
+    upward = [
+        f"{m} imports {t}"
+        for m, targets in graph.items()
+        for t in targets
+        if _folder(t) != _folder(m) and level[_folder(t)] >= level[_folder(m)]
+        and level[_folder(m)] != len(LAYERS) - 1  # the top layer may use the public API
+    ]  # fmt: skip
+    assert not upward, upward
 
 
 def test_cycle_detector_finds_a_cycle():

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import jaxfatigue as jf
-from jaxfatigue._sweep import _engine as _sweep_engine
+from jaxfatigue._batch import _engine as _sweep_engine
 
 CASES = {  # a list of cases (grid=False): random-ish but reachable, 2-minute shifts
     "p0_x": [0.35, 0.42, 0.3],

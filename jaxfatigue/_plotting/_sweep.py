@@ -3,8 +3,8 @@ times over one axis."""
 
 import numpy as np
 
-from .._sweep._cases import NUMERIC
-from .._sweep._engine import FLAG_ROM
+from .._batch._cases import NUMERIC
+from .._batch._engine import FLAG_ROM
 from .._sweep._sweep import SweepResult
 
 

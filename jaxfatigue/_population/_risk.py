@@ -8,14 +8,14 @@ import equinox as eqx
 import jax
 import numpy as np
 
+from .._batch._engine import BODY_KEYS, STRENGTH_KEYS, TASK_KEYS, Static, rom_limits, run_groups
+from .._batch._reasons import case_reasons, default_chunk, ode_budget
 from .._body._range_of_motion import RangeOfMotion
 from .._body._range_of_motion import resolve as resolve_range_of_motion
 from .._fatigue._ma import AbstractFatigueModel, Ma2009
 from .._fatigue._models import MODELS
 from .._io import write_text
 from .._solve._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies
-from .._sweep._engine import BODY_KEYS, STRENGTH_KEYS, TASK_KEYS, Static, rom_limits, run_groups
-from .._sweep._sweep import case_reasons, default_chunk, ode_budget
 from .._task._trajectory import Task
 from .._validation import check_choice, warn_if_float32
 from ._population import (

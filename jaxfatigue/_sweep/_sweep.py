@@ -7,33 +7,13 @@ from collections.abc import Callable, Mapping
 import equinox as eqx
 import numpy as np
 
-from .._body._anthropometry import winter_arm_lengths
-from .._body._range_of_motion import (
-    RangeOfMotion,
-    describe_violation,
-    postures_between,
-    worst_posture,
-)
-from .._body._range_of_motion import resolve as resolve_range_of_motion
-from .._fatigue._models import get_model
-from .._io import atomic_write
-from .._solve._compartment_path import FLAG_ENGINE, FLAG_SWITCHES
-from .._solve._periodic import FLAG_MVC, FLAG_ROOTS, MAX_ROOTS
-from .._solve._simulate import GROUPS, JOINTS, piecewise_applies
-from .._validation import check_choice
-from ._cases import CHOICES, NUMERIC, build_cases, derived, model_parameters
-from ._engine import (
+from .._batch._cases import CHOICES, NUMERIC, build_cases, derived, model_parameters
+from .._batch._engine import (
     BODY_KEYS,
-    FLAG_BODY,
-    FLAG_DURATION,
-    FLAG_FINITE,
-    FLAG_FORCE,
-    FLAG_MODEL,
     FLAG_P0,
     FLAG_PATH,
     FLAG_PF,
     FLAG_ROM,
-    FLAG_SOLVE,
     OUTPUTS,
     STRENGTH_KEYS,
     TASK_KEYS,
@@ -41,6 +21,16 @@ from ._engine import (
     rom_limits,
     run_groups,
 )
+from .._batch._reasons import case_reasons, default_chunk, ode_budget
+from .._body._range_of_motion import (
+    RangeOfMotion,
+)
+from .._body._range_of_motion import resolve as resolve_range_of_motion
+from .._fatigue._models import get_model
+from .._io import atomic_write
+from .._solve._periodic import FLAG_MVC
+from .._solve._simulate import GROUPS, JOINTS, piecewise_applies
+from .._validation import check_choice
 
 METHODS = ("auto", "periodic", "piecewise", "ode")
 
@@ -195,7 +185,7 @@ class SweepResult(eqx.Module):
                         v = float(arr[i, j, g])
                         row[f"{joint}_{group}_{kind}"] = v / scale if math.isfinite(v) else None
             if self.population:
-                from .._population._cases import quantile_column
+                from ._population import quantile_column
 
                 pop = self.population
                 for k in ("at_risk_fraction", "unable_fraction"):
@@ -278,115 +268,6 @@ class SweepResult(eqx.Module):
 
 def _py(v):
     return v.item() if isinstance(v, np.generic) else v
-
-
-def _reason(flags: int, case: dict, rmin: float, rmax: float, model_keys, rom=None) -> str:
-    if flags == 0:
-        return ""
-    parts = []
-
-    def point(name):
-        x, z = case[f"{name}_x"], case[f"{name}_z"]
-        return (
-            f"{name} = [{x:.4g}, {z:.4g}] m is out of reach ({math.hypot(x, z):.4f} m from "
-            f"the shoulder; the arm reaches {rmin:.4f} to {rmax:.4f} m)"
-        )
-
-    if flags & FLAG_FINITE:
-        bad = [k for k, v in case.items() if not math.isfinite(v)]
-        parts.append("non-finite " + ", ".join(f"{k}={case[k]!r}" for k in bad))
-    if flags & FLAG_P0:
-        parts.append(point("p0"))
-    if flags & FLAG_PF:
-        parts.append(point("pf"))
-    if flags & FLAG_PATH:
-        parts.append(
-            f"the path from p0 to pf passes within {rmin:.4f} m of the shoulder "
-            "(the arm's unreachable inner disc)"
-        )
-    if flags & FLAG_DURATION:
-        bad = {k: case[k] for k in ("t_push", "t_pull", "duration") if not case[k] > 0}
-        if not case["rest_duration"] >= 0:
-            bad["rest_duration"] = case["rest_duration"]
-        parts.append("durations must be > 0 s: " + ", ".join(f"{k}={v!r}" for k, v in bad.items()))
-    if flags & FLAG_FORCE:
-        bad = {k: case[k] for k in ("push_force", "pull_force", "tool_mass") if not case[k] >= 0}
-        parts.append("must be >= 0: " + ", ".join(f"{k}={v!r}" for k, v in bad.items()))
-    if flags & FLAG_MODEL:
-        bad = {k: case[k] for k in model_keys if not case[k] > 0}
-        parts.append(
-            "model parameters must be > 0: " + ", ".join(f"{k}={v!r}" for k, v in bad.items())
-        )
-    if flags & FLAG_BODY:
-        bad = {k: case[k] for k in (*BODY_KEYS, *STRENGTH_KEYS) if k in case and not case[k] > 0}
-        parts.append("must be > 0: " + ", ".join(f"{k}={v!r}" for k, v in bad.items()))
-    if flags & FLAG_MVC:
-        parts.append("capacity model out of range: Chaffin's Γ_MVC <= 0 on the path")
-    if flags & FLAG_ROM and rom is not None:
-        # NumPy only (no Task or Operator to build): this runs once per flagged case.
-        a, b = np.array([case["p0_x"], case["p0_z"]]), np.array([case["pf_x"], case["pf_z"]])
-        q = postures_between(a, b, *winter_arm_lengths(case["stature"]))
-        worst = worst_posture(q, rom)
-        p = a + worst / (len(q) - 1) * (b - a)
-        where = f"hand at {np.round(p, 4).tolist()} m"
-        parts.append(f"range_of_motion: {describe_violation(q[worst], rom, where)}")
-    if flags & FLAG_ENGINE:
-        parts.append("the piecewise engine needs LD == LR (use method='ode')")
-    if flags & FLAG_SWITCHES:
-        parts.append(
-            "more load/capacity crossings in a piece than the piecewise engine locates "
-            "(use method='ode')"
-        )
-    if flags & FLAG_SOLVE:
-        parts.append("the ODE solve failed for this case (maximum number of solver steps reached)")
-    if flags & FLAG_ROOTS:
-        parts.append(
-            f"a joint torque changes sign more than {MAX_ROOTS} times in a phase "
-            "(beyond the periodic quadrature; use method='ode')"
-        )
-    return "; ".join(parts)
-
-
-def _max_phases(p: dict) -> int:
-    """An upper bound on the number of phases of every case (for the ODE engine)."""
-    ok = (p["t_push"] > 0) & (p["t_pull"] > 0) & (p["duration"] > 0)
-    period = np.where(ok, p["t_push"] + p["t_pull"], 10.0)
-    d = np.where(ok & np.isfinite(p["duration"]), p["duration"], 2220.0)
-    every = np.maximum(p["rest_every"], 1)
-    n = (
-        2 * np.ceil(d / period)
-        + np.where(p["rest_every"] > 0, np.ceil(d / (every * period)), 0)
-        + 2
-    )
-    return int(np.max(n))
-
-
-def case_reasons(flags, matrix, keys, rmin, rmax, model_keys, rom) -> list[str]:
-    """The reason of every flagged case (the columns of `matrix`, one row per parameter in
-    `keys`); `""` where the case is valid."""
-    reasons = [""] * len(flags)
-    for i in np.flatnonzero(flags):
-        case = {k: float(matrix[r, i]) for r, k in enumerate(keys)}
-        reasons[i] = _reason(int(flags[i]), case, rmin[i], rmax[i], model_keys, rom)
-    return reasons
-
-
-def ode_budget(p: dict, model: str) -> tuple[int, int]:
-    """`(n_phases, max_steps)` for the ODE engine over every case of `p` (arrays of
-    `t_push`, `t_pull`, `duration` in s, `rest_every`)."""
-    n_phases = _max_phases(p)
-    stiff = float(get_model(model).preset().steps_per_second)
-    d = np.asarray(p["duration"], dtype=float)
-    d = d[np.isfinite(d) & (d > 0)]  # bad durations are flagged per case, not budgeted
-    longest = float(np.max(d)) if d.size else 0.0
-    return n_phases, 32 * n_phases + 1024 + math.ceil(stiff * longest)
-
-
-def default_chunk(method: str, model: str) -> int:
-    """The default cases per compiled batch (measured in experiments/benchmarks/)."""
-    if method == "periodic":
-        return 512 if model == "ma-recovery" else 2048
-    return {"piecewise": 256}.get(method, 16)
 
 
 def sweep(
@@ -486,7 +367,7 @@ def sweep(
         )
     axes, fixed = dict(axes or {}), dict(fixed or {})
     if population is not None:
-        from .._population._cases import check_population_options
+        from ._population import check_population_options
 
         check_population_options(population, n, quantile, axes, fixed)
     n_operators = n  # `n` is the number of cases below
@@ -554,7 +435,7 @@ def sweep(
     flags, rmin, rmax = res["flags"], res["r_min"], res["r_max"]
     pop_columns = {}
     if population is not None:
-        from .._population._cases import population_columns
+        from ._population import population_columns
 
         pop_columns = population_columns(
             {k: num[k] for k in (*param_keys, "rest_every")},

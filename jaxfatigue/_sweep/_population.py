@@ -4,10 +4,10 @@ import dataclasses
 
 import numpy as np
 
-from .._sweep._cases import model_parameters
-from .._sweep._engine import BODY_KEYS, STRENGTH_KEYS, run_cases
-from ._population import as_mix, sample_operators
-from ._stats import percentile, weighted_fraction
+from .._batch._cases import model_parameters
+from .._batch._engine import BODY_KEYS, STRENGTH_KEYS, run_cases
+from .._population._population import as_mix, sample_operators
+from .._population._stats import percentile, weighted_fraction
 
 
 def quantile_column(quantile: float) -> str:
