@@ -14,6 +14,7 @@ import numpy as np
 jax.config.update("jax_enable_x64", True)
 
 import jaxfatigue as jf  # noqa: E402
+from jaxfatigue import plotting  # noqa: E402
 
 HERE = Path(__file__).parent
 DATA = HERE.parent / "data" / "frey_law_avin_2010_endurance.csv"
@@ -39,7 +40,7 @@ def main():
     data = jf.load_endurance(DATA)
     res = jf.fit(jf.Ma2009(), data)
     huber = jf.fit(jf.Ma2009(), data, loss="huber")
-    jf.plot_fit(data, res, OUT)
+    plotting.plot_fit(data, res, OUT)
     fitted = res.subject_model(0)
 
     # Per load: Frey-Law & Avin's endurance time against the fitted Ma model's.

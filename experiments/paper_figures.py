@@ -14,6 +14,7 @@ import numpy as np
 jax.config.update("jax_enable_x64", True)
 
 import jaxfatigue as jf  # noqa: E402
+from jaxfatigue import plotting  # noqa: E402
 
 HERE = Path(__file__).parent
 OUT = HERE / "output" / "paper_figures"
@@ -48,15 +49,15 @@ def main():
     long20c = jf.simulate(jf.Task(duration=180 * 60.0), op, mvc="constant")
 
     # Figures 5–7: joint motion, torques and Γ_MVC over one cycle (20 cm task).
-    save(jf.figure_joint_motion(s20), "fig05_joint_motion_one_cycle")
-    save(jf.figure_torques(s20), "fig06_torques_one_cycle")
-    save(jf.figure_mvc(s20), "fig07_mvc_one_cycle")
+    save(plotting.figure_joint_motion(s20), "fig05_joint_motion_one_cycle")
+    save(plotting.figure_torques(s20), "fig06_torques_one_cycle")
+    save(plotting.figure_mvc(s20), "fig07_mvc_one_cycle")
     # Figure 8: Γcem at the elbow over three cycles, with a zoom on the pulling phases.
-    fig = jf.figure_capacity(s20, "elbow", t_max=30.0, minutes=False)
+    fig = plotting.figure_capacity(s20, "elbow", t_max=30.0, minutes=False)
     save(fig, "fig08a_elbow_cem_three_cycles")
     t = np.asarray(s20.t)
     w = (t <= 30.0) & (np.asarray(s20.phase) == 1)
-    fig = jf.figure_capacity(s20, "elbow", t_max=30.0, minutes=False)
+    fig = plotting.figure_capacity(s20, "elbow", t_max=30.0, minutes=False)
     ax = fig.axes[0]
     cem = np.asarray(s20.cem)[w, 1, 1]
     ax.set_ylim(cem.min() - 0.02, cem.max() + 0.02)
@@ -64,15 +65,15 @@ def main():
     save(fig, "fig08b_elbow_cem_zoom_pull")
     # Figure 9: 37 min at elbow and shoulder; Figure 10: constant Γ_MVC.
     for joint in jf.JOINTS:
-        save(jf.figure_capacity(s20, joint), f"fig09_{joint}_37min")
-        save(jf.figure_capacity(s20c, joint), f"fig10_{joint}_37min_constant_mvc")
-        save(jf.figure_capacity(s10, joint), f"fig11_{joint}_10cm_60min")
+        save(plotting.figure_capacity(s20, joint), f"fig09_{joint}_37min")
+        save(plotting.figure_capacity(s20c, joint), f"fig10_{joint}_37min_constant_mvc")
+        save(plotting.figure_capacity(s10, joint), f"fig11_{joint}_10cm_60min")
     # Figure 12: the 10 cm task's torques and Γ_MVC.
-    save(jf.figure_torques(s10), "fig12b_10cm_torques")
-    save(jf.figure_mvc(s10), "fig12a_10cm_mvc")
+    save(plotting.figure_torques(s10), "fig12b_10cm_torques")
+    save(plotting.figure_mvc(s10), "fig12a_10cm_mvc")
     # Figure 3: postures of both tasks.
-    save(jf.figure_posture(t20, op), "fig03a_posture_20cm")
-    save(jf.figure_posture(t10, op), "fig03b_posture_10cm")
+    save(plotting.figure_posture(t20, op), "fig03a_posture_20cm")
+    save(plotting.figure_posture(t10, op), "fig03b_posture_10cm")
 
     # ---- numbers -------------------------------------------------------------------------
     d20, d10 = (np.asarray(s.summary.elbow_displacement) * 100 for s in (s20, s10))

@@ -1,4 +1,8 @@
-"""jaxfatigue: differentiable muscle-fatigue prediction for repetitive push/pull work."""
+"""jaxfatigue: differentiable muscle-fatigue prediction for repetitive push/pull work.
+
+The public API: what a user builds on. Figures are in `jaxfatigue.plotting`, the report in
+`jaxfatigue.reporting`; everything else is private (ARCHITECTURE.md).
+"""
 
 import importlib.metadata as _metadata
 
@@ -20,7 +24,6 @@ from ._body._kinematics import inverse_kinematics as inverse_kinematics
 from ._body._kinematics import is_reachable as is_reachable
 from ._body._kinematics import jacobian as jacobian
 from ._body._kinematics import joint_motion as joint_motion
-from ._body._kinematics import modified_dh_transform as modified_dh_transform
 from ._body._kinematics import reach_bounds as reach_bounds
 from ._body._range_of_motion import RangeOfMotion as RangeOfMotion
 from ._body._range_of_motion import RangeOfMotionWarning as RangeOfMotionWarning
@@ -57,16 +60,6 @@ from ._io import OutputError as OutputError
 from ._io import atomic_write as atomic_write
 from ._layout import LayoutResult as LayoutResult
 from ._layout import optimize_layout as optimize_layout
-from ._plotting._fit import figure_capacity_fit as figure_capacity_fit
-from ._plotting._fit import figure_endurance_fit as figure_endurance_fit
-from ._plotting._fit import plot_fit as plot_fit
-from ._plotting._simulation import figure_capacity as figure_capacity
-from ._plotting._simulation import figure_joint_motion as figure_joint_motion
-from ._plotting._simulation import figure_mvc as figure_mvc
-from ._plotting._simulation import figure_posture as figure_posture
-from ._plotting._simulation import figure_torques as figure_torques
-from ._plotting._simulation import plot_simulation as plot_simulation
-from ._plotting._sweep import figure_sweep_heatmap as figure_sweep_heatmap
 from ._population._distributions import AbstractDistribution as AbstractDistribution
 from ._population._distributions import LogNormal as LogNormal
 from ._population._distributions import Normal as Normal
@@ -85,15 +78,10 @@ from ._solve._periodic import PeriodicSummary as PeriodicSummary
 from ._solve._periodic import periodic_summary as periodic_summary
 from ._solve._simulate import GROUPS as GROUPS
 from ._solve._simulate import JOINTS as JOINTS
-from ._solve._simulate import PointState as PointState
 from ._solve._simulate import Simulation as Simulation
 from ._solve._simulate import Summary as Summary
 from ._solve._simulate import check_inputs as check_inputs
-from ._solve._simulate import constant_mvc as constant_mvc
-from ._solve._simulate import group_loads as group_loads
-from ._solve._simulate import point_state as point_state
 from ._solve._simulate import simulate as simulate
-from ._solve._simulate import working_groups as working_groups
 from ._sweep._sweep import SweepResult as SweepResult
 from ._sweep._sweep import sweep as sweep
 from ._task._trajectory import HandState as HandState
@@ -102,9 +90,6 @@ from ._task._trajectory import cubic_time_law as cubic_time_law
 from ._task._trajectory import hand_state as hand_state
 from ._task._trajectory import num_phases as num_phases
 from ._task._trajectory import paper_task as paper_task
-from ._task._trajectory import phase_durations as phase_durations
-from ._task._trajectory import phase_kind as phase_kind
-from ._task._trajectory import phase_starts as phase_starts
 from ._task._trajectory import rest_schedule as rest_schedule
 from ._validation import Float32Warning as Float32Warning
 

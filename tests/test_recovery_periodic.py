@@ -13,6 +13,7 @@ import pytest
 import jaxfatigue as jf
 from jaxfatigue._solve import _recovery_periodic as rp
 from jaxfatigue._solve._periodic import _periodic_summary_jit, recovery_cycle
+from jaxfatigue._solve._simulate import point_state
 
 STRENGTH = jf.ChaffinStrength()
 FAST = eqx.filter_jit(jf.periodic_summary)
@@ -44,8 +45,8 @@ def _static_reference(task, operator, model, rww):
     """Γcem at the end and the risk times of a static posture (p0 = pf), written here: the
     loads are constant per phase, so each phase is `dC/dt = −(k f + R_w) C + R_w M` (R_w = R
     where the group recovers) with the closed form `C∞ + (C − C∞) e^{−(k f + R_w) t}`."""
-    ps_push = jf.point_state(task, operator, STRENGTH, jnp.asarray(0), jnp.asarray(0.5))
-    ps_pull = jf.point_state(task, operator, STRENGTH, jnp.asarray(1), jnp.asarray(0.5))
+    ps_push = point_state(task, operator, STRENGTH, jnp.asarray(0), jnp.asarray(0.5))
+    ps_pull = point_state(task, operator, STRENGTH, jnp.asarray(1), jnp.asarray(0.5))
     mvc = np.asarray(ps_push.mvc)  # the same posture throughout
     loads = (np.asarray(ps_push.load), np.asarray(ps_pull.load))
     k = np.array([float(model.k_shoulder), float(model.k_elbow)])[:, None] / 60
@@ -136,7 +137,7 @@ def _load_at(task, operator, t, mode):
     kind, u = (0, t / float(task.t_push)) if t < float(task.t_push) else (1, None)
     if kind == 1:
         u = (t - float(task.t_push)) / float(task.t_pull)
-    ps = jf.point_state(task, operator, STRENGTH, jnp.asarray(kind), jnp.asarray(u), mode=mode)
+    ps = point_state(task, operator, STRENGTH, jnp.asarray(kind), jnp.asarray(u), mode=mode)
     return np.asarray(ps.load)
 
 

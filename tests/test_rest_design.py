@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import jaxfatigue as jf
+from jaxfatigue._solve._simulate import point_state
 
 STRENGTH = jf.ChaffinStrength()
 
@@ -23,8 +24,8 @@ def _steady_state_rest(task, operator, model, every):
     rest) has the fixed point `B(ρ_r) = [M (1 − ρ_r) + ρ_r C* (1 − α^c)] / (1 − α^c ρ_r)`
     (`C* = β/(1 − α)`); the block is safe when the capacity at the end of its last working
     phase is the load, `B ≥ B_need`, which is linear in ρ_r."""
-    ps = jf.point_state(task, operator, STRENGTH, jnp.asarray(0), jnp.asarray(0.5))
-    pl = jf.point_state(task, operator, STRENGTH, jnp.asarray(1), jnp.asarray(0.5))
+    ps = point_state(task, operator, STRENGTH, jnp.asarray(0), jnp.asarray(0.5))
+    pl = point_state(task, operator, STRENGTH, jnp.asarray(1), jnp.asarray(0.5))
     mvc = np.asarray(ps.mvc)
     k = np.array([float(model.k_shoulder), float(model.k_elbow)]) / 60
     r = np.array([float(model.R_shoulder), float(model.R_elbow)]) / 60

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 import jaxfatigue as jf
+from jaxfatigue._task._trajectory import phase_durations, phase_kind, phase_starts
 
 
 def test_cubic_time_law_is_rest_to_rest():
@@ -40,7 +41,7 @@ def test_hand_state_push_and_pull():
 def test_num_phases(duration, t_push, t_pull, n):
     task = jf.Task(duration=duration, t_push=t_push, t_pull=t_pull)
     assert jf.num_phases(task) == n
-    np.testing.assert_allclose(jf.phase_starts(task, 2)[:3], [0.0, t_push, t_push + t_pull])
+    np.testing.assert_allclose(phase_starts(task, 2)[:3], [0.0, t_push, t_push + t_pull])
 
 
 def test_paper_tasks():
@@ -83,11 +84,11 @@ def test_rest_schedule_parses_and_rejects():
 
 def test_phases_with_rests():
     task = jf.Task(duration=100.0, rest_duration=30.0, rest_every=2)
-    kinds = np.asarray(jf.phase_kind(task, np.arange(8)))
+    kinds = np.asarray(phase_kind(task, np.arange(8)))
     np.testing.assert_array_equal(kinds, [0, 1, 0, 1, 2, 0, 1, 0])
-    starts = np.asarray(jf.phase_starts(task, 8))
+    starts = np.asarray(phase_starts(task, 8))
     np.testing.assert_allclose(starts, [0, 5, 10, 15, 20, 50, 55, 60, 65])
-    np.testing.assert_allclose(jf.phase_durations(task, 6), [5, 5, 5, 5, 30, 5])
+    np.testing.assert_allclose(phase_durations(task, 6), [5, 5, 5, 5, 30, 5])
     assert jf.num_phases(task) == 10  # 4 work phases + a 30 s rest per 50 s block, twice
     rest = jf.hand_state(task, 2, 0.3)
     np.testing.assert_allclose(rest.p, task.p0)

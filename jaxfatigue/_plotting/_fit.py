@@ -71,7 +71,7 @@ def figure_capacity_fit(data: CapacityData, result: FitResult, predicted, joint:
 
 def plot_fit(data, result: FitResult, directory, *, predicted=None) -> list[Path]:
     """Write the fit figures (one per joint present in the data) as PNG into `directory`;
-    for capacity data pass `predicted` (see [`jaxfatigue.figure_capacity_fit`][])."""
+    for capacity data pass `predicted` (see [`jaxfatigue.plotting.figure_capacity_fit`][])."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     paths = []

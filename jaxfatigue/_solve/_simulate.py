@@ -516,8 +516,8 @@ def simulate(
     - `mode`: how muscle groups are assigned: `"phase"` (group by phase, load `|Γ|`;
       default), `"phase_signed"` (the paper read literally: the signed torque in the group's
       direction) or `"torque_direction"` (at each instant the group that produces the
-      joint's torque works with `|Γ|`, whatever the phase; see
-      [`jaxfatigue.working_groups`][]). Every group rests during the task's rests.
+      joint's torque works with `|Γ|`, whatever the phase; see `working_groups` in
+      `jaxfatigue/_task/_groups.py`). Every group rests during the task's rests.
     - `mvc`: `"variable"` (Chaffin at the current posture; default) or `"constant"` (per
       joint, the minimum over the cycle, both groups).
     - `samples_per_phase`: time-series samples per phase, ≥ 2 (static).
