@@ -204,3 +204,13 @@ def test_headless_chromium_renders_every_section(report, tmp_path):
     with jax.enable_x64(True):
         pdf = reporting.write_pdf(page, tmp_path / "report.pdf")
     assert pdf.read_bytes()[:5] == b"%PDF-"
+
+
+def test_the_workforce_is_named_as_a_manager_reads_it():
+    from jaxfatigue._report._advice import _who
+
+    assert _who(jf.Population.preset("female")) == "female operators"
+    mix = jf.PopulationMix(
+        [(0.3, jf.Population.preset("female")), (0.7, jf.Population.preset("male"))]
+    )
+    assert _who(mix) == "operators (30 % female, 70 % male)"

@@ -217,6 +217,17 @@ def confidence(jf, task, operator, model, info, kw, horizon):
     return out
 
 
+def _who(population) -> str:
+    """`"female operators"`, or for a mix `"operators (50 % female, 50 % male)"`."""
+    members = getattr(population, "members", None)
+    if members is None:
+        return f"{population.sex} operators"
+    shares = ", ".join(
+        f"{100 * w:g} % {m.sex}" for w, m in zip(population.weights, members, strict=True)
+    )
+    return f"operators ({shares})"
+
+
 def population(jf, task, population, model, kw, n, key):
     res = jf.population_risk(task, population, model, n=n, key=key, **kw)
     flat = res.at_risk_fraction.reshape(-1)
@@ -236,7 +247,7 @@ def population(jf, task, population, model, kw, n, key):
     ]
     summary = {
         "n": len(res.earliest_risk_time),
-        "label": getattr(population, "name", None) or getattr(population, "sex", "mixed"),
+        "label": _who(population),
         "any_fraction": float(res.any_at_risk_fraction),
         "any_se": float(res.any_at_risk_se),
         "unable_fraction": float(res.unable_fraction),

@@ -89,7 +89,7 @@ def _sentences(r: Report) -> dict:
     if p is not None:
         out["population"] = (
             f"{100 * p['any_fraction']:.1f} % (± {100 * p['any_se']:.1f} %) of {p['label']} "
-            f"operators reach a risk level within {work}."
+            f"reach a risk level within {work}."
         )
         if p["unable_fraction"] > 0:
             out["population"] += (
