@@ -241,6 +241,7 @@ def test_sweep_uses_the_fast_path_for_ma_recovery():
         np.testing.assert_allclose(res.risk_time[i], s.risk_time, rtol=1e-12)
 
 
+@pytest.mark.slow  # 22 s: the default suite's budget
 def test_static_schedule_equals_the_traced_one(operator):
     """A schedule known when tracing (the sweep, `periodic_summary`) compiles only its own
     closed forms; one traced (the rest search) selects between them: the same outcome."""

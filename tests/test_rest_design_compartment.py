@@ -66,6 +66,7 @@ def test_least_rest_is_the_engines_bound(operator, task, model):
     assert d.total_rest_s == pytest.approx(float(np.sum(in_shift[kinds == 2])), abs=1e-9)
 
 
+@pytest.mark.slow  # 21 s: the default suite's budget (the least-rest test stays in it)
 def test_fixed_rest_gives_the_most_cycles(operator, task, model):
     d = jf.design_rest(task, operator, model, rest_s=40.0, verify=False)
     c = d.every_cycles

@@ -28,7 +28,11 @@ class PeriodicSummary(eqx.Module):
     - `mvc_initial`: Γcem(0), N·m.
     - `cem_final`: Γcem at the end of the shift, N·m.
     - `risk_time`: first time (s) Γcem falls to the working group's Γ_joint; `inf` if not
-      within the shift.
+      within the shift. A sawtooth in the task's parameters: a change can move the first
+      crossing to the cycle before (a jump of up to one cycle), and between jumps it moves
+      within its cycle, so its derivative is that within-cycle slope, not the trend (paper's
+      task, d/d push force: 1 s/N against 32 s/N); for the trend differentiate
+      `risk_cycles` (× the cycle's time).
     - `peak_load`: largest relative load Γ_joint/Γ_MVC while the group works (0 if never).
     - `torque_peak`: largest Γ_joint (N·m) while the group works (0 if never).
     - `cycle_integral`: `∫ g dt` over one cycle (s), the per-cycle decay of `log Γcem` is

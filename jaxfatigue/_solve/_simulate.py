@@ -108,7 +108,9 @@ class Summary(eqx.Module):
     - `torque_peak`: the largest load Γ_joint while the group works, N·m (signed in
       `phase_signed` mode; 0 for a group that never works).
     - `risk_time`: first time (s) the working group's Γcem falls to its Γ_joint;
-      `inf` when not reached within the work time (its derivative is then 0).
+      `inf` when not reached within the work time (its derivative is then 0). Its
+      derivative is the crossing's slope within its cycle, not the trend over cycles (see
+      [`jaxfatigue.PeriodicSummary`][]'s `risk_cycles` for a smooth one).
     - `elbow_displacement`: elbow motion `[dx, dz]` (m) when the hand goes from P0 to Pf.
     """
 
