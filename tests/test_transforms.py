@@ -107,7 +107,15 @@ CASES = {
 }
 
 
-@pytest.fixture(scope="module", params=list(CASES))
+#: The diffrax solves compile for ~35 s each over the three tests: slow set (the default suite
+#: keeps its 300-s budget; simulate and capacity_at are checked the same ways elsewhere too).
+SLOW = {"simulate", "capacity_at"}
+
+
+@pytest.fixture(
+    scope="module",
+    params=[pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in CASES],
+)
 def case(request):
     f, x = CASES[request.param]
     return request.param, f, x, float(f(x))  # eager, concrete inputs
