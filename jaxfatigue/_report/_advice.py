@@ -122,7 +122,7 @@ def layout(jf, settings, task, info, model, horizon, box, n):
     return out
 
 
-def force_sensitivity(jf, task, operator, model, kw, horizon, *, step=0.1):
+def force_sensitivity(jf, task, operator, model, kw, horizon, *, base, step=0.1):
     """How the earliest risk time moves with each hand force: the exact summary at the
     force × (1 ∓ `step`), all else kept, and (for the models with the exact periodic path)
     the derivative of the smooth risk time by `jax.grad`.
@@ -132,12 +132,13 @@ def force_sensitivity(jf, task, operator, model, kw, horizon, *, step=0.1):
     before, a jump of up to one cycle; between jumps it moves only within its cycle (paper's
     task: 1 s/N). Its trend is the derivative of the real-valued number of cycles to the risk
     (`PeriodicSummary.risk_cycles`) times the time a cycle takes (rests included):
-    `trend_s_per_N` (paper's task: 32 s/N).
+    `trend_s_per_N` (paper's task: 32 s/N). `base`: `(earliest risk time, its group)` over
+    the horizon, as the fatigue section computed them.
     """
     import jax
 
     longer = dataclasses.replace(task, duration=horizon)
-    base, group = earliest(summary(jf, longer, operator, model, kw)["risk_time"])
+    base, group = base
     out = {"base_s": base, "group": group, "step": step, "horizon_s": horizon}
     for which in ("push_force", "pull_force"):
         f0 = float(getattr(longer, which))
@@ -265,4 +266,4 @@ def population(jf, task, population, model, kw, n, key):
             for name, v in res.samples.items()
         },
     }
-    return summary, {"times": res.times, "percent_capable": res.percent_capable}
+    return summary, res

@@ -19,7 +19,7 @@ class Report(eqx.Module):
       name and parameters.
     - `sections`: one dict per section (`task`, `fatigue`, `population` (or `None`),
       `change`, `confidence`, `standards`), the numbers each section prints.
-    - `series`: the arrays the figures are drawn from.
+    - `series`: what the figures are drawn from (arrays; the `PopulationRisk`).
     - `seconds`: the time the computation took.
     """
 
@@ -138,7 +138,10 @@ def build_report(
         layout = _advice.layout(jf, settings, task, info, fatigue_model, horizon, box, grid)
         series["layout"] = layout.pop("grid")
         step()
-        forces = _advice.force_sensitivity(jf, task, operator, fatigue_model, kw, horizon)
+        base = (fatigue["extended_s"], fatigue["extended_limiting"])  # the risk over horizon
+        forces = _advice.force_sensitivity(
+            jf, task, operator, fatigue_model, kw, horizon, base=base
+        )
         step()
         rest = _advice.rest(jf, task, operator, fatigue_model, model, kw)
         step()
@@ -203,7 +206,11 @@ def _arm_points(jf, task, operator) -> dict:
 def _fatigue(jf, task, operator, model, sim, kw):
     """The numbers of the shift from the exact summary where the model has one (the
     simulation's series for the figure and the margins)."""
-    s = summary(jf, task, operator, model, kw)
+    if type(model).exact_periodic:
+        s = summary(jf, task, operator, model, kw)
+    else:  # the simulation's own summary (it is the engine `summary` would run again)
+        s = {k: np.asarray(getattr(sim.summary, k)) for k in ("mvc_initial", "cem_final")}
+        s["risk_time"] = np.asarray(sim.summary.risk_time)
     risk = s["risk_time"]
     cem0, cem1 = s["mvc_initial"], s["cem_final"]
     t, valid = np.asarray(sim.t), np.asarray(sim.valid)

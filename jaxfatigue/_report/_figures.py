@@ -22,6 +22,9 @@ def to_svg(fig) -> str:
     buf = io.StringIO()
     with matplotlib.rc_context({"svg.hashsalt": "jaxfatigue", "svg.fonttype": "path"}):
         fig.savefig(buf, format="svg", metadata={"Date": None})
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)  # a no-op unless pyplot made it (jaxfatigue.plotting's figures)
     text = buf.getvalue()
     return text[text.index("<svg") :]
 
@@ -146,20 +149,6 @@ def figure_layout(layout: dict, grid: dict):
         "(green: none, grey: posture impossible)",
         fontsize=10,
     )
-    return fig
-
-
-def figure_population(series: dict, duration_s: float):
-    """The share of the workforce still below every group's risk over the work (%)."""
-    fig = _figure((6.0, 3.6))
-    ax = fig.subplots()
-    ax.plot(np.asarray(series["times"]) / 60.0, series["percent_capable"], lw=2)
-    ax.set_xlabel("time at work [min]")
-    ax.set_ylabel("operators not at risk [%]")
-    ax.set_ylim(0, 101)
-    ax.set_xlim(0, duration_s / 60.0)
-    ax.grid(alpha=0.3)
-    ax.set_title("Percent of the workforce not yet at risk", fontsize=10)
     return fig
 
 

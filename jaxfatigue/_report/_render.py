@@ -178,9 +178,9 @@ def _figures_svg(r: Report) -> dict:
         "standards": _figures.figure_standards(sec["standards"]["rows"], potvin_mae),
     }
     if sec["population"] is not None:
-        figs["population"] = _figures.figure_population(
-            series["population"], sec["population"]["duration_s"]
-        )
+        from jaxfatigue.plotting import figure_percent_capable
+
+        figs["population"] = figure_percent_capable(series["population"])
     return {k: _figures.to_svg(v) for k, v in figs.items()}
 
 

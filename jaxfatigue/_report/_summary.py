@@ -1,11 +1,11 @@
 """What the report's parts share: names, the published spread of k, a task's summary."""
 
-import math
-
 import numpy as np
 
-JOINTS = ("shoulder", "elbow")
-GROUPS = ("push", "pull")
+from jaxfatigue import GROUPS as GROUPS
+from jaxfatigue import JOINTS as JOINTS
+from jaxfatigue._task._groups import limiting_group
+
 #: The horizon (s) over which risk times are given when none is reached within the work.
 HORIZON = 8 * 3600.0
 #: Published spread of Ma's k between people (mean, SD, 1/min): Ma et al., arXiv:1402.1713
@@ -15,10 +15,7 @@ K_SPREAD = {"k_shoulder": (1.02, 0.49), "k_elbow": (0.96, 0.29)}
 
 def earliest(risk: np.ndarray) -> tuple[float, str | None]:
     """The earliest risk time (s) over joint × group and the group's name."""
-    risk = np.asarray(risk, dtype=float)
-    j, g = np.unravel_index(np.argmin(risk), risk.shape)
-    t = float(risk[j, g])
-    return t, (f"{JOINTS[j]} {GROUPS[g]}" if math.isfinite(t) else None)
+    return float(np.min(risk)), limiting_group(risk)
 
 
 def summary(jf, task, operator, model, kw):

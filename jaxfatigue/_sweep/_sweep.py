@@ -30,6 +30,7 @@ from .._fatigue._models import get_model
 from .._io import atomic_write
 from .._solve._periodic import FLAG_MVC
 from .._solve._simulate import GROUPS, JOINTS, piecewise_applies
+from .._task._groups import end_margin, limiting_group
 from .._validation import check_choice
 
 METHODS = ("auto", "periodic", "piecewise", "ode")
@@ -95,32 +96,19 @@ class SweepResult(eqx.Module):
         peak load Γ_joint, minus 1 (≤ 0: at risk by the end; for a model without recovery a
         lower bound of the least margin over the shift); NaN for a group that carries no load
         and for invalid cases."""
-        load = np.asarray(self.torque_peak, dtype=float)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            m = np.asarray(self.cem_final, dtype=float) / load - 1.0
-        return np.where(self.valid[:, None, None] & (load > 0), m, np.nan)
+        m = end_margin(self.cem_final, self.torque_peak)
+        return np.where(self.valid[:, None, None], m, np.nan)
 
     @property
     def limiting_group(self) -> tuple[str, ...]:
         """Per case, the group that limits the job (e.g. `"shoulder push"`): the one that
         reaches its risk first, or where none does, the one with the least end margin; `""`
         for an invalid case."""
-        out = []
         margin = self.end_margin
-        for i in range(len(self)):
-            if not self.valid[i]:
-                out.append("")
-                continue
-            risk = np.asarray(self.risk_time[i], dtype=float)
-            if np.isfinite(risk).any():
-                j, g = np.unravel_index(np.argmin(risk), risk.shape)
-            elif np.isfinite(margin[i]).any():
-                j, g = np.unravel_index(np.nanargmin(margin[i]), margin[i].shape)
-            else:
-                out.append("")
-                continue
-            out.append(f"{JOINTS[j]} {GROUPS[g]}")
-        return tuple(out)
+        return tuple(
+            (limiting_group(self.risk_time[i], margin[i]) or "") if self.valid[i] else ""
+            for i in range(len(self))
+        )
 
     @property
     def earliest_risk_time(self) -> np.ndarray:

@@ -42,3 +42,30 @@ def working_groups(torque: Float[Array, "2"], kind, *, mode: Mode = "phase") -> 
         is_push, is_pull = kind == PUSH, kind == PULL
         table = jnp.array([[is_push, is_pull], [is_push, is_pull]])
     return table & working
+
+
+def end_margin(cem_final, torque_peak):
+    """Γcem at the end over the peak load, minus 1, per joint × group (NumPy, any leading
+    shape): ≤ 0 at risk by the end; NaN for a group that carries no load."""
+    import numpy as np
+
+    load = np.asarray(torque_peak, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m = np.asarray(cem_final, dtype=float) / load - 1.0
+    return np.where(load > 0, m, np.nan)
+
+
+def limiting_group(risk_time, margin=None) -> str | None:
+    """The group that limits the job (`"shoulder push"`): the first to reach its risk
+    (`risk_time`, `(2, 2)` s), or where none does, the least `margin` (`(2, 2)`, NaN
+    ignored); `None` when neither names one."""
+    import numpy as np
+
+    risk = np.asarray(risk_time, dtype=float)
+    if np.isfinite(risk).any():
+        j, g = np.unravel_index(np.argmin(risk), risk.shape)
+    elif margin is not None and np.isfinite(np.asarray(margin, dtype=float)).any():
+        j, g = np.unravel_index(np.nanargmin(np.asarray(margin, dtype=float)), (2, 2))
+    else:
+        return None
+    return f"{JOINTS[j]} {GROUPS[g]}"

@@ -40,26 +40,22 @@ def settings(args) -> dict:
 def summary_dict(mvc_initial, cem_final, torque_peak, risk_time, elbow_displacement) -> dict:
     """The `--json` object: N·m, minutes, m; `risk_time_min` null when not reached."""
     from jaxfatigue import GROUPS, JOINTS
+    from jaxfatigue._task._groups import end_margin, limiting_group
 
+    margins = end_margin(cem_final, torque_peak)
     joints = {}
-    first, least = (math.inf, None), (math.inf, None)
     for j, joint in enumerate(JOINTS):
         joints[joint] = {}
         for g, group in enumerate(GROUPS):
-            risk = float(risk_time[j, g])
-            load = float(torque_peak[j, g])
-            margin = float(cem_final[j, g]) / load - 1.0 if load > 0 else None
+            risk, margin = float(risk_time[j, g]), float(margins[j, g])
             joints[joint][group] = {
                 "mvc_initial": float(mvc_initial[j, g]),
                 "cem_final": float(cem_final[j, g]),
-                "torque_peak": load,
+                "torque_peak": float(torque_peak[j, g]),
                 "risk_time_min": risk / 60.0 if math.isfinite(risk) else None,
-                "end_margin": margin,
+                "end_margin": margin if math.isfinite(margin) else None,
             }
-            first = min(first, (risk, f"{joint} {group}"), key=lambda x: x[0])
-            if margin is not None:
-                least = min(least, (margin, f"{joint} {group}"), key=lambda x: x[0])
-    limiting = first[1] if math.isfinite(first[0]) else least[1]
+    limiting = limiting_group(risk_time, margins)
     return {
         "joints": joints,
         "limiting_group": limiting,
