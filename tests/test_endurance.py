@@ -263,3 +263,23 @@ def test_exact_method_errors():
         jf.endurance_time(jf.Ma2009(), 0, 0.5, method="closed")
     with pytest.raises(ValueError, match="relative_load"):
         jf.endurance_time(jf.Ma2009(), 0, 1.5, method="exact")
+
+
+@pytest.mark.slow
+def test_supported_second_order_modes_are_the_documented_ones():
+    """The docstring's list: `jacfwd(jacfwd)` with ForwardMode and every mode of
+    method="exact" give d²MET/dk² = 2 MET / k²; `jax.hessian` of the ODE raises."""
+    k, f = 1.1, 0.35
+    want = 2 * met(k, f) / k**2
+
+    def et(k, **kw):
+        return jf.endurance_time(jf.Ma2009(k, 0.5), "shoulder", f, **kw)
+
+    exact = jax.jit(jax.hessian(lambda k: et(k, method="exact")))(k)
+    np.testing.assert_allclose(exact, want, rtol=1e-12)
+    rev = jax.jacrev(jax.jacrev(lambda k: et(k, method="exact")))(k)
+    np.testing.assert_allclose(rev, want, rtol=1e-12)
+    with pytest.raises(TypeError, match="forward-mode"):
+        jax.hessian(et)(k)
+    with pytest.raises(ValueError, match="Reverse-mode"):
+        jax.jacrev(jax.jacrev(et))(k)

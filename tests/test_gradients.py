@@ -208,3 +208,39 @@ def test_the_issues_case_p0_x_gradient():
     fd = (float(cem(0.4 + h, "per")) - float(cem(0.4 - h, "per"))) / (2 * h)
     assert g_ode == pytest.approx(g_per, rel=1e-6)
     assert g_per == pytest.approx(fd, rel=1e-6)
+
+
+@pytest.mark.slow
+def test_three_compartment_ode_gradient_matches_the_exact_engine():
+    """The 3CC through diffrax (jump times at the torque zeros) against the exact piecewise
+    engine's gradient, on layouts with a torque zero inside a phase; the docstring's ~1e-4."""
+    model = jf.get_model("3cc").preset()
+
+    def f(v, method):
+        task, op, _ = build(v)
+        steps = 64 * int(DURATION) + 32 * MAX_PHASES + 1024  # duration traced under jit
+        s = jf.simulate(task, op, model, max_phases=MAX_PHASES, method=method, max_steps=steps)
+        return jnp.sum(WEIGHTS * s.summary.cem_final)
+
+    xs = layouts(2, seed=0)
+    assert _zeros_inside(xs) >= 1
+    grad = jax.jit(jax.grad(f), static_argnums=1)
+    for v in jnp.asarray(xs):
+        exact = np.asarray(grad(v, "piecewise"))
+        ode = np.asarray(grad(v, "ode"))
+        np.testing.assert_allclose(ode, exact, rtol=0, atol=1e-4 * np.max(np.abs(exact)))
+
+
+@pytest.mark.slow
+def test_a_traced_duration_warns_that_a_stiff_models_budget_needs_max_steps():
+    """Inside a user's jit the Task's duration is traced; the 3CC's default budget then
+    lacks its steps per second, and simulate says so instead of failing with only
+    diffrax's 'maximum number of solver steps'."""
+    model = jf.get_model("3cc").preset()
+
+    def f(d):
+        task = jf.Task(duration=d)
+        return jf.simulate(task, model=model, max_phases=4, method="ode").summary.cem_final
+
+    with pytest.warns(UserWarning, match="pass max_steps"):
+        jax.eval_shape(f, 10.0)

@@ -128,7 +128,8 @@ def endurance_time(
       1e-6 in float32); the event time is located to the same relative tolerance.
     - `max_steps`: solver step budget.
     - `adjoint`: diffrax adjoint (default `RecursiveCheckpointAdjoint` for `jax.grad`); pass
-      `diffrax.ForwardMode()` for `jax.jvp`, `jax.jacfwd` and Hessians.
+      `diffrax.ForwardMode()` for `jax.jvp`, `jax.jacfwd` and second order (see
+      **Derivatives**).
     - `method`: `"ode"` (default) integrates as above; `"exact"` uses the model's closed
       form ([`jaxfatigue.AbstractFatigueModel.hold_endurance_time`][]: Ma2009, MaRecovery,
       ThreeCompartment), much cheaper (no solve; what `fit_population` samples with) and
@@ -142,6 +143,13 @@ def endurance_time(
     or when it outlasts `horizon` (Ma2009 at small loads: `MET = −ln f / (k f)` can exceed
     24 h). Models without a known equilibrium are watched for a numerical one (every state
     rate below 1e-7 s⁻¹).
+
+    **Derivatives.** With `method="ode"`: first order by `jax.grad`/`jax.jacrev` (default
+    adjoint) or `jax.jvp`/`jax.jacfwd` (`adjoint=diffrax.ForwardMode()`); second order only as
+    `jax.jacfwd(jax.jacfwd(...))` with `ForwardMode`. `jax.hessian` and
+    `jax.jacrev(jax.jacrev(...))` raise (the event's located time is a `while_loop` with a
+    dynamic trip count, which JAX cannot reverse twice); use `method="exact"` for them, whose
+    closed form supports every mode. A load held indefinitely (`inf`) has derivative 0.
 
     **Raises:** `ValueError` if `relative_load` is not in (0, 1] or `joint` is unknown, for
     the model's own invalid parameters, and for `method="exact"` with a model that has no

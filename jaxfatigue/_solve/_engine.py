@@ -4,6 +4,7 @@ budget, the constant-Γ_MVC variant, and which engine integrates a model (`simul
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 from .._body._anthropometry import Operator
@@ -79,7 +80,9 @@ def piecewise_applies(model: AbstractFatigueModel) -> bool:
         return False
     if is_traced((model.LD, model.LR)):
         return True
-    return bool(jnp.all(model.LD == model.LR))
+    # NumPy, not jnp: inside a user's `jit` a jnp reduction of closed-over constants is a
+    # tracer, which `bool` cannot read.
+    return bool(np.all(np.asarray(model.LD) == np.asarray(model.LR)))
 
 
 def resolve_method(model: AbstractFatigueModel, method: str) -> str:

@@ -1,6 +1,7 @@
 """`simulate`: kinematics → dynamics → strength → fatigue ODE (diffrax) over the whole work."""
 
 import math
+import warnings
 from typing import Literal
 
 import diffrax
@@ -502,7 +503,12 @@ def simulate(
     stay the ODE's, which agree with it to ~1e-10): differentiating the adaptive solve across
     a torque zero that moves inside a phase is off by up to a few percent, the periodic path
     is exact, and a summary-only objective then never differentiates through the solver. The
-    time series keep the solver's derivatives. A risk time that is not reached (`inf`) has
+    time series keep the solver's derivatives. The three-compartment models' default engine
+    (`method="piecewise"`) is exact and so are its derivatives; through diffrax
+    (`method="ode"`, needed for `LD ≠ LR` or `r_rule="recovering"`) the solver steps onto the
+    torque zeros (`jump_ts`) and the summary keeps the solver's derivatives, within ~1e-4
+    (relative to the gradient's largest component) of the exact engine's where a zero lies
+    inside a phase. A risk time that is not reached (`inf`) has
     derivative 0 by definition; a finite one has its exact, non-zero derivative. Supported:
     `jax.grad`/`jax.jacrev`, and `jax.jacrev(jax.jacrev(...))` for second order with the
     default adjoint; `jax.jvp`, `jax.jacfwd`, `jax.hessian` and `jax.jacfwd(jax.jacfwd(...))`
@@ -528,7 +534,9 @@ def simulate(
     - `rtol`, `atol`: diffrax step-size tolerances (default 1e-10 with float64 enabled,
       1e-6 in float32).
     - `max_steps`: solver step budget (default `32 × max_phases + 1024`, plus
-      `model.steps_per_second × duration` for stiff models such as the 3CC).
+      `model.steps_per_second × duration` for stiff models such as the 3CC; when the
+      duration is traced, e.g. a `Task` built inside your `jit`, that term is unknown: a
+      warning says so, and a stiff model then needs `max_steps` given).
     - `range_of_motion`: the joints' [`jaxfatigue.RangeOfMotion`][] (default `None`: the
       AAOS ranges); a hand path that needs a posture outside it raises a
       `RangeOfMotionWarning` naming the joint, its angle and the limit (the model still
@@ -677,6 +685,15 @@ def _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol,
     if max_steps is None:
         stiff = float(model.steps_per_second)
         seconds = 0.0 if stiff == 0 or is_traced(task.duration) else float(task.duration)
+        if stiff and is_traced(task.duration):
+            warnings.warn(
+                f"simulate: the task's duration is traced, so the default max_steps "
+                f"({32 * n + 1024}) cannot include {type(model).__name__}'s "
+                f"{stiff:g} steps per second of work; pass max_steps (about "
+                f"{stiff:g} × duration + {32 * n + 1024}) if the solve stops with "
+                "'maximum number of solver steps'",
+                stacklevel=3,
+            )
         steps = 32 * n + 1024 + math.ceil(stiff * seconds)
     else:
         steps = int(max_steps)
