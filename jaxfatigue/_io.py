@@ -113,3 +113,34 @@ def save_figure(fig, path: str | os.PathLike, *, dpi: int = 110) -> Path:
         import matplotlib.pyplot as plt
 
         plt.close(fig)
+
+
+#: Appended to a CSV's name for its units file: `results.csv` → `results.csv.units.json`.
+UNITS_SUFFIX = ".units.json"
+
+
+def units_path(csv_path: str | os.PathLike) -> Path:
+    """The units file of a CSV: `results.csv` → `results.csv.units.json`."""
+    path = Path(csv_path)
+    return path.with_name(path.name + UNITS_SUFFIX)
+
+
+def write_csv_units(csv_path: str | os.PathLike, columns: list[str], units: dict) -> Path:
+    """Write the units of a CSV's columns next to it ([`units_path`][]), atomically:
+    `{"jaxfatigue_units": 1, "csv": name, "columns": {column: unit}}` in the CSV's column
+    order, `""` for a dimensionless or text column.
+
+    **Raises:** `KeyError` naming a column that has no unit in `units` (a bug: every column
+    a library CSV writes has one).
+    """
+    import json
+
+    missing = [c for c in columns if c not in units]
+    if missing:
+        raise KeyError(f"no unit for the CSV column(s) {', '.join(missing)}")
+    meta = {
+        "jaxfatigue_units": 1,
+        "csv": Path(csv_path).name,
+        "columns": {c: units[c] for c in columns},
+    }
+    return write_text(units_path(csv_path), json.dumps(meta, indent=1, ensure_ascii=False) + "\n")

@@ -84,6 +84,9 @@ def test_two_processes_on_jax_distributed_merge_to_the_single_process_sweep(tmp_
     assert main(["sweep", "merge", *parts, "--out", str(merged)]) == 0
     assert main(["sweep", "--config", config, "--out", str(single)]) == 0
     _same_rows(_rows(merged), _rows(single))
+    units = json.loads((tmp_path / "all.csv.units.json").read_text(encoding="utf-8"))
+    single_units = json.loads((tmp_path / "single.csv.units.json").read_text(encoding="utf-8"))
+    assert units["columns"] == single_units["columns"]
 
 
 @pytest.fixture
@@ -120,5 +123,13 @@ def test_merge_refuses_what_is_not_one_complete_sweep(tmp_path, three_parts, cap
     lines = cut.read_bytes().splitlines(keepends=True)
     cut.write_bytes(b"".join(lines[:-1]))
     refused(three_parts, "cut short or edited")
+    assert not os.path.exists(out + ".units.json")  # no units for a merge that failed
+    cut.write_bytes(b"".join(lines))
+    units = tmp_path / "r_1.csv.units.json"
+    text = units.read_text(encoding="utf-8")
+    units.write_text(text.replace('"m"', '"mm"', 1), encoding="utf-8")
+    refused(three_parts, "units differ")
+    units.unlink()
+    refused(three_parts, "no r_1.csv.units.json beside it")
     assert main(["sweep", "--config", str(other), "--out", out, "--part", "3/3"]) == 2
     assert "need 0 <= I < N" in capsys.readouterr().err

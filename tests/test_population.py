@@ -1,5 +1,6 @@
 """Populations of operators: distributions, sampling, and the workforce risk."""
 
+import json
 import math
 
 import numpy as np
@@ -199,6 +200,10 @@ def test_operators_who_cannot_reach_are_unable_not_silently_dropped(tmp_path):
     r.to_csv(path)
     lines = path.read_text().splitlines()
     assert len(lines) == 4 and lines[0].startswith("operator,sex,stature,mass,valid,reason")
+    units = json.loads((tmp_path / "ops.csv.units.json").read_text(encoding="utf-8"))
+    assert list(units["columns"]) == lines[0].split(",")
+    assert units["columns"]["stature"] == "m" and units["columns"]["mass"] == "kg"
+    assert units["columns"]["risk_time_elbow_pull_min"] == "min"
 
 
 def test_bad_population_input_is_refused_before_work():

@@ -123,6 +123,11 @@ def test_grid_layout_csv_and_xarray(tmp_path):
     assert header[10:14] == [f"{j}_{g}_cem_final" for j in jf.JOINTS for g in jf.GROUPS]
     assert header[18:22] == [f"{j}_{g}_end_margin" for j in jf.JOINTS for g in jf.GROUPS]
     assert set(header) == set(r.column_units())  # every column has its unit
+    units = json.loads((tmp_path / "out.csv.units.json").read_text(encoding="utf-8"))
+    assert list(units["columns"]) == header and units["csv"] == "out.csv"
+    assert units["columns"]["p0_x"] == "m" and units["columns"]["push_force"] == "N"
+    assert units["columns"]["shoulder_push_risk_time_min"] == "min"
+    assert units["columns"]["elbow_pull_cem_final"] == "N·m"
     assert len(lines) == 7
     row = lines[1].split(",")
     assert row[2] == "True" and row[5] == "" and row[6] == ""  # paper's k: no risk in 37 min

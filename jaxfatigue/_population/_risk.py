@@ -14,7 +14,7 @@ from .._body._range_of_motion import RangeOfMotion
 from .._body._range_of_motion import resolve as resolve_range_of_motion
 from .._fatigue._ma import AbstractFatigueModel, Ma2009
 from .._fatigue._models import MODELS
-from .._io import write_text
+from .._io import write_csv_units, write_text
 from .._solve._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies
 from .._task._trajectory import Task
 from .._validation import check_choice, warn_if_float32
@@ -93,9 +93,20 @@ class PopulationRisk(eqx.Module):
             out.append(row)
         return out
 
-    def to_csv(self, path) -> None:
+    def column_units(self) -> dict[str, str]:
+        """The unit of every CSV column (`""`: dimensionless or text)."""
+        units = {"operator": "", "sex": "", "valid": "", "reason": "", "weight": "1"}
+        for name in self.names:
+            units[name] = _parameter_unit(name)
+        for g in GROUP_NAMES:
+            units[f"risk_time_{g}_min"] = "min"
+        units["earliest_risk_time_min"] = "min"
+        return units
+
+    def to_csv(self, path, *, units: bool = True) -> None:
         """Write the operators (one row each; risk times in min, `inf` if not reached)
-        atomically."""
+        atomically; with `units=True` (default) also `<path>.units.json`, every column's
+        unit ([`column_units`][jaxfatigue.PopulationRisk.column_units]), written after it."""
         import csv
         import io
 
@@ -105,6 +116,8 @@ class PopulationRisk(eqx.Module):
         writer.writeheader()
         writer.writerows(rows)
         write_text(path, buf.getvalue())
+        if units:  # after the CSV: an interrupted CSV keeps its previous units beside it
+            write_csv_units(path, list(rows[0]), self.column_units())
 
     def to_xarray(self):
         """The operators as an `xarray.Dataset` (dimension `operator`; needs xarray)."""
@@ -355,3 +368,14 @@ def population_risk(
         duration=duration,
         names=names,
     )
+
+
+def _parameter_unit(name: str) -> str:
+    """A sampled parameter's unit: the operator's (`OPERATOR_PARAMETERS`) or a model's
+    field (`MODELS`' unit tables)."""
+    if name in OPERATOR_PARAMETERS:
+        return OPERATOR_PARAMETERS[name]
+    for info in MODELS.values():
+        if name in info.units:
+            return info.units[name]
+    return ""

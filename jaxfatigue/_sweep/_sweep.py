@@ -27,7 +27,7 @@ from .._body._range_of_motion import (
 )
 from .._body._range_of_motion import resolve as resolve_range_of_motion
 from .._fatigue._models import get_model
-from .._io import atomic_write
+from .._io import atomic_write, write_csv_units
 from .._solve._periodic import FLAG_MVC
 from .._solve._simulate import GROUPS, JOINTS, piecewise_applies
 from .._task._groups import end_margin, limiting_group
@@ -184,13 +184,17 @@ class SweepResult(eqx.Module):
             out.append(row)
         return out
 
-    def to_csv(self, path) -> None:
+    def to_csv(self, path, *, units: bool = True) -> None:
         """Write one row per case: the swept parameters, `valid`, `reason`,
         `limiting_group`, `earliest_risk_time_min`, then `<joint>_<group>_risk_time_min`,
         `<joint>_<group>_cem_final` (N·m), `<joint>_<group>_peak_load` (Γ_joint/Γ_MVC) and
         `<joint>_<group>_end_margin` (see [`end_margin`][jaxfatigue.SweepResult.end_margin]),
-        empty where not reached or invalid. The units of every column are in
-        [`column_units`][jaxfatigue.SweepResult.column_units]."""
+        empty where not reached or invalid.
+
+        With `units=True` (default) every column's unit
+        ([`column_units`][jaxfatigue.SweepResult.column_units]) is also written next to the
+        CSV, as `<path>.units.json` (`{"columns": {column: unit}}`, in the CSV's order).
+        Both files are written atomically, the units after the CSV."""
         rows = self.rows()
         fields = list(rows[0]) if rows else list(self.names)
 
@@ -202,6 +206,8 @@ class SweepResult(eqx.Module):
                     w.writerow({k: "" if v is None else v for k, v in row.items()})
 
         atomic_write(path, write)  # an interrupted write leaves the previous file intact
+        if units:  # after the CSV: an interrupted CSV keeps its previous units beside it
+            write_csv_units(path, fields, self.column_units())
 
     def column_units(self) -> dict[str, str]:
         """The unit of every CSV column (`""`: dimensionless or text): the swept parameters'
@@ -214,6 +220,12 @@ class SweepResult(eqx.Module):
                 units[f"{joint}_{group}_cem_final"] = "N·m"
                 units[f"{joint}_{group}_peak_load"] = "1 (Γ_joint/Γ_MVC)"
                 units[f"{joint}_{group}_end_margin"] = "1 (Γcem/Γ_joint − 1)"
+        if self.population:
+            from ._population import quantile_column
+
+            units["at_risk_fraction"] = "1 (share of the workforce)"
+            units["unable_fraction"] = "1 (share of the workforce)"
+            units[quantile_column(self.population["quantile"])] = "min"
         return units
 
     def to_netcdf(self, path) -> None:

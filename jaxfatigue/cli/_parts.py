@@ -144,7 +144,7 @@ def run_merge(args) -> int:
     if stop != first["total"]:
         raise CliError(f"the parts hold {stop} of the sweep's {first['total']} cases")
 
-    from jaxfatigue._io import atomic_write
+    from jaxfatigue._io import atomic_write, write_csv_units
 
     header = None
 
@@ -169,6 +169,35 @@ def run_merge(args) -> int:
                             "(a part that was cut short or edited)"
                         )
 
+    units = _parts_units(paths)  # checked before the merge is written
     atomic_write(out, write)
+    if units is not None:
+        write_csv_units(out, list(units), units)
     print(f"merged {len(paths)} parts ({first['total']} cases) -> {out}", file=sys.stderr)
     return 0
+
+
+def _parts_units(paths: list[Path]) -> dict | None:
+    """The column units the parts' `.units.json` files agree on (`None` when the parts have
+    none, e.g. written by an older version). **Raises:** `CliError` when only some parts
+    have one, or they differ."""
+    from jaxfatigue._io import units_path
+
+    found = {}
+    for p in paths:
+        side = units_path(p)
+        if side.is_file():
+            try:
+                found[p] = json.loads(side.read_text(encoding="utf-8"))["columns"]
+            except (ValueError, KeyError, TypeError, UnicodeDecodeError) as e:
+                raise CliError(f"{side}: not a valid units file ({e})") from None
+    if not found:
+        return None
+    if len(found) < len(paths):
+        lacking = next(p for p in paths if p not in found)
+        raise CliError(f"{lacking}: no {units_path(lacking).name} beside it, unlike the others")
+    first = found[paths[0]]
+    for p, u in found.items():
+        if u != first:
+            raise CliError(f"{units_path(p)}: its units differ from {units_path(paths[0])}'s")
+    return first
