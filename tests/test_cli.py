@@ -7,7 +7,7 @@ import pytest
 
 from jaxfatigue.cli import main
 
-KEYS = {"mvc_initial", "cem_final", "torque_peak", "risk_time_min", "end_margin"}
+KEYS = {"mvc_initial", "cem_final", "torque_peak", "risk_time_min", "end_margin", "least_margin"}
 
 
 def run_json(capsys, *args):
@@ -27,7 +27,8 @@ def test_json_parses_and_has_every_key(capsys):
             assert group["risk_time_min"] is None
             margin = group["cem_final"] / group["torque_peak"] - 1
             assert group["end_margin"] == pytest.approx(margin, rel=1e-12)
-            margins[f"{name} {g}"] = margin
+            assert group["least_margin"] >= margin - 1e-12  # Ma2009: the end is a lower bound
+            margins[f"{name} {g}"] = group["least_margin"]
     assert out["limiting_group"] == min(margins, key=margins.get)  # none at risk
     assert len(out["elbow_displacement"]) == 2
 

@@ -61,6 +61,8 @@ def test_fast_path_equals_diffrax_on_random_cases(operator, mode):
         np.testing.assert_allclose(ps.risk_time[finite], sim.risk_time[finite], rtol=1e-6)
         # Peaks are sampled (66 vs 257 points per phase): second-order close.
         np.testing.assert_allclose(ps.torque_peak, sim.torque_peak, rtol=1e-3, atol=1e-9)
+        # So is the least margin (≈ 45 Gauss–Lobatto nodes vs 257 uniform samples).
+        np.testing.assert_allclose(ps.least_margin, sim.least_margin, rtol=0, atol=1e-3)
         assert int(ps.flags) == 0
     assert reached >= 3  # the comparison covered actual crossings
 
@@ -75,6 +77,7 @@ def test_fast_path_with_rests_and_a_partial_last_cycle(operator):
     finite = np.isfinite(sim.summary.risk_time)
     assert finite.any()
     np.testing.assert_allclose(ps.risk_time[finite], sim.summary.risk_time[finite], rtol=1e-6)
+    np.testing.assert_allclose(ps.least_margin, sim.summary.least_margin, rtol=0, atol=1e-3)
 
 
 @pytest.mark.slow
@@ -206,3 +209,52 @@ def test_checks_are_compiled_in_under_jit(operator):
     f = jax.jit(lambda p: jf.periodic_summary(jf.Task(p0=p), operator, jf.Ma2009(), STRENGTH))
     with pytest.raises(Exception, match="p0 is out of the arm's reach"):
         jax.block_until_ready(f(far).cem_final)
+
+
+def _static_least_margin(task, operator, model):
+    """The least Γcem/Γ_joint − 1 of a static posture (p0 = pf) under Ma2009, written here:
+    each group's load L and Γ_MVC M are constant, so Γcem = M exp(−k (L/M) T_w) falls only
+    while the group works, and its least margin is at the end of its last working stretch:
+    `M exp(−k L T_w / M) / L − 1`, with `T_w` its working time within the shift."""
+    from jaxfatigue._solve._simulate import point_state
+
+    ps = [point_state(task, operator, STRENGTH, jnp.asarray(k), jnp.asarray(0.5)) for k in (0, 1)]
+    mvc = np.asarray(ps[0].mvc)
+    k = np.array([float(model.k_shoulder), float(model.k_elbow)])[:, None] / 60.0
+    t_push, t_pull, end = float(task.t_push), float(task.t_pull), float(task.duration)
+    m, rest = task.rest_every, float(task.rest_duration)
+    worked = np.zeros(2)  # push, pull groups' working time
+    t, cycles = 0.0, 0
+    while t < end:
+        for g, dur in ((0, t_push), (1, t_pull)):
+            step = min(dur, end - t)
+            worked[g] += max(step, 0.0)
+            t += dur
+        cycles += 1
+        if m and cycles % m == 0:
+            t += rest
+    least = np.empty((2, 2))
+    for g in (0, 1):
+        load = np.asarray(ps[g].load)[:, g]
+        f = load / mvc[:, g]
+        least[:, g] = mvc[:, g] * np.exp(-k[:, 0] * f * worked[g]) / load - 1.0
+    return least
+
+
+@pytest.mark.parametrize(
+    "duration, every, rest", [(1234.5, 0, 0.0), (1236.0, 6, 17.0), (2.5, 0, 0.0)]
+)
+def test_least_margin_of_a_static_posture_matches_its_closed_form(operator, duration, every, rest):
+    """A shift ending inside a push, inside a pull, and within the first push (the pull
+    group then never works: `inf`)."""
+    task = jf.Task(
+        p0=(0.45, 0.05), pf=(0.45, 0.05), push_force=60.0, pull_force=45.0, t_push=4.0,
+        t_pull=3.0, duration=duration, rest_every=every, rest_duration=rest,
+    )  # fmt: skip
+    model = jf.Ma2009(1.3, 0.9)
+    s = FAST(task, operator, model, STRENGTH, range_of_motion=False)
+    want = _static_least_margin(task, operator, model)
+    if duration < 4.0:
+        want[:, 1] = np.inf
+    np.testing.assert_allclose(s.least_margin, want, rtol=1e-11)
+    assert np.all(np.asarray(s.least_margin)[:, 0] < np.asarray(s.cem_final)[:, 0] / 1e-9)

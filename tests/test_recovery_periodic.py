@@ -62,6 +62,7 @@ def _static_reference(task, operator, model, rww):
     c = mvc.copy()
     t, end = 0.0, float(task.duration)
     risk = np.full((2, 2), np.inf)
+    least = np.full((2, 2), np.inf)  # C is monotone within a phase: its least at an end
     cycles = 0
     while t < end:
         for kind, dur in ((0, t_push), (1, t_pull)):
@@ -76,6 +77,7 @@ def _static_reference(task, operator, model, rww):
             hit = working & (c > lvl) & (new <= lvl) & np.isinf(risk)
             risk = np.where(hit, t + tau, risk)
             risk = np.where(working & (c <= lvl) & np.isinf(risk), t, risk)
+            least = np.where(working, np.minimum(least, np.minimum(c, new) / lvl - 1.0), least)
             c, t = new, t + step
             if t >= end:
                 break
@@ -84,7 +86,7 @@ def _static_reference(task, operator, model, rww):
             step = min(rest, end - t)
             c = mvc + (c - mvc) * np.exp(-r * step)
             t += step
-    return c, risk
+    return c, risk, least
 
 
 @pytest.mark.slow
@@ -96,8 +98,9 @@ def test_static_posture_matches_its_closed_form(operator, rww):
     )  # fmt: skip
     model = jf.MaRecovery(30.0, 24.0, 0.8, 1.3, recover_while_working=rww)
     s = FAST(task, operator, model, STRENGTH, range_of_motion=False)
-    cem, risk = _static_reference(task, operator, model, rww)
+    cem, risk, least = _static_reference(task, operator, model, rww)
     np.testing.assert_allclose(s.cem_final, cem, rtol=1e-10)
+    np.testing.assert_allclose(s.least_margin, least, rtol=1e-10, atol=1e-12)
     assert np.array_equal(np.isfinite(s.risk_time), np.isfinite(risk))
     assert np.isfinite(risk).any()  # the comparison covers actual crossings
     fin = np.isfinite(risk)

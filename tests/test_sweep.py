@@ -122,6 +122,7 @@ def test_grid_layout_csv_and_xarray(tmp_path):
     assert header[6:10] == [f"{j}_{g}_risk_time_min" for j in jf.JOINTS for g in jf.GROUPS]
     assert header[10:14] == [f"{j}_{g}_cem_final" for j in jf.JOINTS for g in jf.GROUPS]
     assert header[18:22] == [f"{j}_{g}_end_margin" for j in jf.JOINTS for g in jf.GROUPS]
+    assert header[22:26] == [f"{j}_{g}_least_margin" for j in jf.JOINTS for g in jf.GROUPS]
     assert set(header) == set(r.column_units())  # every column has its unit
     units = json.loads((tmp_path / "out.csv.units.json").read_text(encoding="utf-8"))
     assert list(units["columns"]) == header and units["csv"] == "out.csv"
@@ -132,11 +133,14 @@ def test_grid_layout_csv_and_xarray(tmp_path):
     row = lines[1].split(",")
     assert row[2] == "True" and row[5] == "" and row[6] == ""  # paper's k: no risk in 37 min
     assert float(row[10]) == pytest.approx(r.cem_final[0, 0, 0])
-    # no risk reached: the limiting group is the one with the least end margin
+    # no risk reached: the limiting group is the one with the least margin over the shift
     margin = r.cem_final[0] / r.torque_peak[0] - 1
-    j, g = np.unravel_index(np.argmin(margin), (2, 2))
+    least = r.least_margin[0]
+    assert np.all(least >= margin - 1e-12)  # Ma2009: the end margin is its lower bound
+    j, g = np.unravel_index(np.argmin(least), (2, 2))
     assert row[4] == f"{jf.JOINTS[j]} {jf.GROUPS[g]}"
     assert float(row[18 + 2 * j + g]) == pytest.approx(margin[j, g], rel=1e-12)
+    assert float(row[22 + 2 * j + g]) == pytest.approx(least[j, g], rel=1e-12)
     assert r.limiting_group[4] == "" and np.isnan(r.end_margin[4]).all()  # out of reach
     ds = r.to_xarray()
     assert ds["cem_final"].shape == (3, 2, 2, 2)
@@ -190,6 +194,10 @@ def test_other_models_use_the_ode_engine():
     o = jf.sweep({"minutes": [0.2]}, model="3cc", method="ode")
     assert t.method == "piecewise" and o.method == "ode" and t.valid.all()
     np.testing.assert_allclose(t.cem_final, o.cem_final, rtol=1e-8)
+    # The piecewise engine does not compute the least margin: ranked by the end margin.
+    assert np.isnan(t.least_margin).all() and np.isfinite(o.least_margin).all()
+    np.testing.assert_array_equal(t.margin, t.end_margin)
+    np.testing.assert_array_equal(o.margin, o.least_margin)
     with pytest.raises(ValueError, match="method='piecewise' needs a three-compartment"):
         jf.sweep({"minutes": [0.2]}, model="ma2009", method="piecewise")
     # Other controller gains: diffrax by default; the piecewise engine flags them.
@@ -300,13 +308,15 @@ def test_limiting_group_is_the_first_at_risk():
     assert np.isfinite(risk[j, g])
     assert r.limiting_group == (f"{jf.JOINTS[j]} {jf.GROUPS[g]}",)
     assert r.end_margin[0, j, g] < 0  # at risk before the end: the end margin is negative
+    assert r.least_margin[0, j, g] < 0  # and so is the least margin over the shift
 
 
-def test_best_breaks_ties_by_the_end_margin_and_flags_the_box_edge():
+def test_best_breaks_ties_by_the_least_margin_and_flags_the_box_edge():
     # paper's k, 37 min: no case reaches risk, so all tie on the risk time
     r = jf.sweep({"push_force": [10.0, 20.0, 30.0], "p0_x": [0.35, 0.4]})
     assert np.isinf(r.earliest_risk_time).all()
-    least = np.nanmin(r.end_margin.reshape(len(r), -1), axis=1)
+    np.testing.assert_array_equal(r.margin, r.least_margin)  # Ma2009: computed, all loaded
+    least = np.min(r.least_margin.reshape(len(r), -1), axis=1)
     assert r.best() == int(np.argmax(least))
     i = r.best()
     k, m = np.unravel_index(i, r.shape)

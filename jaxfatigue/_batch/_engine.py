@@ -56,7 +56,7 @@ _SAFE = {
     "strength_shoulder": 1.0,
     "strength_elbow": 1.0,
 }
-OUTPUTS = ("mvc_initial", "cem_final", "risk_time", "peak_load", "torque_peak")
+OUTPUTS = ("mvc_initial", "cem_final", "risk_time", "peak_load", "torque_peak", "least_margin")
 
 
 class Static(eqx.Module):
@@ -198,6 +198,7 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
             "risk_time": sim.summary.risk_time,
             "peak_load": jnp.where(jnp.any(mask, axis=0), peak, 0.0),
             "torque_peak": sim.summary.torque_peak,
+            "least_margin": sim.summary.least_margin,
         }
     valid = flags == 0
     out = {k: jnp.where(valid, v, jnp.nan) for k, v in out.items()}

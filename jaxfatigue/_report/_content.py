@@ -216,10 +216,8 @@ def _fatigue(jf, task, operator, model, sim, kw):
     t, valid = np.asarray(sim.t), np.asarray(sim.valid)
     active = np.asarray(sim.active) & valid[:, None, None]
     cem, load = np.asarray(sim.cem), np.asarray(sim.load)
-    # the safety margin: min over the work of Γcem/Γ_joint − 1 while the group works
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(active & (load > 0), cem / load, np.inf)
-    margin = np.min(ratio, axis=0) - 1.0
+    # the safety margin: min over the work's samples of Γcem/Γ_joint − 1 while loaded
+    margin = np.asarray(sim.summary.least_margin)
     groups = []
     for j, joint in enumerate(JOINTS):
         for g, group in enumerate(GROUPS):

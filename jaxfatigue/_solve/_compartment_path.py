@@ -603,5 +603,6 @@ def summary(
         torque_peak=peak_torque,
         cycle_integral=task.t_push * push.total + task.t_pull * pull.total,
         risk_cycles=jnp.where(jnp.isfinite(risk), c_risk, jnp.inf),
+        least_margin=jnp.full((2, 2), jnp.nan),  # not computed by this engine (documented)
         flags=push.flags | pull.flags | missed | engine,
     )

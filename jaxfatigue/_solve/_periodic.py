@@ -309,6 +309,7 @@ def _periodic_summary(
     peak, peak_torque = _peaks(phases, c_end, kind_end, u_end, mode)
     risk = jnp.full((2, 2), jnp.inf)
     risk_cycles = jnp.full((2, 2), jnp.inf)
+    least = jnp.full((2, 2), jnp.inf)
     vinv = lobatto_tables(nodes)[2]
     for kind, ph, dur, off in zip((PUSH, PULL), phases, durations, offsets, strict=True):
         cols = _columns(kind, mode)
@@ -348,6 +349,20 @@ def _periodic_summary(
         reached = jnp.isfinite(c_star) & in_time & any_work
         risk = risk.at[:, cols].min(jnp.where(reached, t_star, jnp.inf))
         risk_cycles = risk_cycles.at[:, cols].min(jnp.where(any_work, c_real, jnp.inf))
+
+        # Least margin: log(Γcem/Γ_joint) = A − k c I − φ(s) falls with the cycle c, so each
+        # sample's least is in the last cycle that reaches it: the one under way at the end
+        # (index c_end, c_end cycles completed) where the shift ends after the sample in
+        # it, else the one before (also when the shift ends in a rest).
+        reached_last = (kind_end != REST) & (
+            (kind < kind_end) | ((kind_end == kind) & (ph.u <= u_end))
+        )
+        c_s = jnp.where(reached_last, c_end, c_end - 1.0)[:, None, None]  # (S, 1, 1)
+        seen = works & (c_s >= 0)
+        log_m = jnp.where(seen, a_level[None] - c_s * decay[None] - phi, jnp.inf)
+        low = jnp.min(log_m, axis=0)
+        fin = jnp.isfinite(low)
+        least = least.at[:, cols].min(jnp.where(fin, jnp.expm1(jnp.where(fin, low, 0.0)), jnp.inf))
     return PeriodicSummary(
         mvc_initial=mvc0,
         cem_final=cem_final,
@@ -356,6 +371,7 @@ def _periodic_summary(
         torque_peak=peak_torque,
         cycle_integral=per_cycle,
         risk_cycles=risk_cycles,
+        least_margin=least,
         flags=push.flags | pull.flags,
     )
 
@@ -404,6 +420,7 @@ def _recovery_summary(task, operator, model, strength, *, mode, mvc, pieces, nod
         torque_peak=peak_torque,
         cycle_integral=task.t_push * push.total + task.t_pull * pull.total,
         risk_cycles=out.risk_cycles,
+        least_margin=out.margin,
         flags=push.flags | pull.flags,
     )
 

@@ -40,6 +40,11 @@ class PeriodicSummary(eqx.Module):
     - `risk_cycles`: the (real-valued) number of cycles at which the risk would first be
       reached, ignoring the shift's end (`inf` if never); smooth in the task, for
       optimisation.
+    - `least_margin`: the least safety margin `Γcem/Γ_joint − 1` over the shift's working
+      samples (the Gauss–Lobatto nodes, ≈ 45 per phase, phases cut at the torque zeros),
+      dimensionless: ≤ 0 once the risk is reached; `inf` for a group that never works. For
+      Ma2009 and MaRecovery; the three-compartment engine does not compute it (NaN: use
+      [`jaxfatigue.simulate`][]'s summary, which gives it for every model).
     - `flags`: int bit mask of problems found (see `jaxfatigue.sweep` reasons): `256` if a
       torque changes sign more often in a phase than the quadrature resolves, `128` if
       Γ_MVC ≤ 0 somewhere on the path.
@@ -52,6 +57,7 @@ class PeriodicSummary(eqx.Module):
     torque_peak: Float[Array, "2 2"]
     cycle_integral: Float[Array, "2 2"]
     risk_cycles: Float[Array, "2 2"]
+    least_margin: Float[Array, "2 2"]
     flags: Int[Array, ""]
 
 

@@ -113,6 +113,10 @@ class Summary(eqx.Module):
       derivative is the crossing's slope within its cycle, not the trend over cycles (see
       [`jaxfatigue.PeriodicSummary`][]'s `risk_cycles` for a smooth one).
     - `elbow_displacement`: elbow motion `[dx, dz]` (m) when the hand goes from P0 to Pf.
+    - `least_margin`: the least safety margin `Γcem/Γ_joint − 1` over the work's samples
+      where the group carries load (`samples_per_phase` per phase, both ends included),
+      dimensionless: ≤ 0 once the risk is reached; `inf` for a group that never carries
+      load. Its accuracy is the sampling's: denser samples can only lower it.
     """
 
     mvc_initial: Float[Array, "2 2"]
@@ -120,10 +124,12 @@ class Summary(eqx.Module):
     torque_peak: Float[Array, "2 2"]
     risk_time: Float[Array, "2 2"]
     elbow_displacement: Float[Array, "2"]
+    least_margin: Float[Array, "2 2"]
 
     def __repr__(self) -> str:
         units = {"mvc_initial": "N·m", "cem_final": "N·m", "torque_peak": "N·m"}
-        return values_repr(self, {**units, "risk_time": "s", "elbow_displacement": "m"})
+        units.update(risk_time="s", elbow_displacement="m", least_margin="")
+        return values_repr(self, units)
 
 
 class Simulation(eqx.Module):
@@ -404,12 +410,15 @@ def _simulate(
     risk = jax.vmap(jax.vmap(lambda m, a: _risk_time(t_grid, m, a, spp), in_axes=1), in_axes=1)(
         cem - pts.load, mask
     )
+    loaded = mask & (pts.load > 0)
+    ratio = cem / jnp.where(loaded, pts.load, 1.0) - 1.0
     summary = Summary(
         mvc_initial=cem[0],
         cem_final=cem[-1],
         torque_peak=peak,
         risk_time=risk,
         elbow_displacement=elbow_position(qf, arm) - elbow_position(q0, arm),
+        least_margin=jnp.min(jnp.where(loaded, ratio, jnp.inf), axis=0),
     )
     if method == "ode" and getattr(pb.model, "exact_periodic", False):
         summary = exact_derivatives(summary, (task, operator, pb.model, strength), mode, mvc_mode)

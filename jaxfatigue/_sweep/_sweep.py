@@ -43,6 +43,7 @@ OUTPUT_UNITS = {
     "risk_time": "s",
     "peak_load": "1 (Γ_joint/Γ_MVC)",
     "torque_peak": "N·m",
+    "least_margin": "1 (Γcem/Γ_joint − 1)",
 }
 
 
@@ -63,7 +64,10 @@ class SweepResult(eqx.Module):
     - Per case, joint × group `(N, 2, 2)` (rows shoulder/elbow, columns push/pull), NaN
       where the case is invalid: `risk_time` (s; `inf` where the risk is not reached within
       the shift), `cem_final` and `mvc_initial` (N·m), `peak_load` (largest
-      Γ_joint/Γ_MVC while working) and `torque_peak` (N·m).
+      Γ_joint/Γ_MVC while working), `torque_peak` (N·m) and `least_margin` (the least
+      `Γcem/Γ_joint − 1` over the shift's working samples; `inf` for a group that never
+      works; NaN for the three-compartment engine, which does not compute it: see
+      [`margin`][jaxfatigue.SweepResult.margin]).
     - `method`: `"periodic"`, `"piecewise"` or `"ode"`; `model`: the model's name.
     - `population` (with `sweep(..., population=...)`, else empty): `quantile`, and per case
       `(N,)` `at_risk_fraction` and `unable_fraction` of the workforce and
@@ -81,6 +85,7 @@ class SweepResult(eqx.Module):
     risk_time: np.ndarray
     peak_load: np.ndarray
     torque_peak: np.ndarray
+    least_margin: np.ndarray
     method: str
     model: str
     population: dict = eqx.field(default_factory=dict)
@@ -100,11 +105,21 @@ class SweepResult(eqx.Module):
         return np.where(self.valid[:, None, None], m, np.nan)
 
     @property
+    def margin(self) -> np.ndarray:
+        """Per case, joint × group `(N, 2, 2)`: the safety margin the sweep ranks by, the
+        `least_margin` over the shift where the engine computes it, else (the
+        three-compartment engine) the [`end_margin`][jaxfatigue.SweepResult.end_margin];
+        NaN for a group that carries no load and for invalid cases."""
+        least = np.asarray(self.least_margin, dtype=float)
+        m = np.where(np.isnan(least), self.end_margin, np.where(np.isinf(least), np.nan, least))
+        return np.where(self.valid[:, None, None], m, np.nan)
+
+    @property
     def limiting_group(self) -> tuple[str, ...]:
         """Per case, the group that limits the job (e.g. `"shoulder push"`): the one that
-        reaches its risk first, or where none does, the one with the least end margin; `""`
-        for an invalid case."""
-        margin = self.end_margin
+        reaches its risk first, or where none does, the one with the least
+        [`margin`][jaxfatigue.SweepResult.margin]; `""` for an invalid case."""
+        margin = self.margin
         return tuple(
             (limiting_group(self.risk_time[i], margin[i]) or "") if self.valid[i] else ""
             for i in range(len(self))
@@ -126,15 +141,15 @@ class SweepResult(eqx.Module):
 
     def best(self) -> int:
         """Index of the valid case with the latest earliest risk time; among cases that
-        tie (several never reach risk within the shift), the one with the largest least end
-        margin (see [`end_margin`][jaxfatigue.SweepResult.end_margin]), then the first.
+        tie (several never reach risk within the shift), the one whose least
+        [`margin`][jaxfatigue.SweepResult.margin] over its groups is largest, then the first.
 
         **Raises:** `ValueError` if no case is valid.
         """
         if not np.any(self.valid):
             raise ValueError("best(): no valid case in the sweep")
         t = np.where(self.valid, self.earliest_risk_time, -np.inf)
-        margin = np.asarray(self.end_margin).reshape(len(self), -1)
+        margin = np.asarray(self.margin).reshape(len(self), -1)
         least = np.where(np.isfinite(margin), margin, np.inf).min(axis=1)
         least = np.where(self.valid & np.isfinite(least), least, -np.inf)
         order = np.lexsort((-np.arange(len(self)), least, t))  # last: largest t, then margin
@@ -167,6 +182,7 @@ class SweepResult(eqx.Module):
                 ("cem_final", self.cem_final, 1.0),
                 ("peak_load", self.peak_load, 1.0),
                 ("end_margin", margin, 1.0),
+                ("least_margin", self.least_margin, 1.0),
             ):
                 for j, joint in enumerate(JOINTS):
                     for g, group in enumerate(GROUPS):
@@ -188,8 +204,9 @@ class SweepResult(eqx.Module):
         """Write one row per case: the swept parameters, `valid`, `reason`,
         `limiting_group`, `earliest_risk_time_min`, then `<joint>_<group>_risk_time_min`,
         `<joint>_<group>_cem_final` (N·m), `<joint>_<group>_peak_load` (Γ_joint/Γ_MVC) and
-        `<joint>_<group>_end_margin` (see [`end_margin`][jaxfatigue.SweepResult.end_margin]),
-        empty where not reached or invalid.
+        `<joint>_<group>_end_margin` (see [`end_margin`][jaxfatigue.SweepResult.end_margin])
+        and `<joint>_<group>_least_margin` (the least `Γcem/Γ_joint − 1` over the shift;
+        empty for the three-compartment engine), empty where not reached or invalid.
 
         With `units=True` (default) every column's unit
         ([`column_units`][jaxfatigue.SweepResult.column_units]) is also written next to the
@@ -220,6 +237,7 @@ class SweepResult(eqx.Module):
                 units[f"{joint}_{group}_cem_final"] = "N·m"
                 units[f"{joint}_{group}_peak_load"] = "1 (Γ_joint/Γ_MVC)"
                 units[f"{joint}_{group}_end_margin"] = "1 (Γcem/Γ_joint − 1)"
+                units[f"{joint}_{group}_least_margin"] = "1 (Γcem/Γ_joint − 1)"
         if self.population:
             from ._population import quantile_column
 

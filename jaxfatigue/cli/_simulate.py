@@ -37,25 +37,32 @@ def settings(args) -> dict:
     return task_settings(args)
 
 
-def summary_dict(mvc_initial, cem_final, torque_peak, risk_time, elbow_displacement) -> dict:
-    """The `--json` object: N·m, minutes, m; `risk_time_min` null when not reached."""
+def summary_dict(
+    mvc_initial, cem_final, torque_peak, risk_time, elbow_displacement, least_margin
+) -> dict:
+    """The `--json` object: N·m, minutes, m; `risk_time_min` null when not reached; the
+    margins (dimensionless) null for a group that carries no load."""
+    import numpy as np
+
     from jaxfatigue import GROUPS, JOINTS
     from jaxfatigue._task._groups import end_margin, limiting_group
 
     margins = end_margin(cem_final, torque_peak)
+    least = np.where(np.isfinite(least_margin), least_margin, np.nan)
     joints = {}
     for j, joint in enumerate(JOINTS):
         joints[joint] = {}
         for g, group in enumerate(GROUPS):
-            risk, margin = float(risk_time[j, g]), float(margins[j, g])
+            risk, margin, low = float(risk_time[j, g]), float(margins[j, g]), float(least[j, g])
             joints[joint][group] = {
                 "mvc_initial": float(mvc_initial[j, g]),
                 "cem_final": float(cem_final[j, g]),
                 "torque_peak": float(torque_peak[j, g]),
                 "risk_time_min": risk / 60.0 if math.isfinite(risk) else None,
                 "end_margin": margin if math.isfinite(margin) else None,
+                "least_margin": low if math.isfinite(low) else None,
             }
-    limiting = limiting_group(risk_time, margins)
+    limiting = limiting_group(risk_time, least)
     return {
         "joints": joints,
         "limiting_group": limiting,
@@ -82,17 +89,17 @@ def _table(cfg: dict, out: dict) -> str:
         + f"; assign={cfg['mode']}, mvc={cfg['mvc']}, rest={cfg['rest']}",
         "",
         f"{'joint':<9}{'group':<6}{'Γcem(0) N·m':>13}{'Γcem end N·m':>14}{'peak load N·m':>15}"
-        f"{'end margin':>12}{'risk time':>13}",
+        f"{'least margin':>14}{'risk time':>13}",
     ]
     for joint, groups in out["joints"].items():
         for group, v in groups.items():
             risk = v["risk_time_min"]
             risk_s = f"{risk:.1f} min" if risk is not None else "not reached"
-            m = v["end_margin"]
+            m = v["least_margin"]
             margin_s = f"{100 * m:.0f} %" if m is not None else "-"
             lines.append(
                 f"{joint:<9}{group:<6}{v['mvc_initial']:>13.2f}{v['cem_final']:>14.2f}"
-                f"{v['torque_peak']:>15.2f}{margin_s:>12}{risk_s:>13}"
+                f"{v['torque_peak']:>15.2f}{margin_s:>14}{risk_s:>13}"
             )
     if "shoulder_height" in cfg:
         lines.insert(
@@ -104,8 +111,8 @@ def _table(cfg: dict, out: dict) -> str:
     dx, dz = out["elbow_displacement"]
     lines += [
         "",
-        f"limiting group: {out['limiting_group']} (the first at risk, else the least end "
-        "margin = Γcem at the end / peak load − 1)",
+        f"limiting group: {out['limiting_group']} (the first at risk, else the least "
+        "margin = min over the work of Γcem / Γ_joint − 1)",
         f"elbow displacement P0 -> Pf: {100 * dx:+.1f} cm forward, {100 * dz:+.1f} cm up",
     ]
     return "\n".join(lines)
@@ -128,7 +135,7 @@ def _summary_arrays(cfg: dict, options: dict):
             q0 = jf.inverse_kinematics(task.p0, operator.arm, check=False)
             qf = jf.inverse_kinematics(task.pf, operator.arm, check=False)
             moved = jf.elbow_position(qf, operator.arm) - jf.elbow_position(q0, operator.arm)
-            return (s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time, moved)
+            return (s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time, moved, s.least_margin)
 
         return periodic
 
@@ -143,7 +150,8 @@ def _summary_arrays(cfg: dict, options: dict):
             in_graph_checks=False,
             **options,
         ).summary  # fmt: skip  (checked by jf.check_inputs before)
-        return (s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time, s.elbow_displacement)
+        arrays = (s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time)
+        return (*arrays, s.elbow_displacement, s.least_margin)
 
     return summary
 
@@ -174,11 +182,11 @@ def run_simulate(args) -> int:
             )
             s = sim.summary
             arrays = (s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time)
-            arrays += (s.elbow_displacement,)
+            arrays += (s.elbow_displacement, s.least_margin)
         else:  # the summary alone, through a program kept between runs
             static = f"{cfg['mode']}|{cfg['mvc']}|{sorted(options.items())}"
             summary = _summary_arrays(cfg, options)
-            arrays = cached_program("simulate", summary, (task, operator, model), 5, static)
+            arrays = cached_program("simulate", summary, (task, operator, model), 6, static)
         arrays = [np.asarray(a) for a in arrays]  # one transfer, not one per element
         require_finite("simulate", *arrays)
         out = summary_dict(*arrays)

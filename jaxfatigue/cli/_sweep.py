@@ -252,7 +252,7 @@ def run_sweep(args) -> int:
             t = b.pop("earliest_risk_time_min")
             limiting, bound = b.pop("limiting_group"), b.pop("on_bound")
             when = (
-                "not reached within the shift; ties broken by the largest end margin"
+                "not reached within the shift; ties broken by the largest least margin"
                 if t is None
                 else f"{t:.2f} min"
             )
