@@ -10,7 +10,9 @@ from scipy.optimize import brentq
 import jaxfatigue as jf
 from jaxfatigue._body._pointwise import phase_torque
 from jaxfatigue._solve._quadrature import (
+    first_fall,
     horner,
+    implicit_root,
     lobatto_tables,
     secant_point,
     sorted_small,
@@ -85,3 +87,46 @@ def test_torque_zeros_match_brentq(operator):
                 np.testing.assert_allclose(got, ref, atol=1e-10)
                 found += len(ref)
     assert found >= 5  # the cases do cross zero
+
+
+def test_implicit_root_has_every_derivative_of_the_root():
+    """x(a) = a^(1/3), the root of x³ − a located by bisection (not differentiable), carries
+    the closed form's first, second and third derivatives in forward and reverse mode, under
+    vmap and jit."""
+
+    def root(a):
+        lo, hi = jnp.zeros_like(a), jnp.maximum(a, 1.0)
+        for _ in range(60):  # bisection: its steps have no useful derivative
+            mid = 0.5 * (lo + hi)
+            above = mid**3 - a > 0
+            lo, hi = jnp.where(above, lo, mid), jnp.where(above, mid, hi)
+        return implicit_root(lambda x: x**3 - a, 0.5 * (lo + hi))
+
+    a = 2.7
+    d1, d2, d3 = a ** (-2 / 3) / 3, -2 / 9 * a ** (-5 / 3), 10 / 27 * a ** (-8 / 3)
+    np.testing.assert_allclose(root(a), a ** (1 / 3), rtol=1e-14)
+    np.testing.assert_allclose(jax.grad(root)(a), d1, rtol=1e-12)
+    np.testing.assert_allclose(jax.jacfwd(root)(a), d1, rtol=1e-12)
+    np.testing.assert_allclose(jax.hessian(root)(a), d2, rtol=1e-12)
+    np.testing.assert_allclose(jax.grad(jax.grad(root))(a), d2, rtol=1e-12)
+    np.testing.assert_allclose(jax.jacfwd(jax.jacfwd(jax.jacfwd(root)))(a), d3, rtol=1e-11)
+    xs = jnp.array([0.5, 2.7, 9.0])
+    np.testing.assert_allclose(
+        jax.jit(jax.vmap(jax.grad(root)))(xs), np.asarray(xs) ** (-2 / 3) / 3, rtol=1e-12
+    )
+
+
+def test_first_fall_differentiates_the_crossing_not_its_steps():
+    """The crossing of m(u) = c − u² in [0, 2] is √c (d/dc = 1/(2√c)); where the margin is not
+    positive at `lo` the answer is `lo`, with `lo`'s derivative."""
+
+    def cross(c, lo):
+        return first_fall(lambda u: c - u**2, lo, 2.0, 8)
+
+    c = 1.7
+    np.testing.assert_allclose(cross(c, 0.0), np.sqrt(c), rtol=1e-13)
+    g_c, g_lo = jax.grad(cross, argnums=(0, 1))(c, 0.0)
+    np.testing.assert_allclose([g_c, g_lo], [0.5 / np.sqrt(c), 0.0], rtol=1e-12)
+    np.testing.assert_allclose(jax.hessian(cross)(c, 0.0), -0.25 * c**-1.5, rtol=1e-10)
+    g_c, g_lo = jax.grad(cross, argnums=(0, 1))(c, 1.5)  # margin(1.5) < 0: the answer is lo
+    assert cross(c, 1.5) == 1.5 and (g_c, g_lo) == (0.0, 1.0)

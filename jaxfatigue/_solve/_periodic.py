@@ -85,11 +85,13 @@ def _crossing(ph: PhaseSamples, first, level, jg, k, duration, vinv: np.ndarray)
     prim_c = cg / (powers + 1)  # ∫_{-1}^{s} Σ c_k x^k dx = Σ c_k (s^{k+1} − (−1)^{k+1})/(k+1)
     prim_0 = jnp.sum(prim_c * (-1.0) ** (powers + 1))
 
+    rate = k[j, 0] * duration  # (outside `margin`: it closes over floats only)
+
     def margin(uu):
         s = jnp.clip((uu - a_p) / half - 1.0, -1.0, 1.0)
         integral = cum_a + half * (horner(prim_c, s) * s - prim_0)
         load = jnp.maximum(horner(cl, s), 1e-300)
-        return level - jnp.log(load) - k[j, 0] * duration * integral
+        return level - jnp.log(load) - rate * integral
 
     # Bracketed secant (Illinois) on the margin, which is smooth within the piece.
     u_star = first_fall(margin, lo, hi, _CROSSING_STEPS)

@@ -2,6 +2,8 @@
 cut a phase into smooth pieces, and small helpers written to vectorise well under `vmap` on
 CPU (no sorts, no data-dependent loops)."""
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -91,10 +93,12 @@ def torque_zeros(task, operator, kind, max_roots):
             flo2 = jnp.where(~left & (side == -1), flo2 / 2, flo2)
             return (lo2, hi2, flo2, fhi2, jnp.where(left, 1, -1)), None
 
-        init = (lo, hi, flo, fhi, jnp.zeros_like(order))
+        stop = jax.lax.stop_gradient
+        init = (stop(lo), stop(hi), stop(flo), stop(fhi), jnp.zeros_like(order))
         (lo, hi, flo, fhi, _), _ = jax.lax.scan(illinois, init, None, length=SECANT)
         has = rank[-1, j] >= jnp.arange(1, max_roots + 1)
-        return jnp.where(has, secant_point(lo, hi, flo, fhi), 1.0)
+        torque = jax.vmap(lambda v: phase_torque(task, operator, kind, v)[0][j])
+        return jnp.where(has, implicit_root(torque, secant_point(lo, hi, flo, fhi)), 1.0)
 
     roots = jnp.concatenate([refine(0), refine(1)]) if max_roots else jnp.zeros((0,))
     return roots, too_many
@@ -119,11 +123,40 @@ def horner(c, s):
     return out
 
 
+def implicit_root(f, x):
+    """`x`, a root of `f` (`f(x) = 0`, elementwise in `x`) located by iteration, with the
+    implicit function theorem's derivatives `dx = −(∂f/∂θ · dθ) / (∂f/∂x)`, θ the traced
+    values `f` closes over. The iteration that found `x` is not differentiated (its steps
+    would be: slow to compile, and not the root's derivative), so differentiate through this
+    instead; every order works (the rule uses the differentiable root itself), and reverse
+    mode too (the rule is linear in the tangents). Where `∂f/∂x = 0` the derivative is 0."""
+    x = jax.lax.stop_gradient(x)
+    conv, consts = jax.closure_convert(f, x)
+    return _implicit(conv, x, *consts)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def _implicit(f, x, *consts):
+    return x
+
+
+@_implicit.defjvp
+def _implicit_jvp(f, primals, tangents):
+    x, *consts = primals
+    x = _implicit(f, x, *consts)  # so that a higher derivative sees x's own dependence
+    _, f_theta = jax.jvp(lambda *c: f(x, *c), tuple(consts), tuple(tangents[1:]))
+    _, f_x = jax.jvp(lambda xx: f(xx, *consts), (x,), (jnp.ones_like(x),))
+    ok = jnp.isfinite(f_x) & (f_x != 0)
+    return x, jnp.where(ok, -f_theta / jnp.where(ok, f_x, 1.0), 0.0)
+
+
 def first_fall(margin, lo, hi, steps: int, *, unroll: bool = True):
     """Where a smooth `margin` falls through 0 in `[lo, hi]` (`margin(lo) > 0 ≥ margin(hi)`
     expected): `steps` bracketed secant steps (Illinois variant), unrolled; `lo` if the margin
     is not positive there. `unroll=False` keeps one copy of `margin` in the program (for
-    an expensive margin inside a loop)."""
+    an expensive margin inside a loop). Its derivatives are the root's
+    ([`implicit_root`][]), not those of the steps."""
+    lo0 = lo
 
     def illinois(c, _):
         lo_, hi_, m_lo, m_hi, side = c
@@ -137,9 +170,11 @@ def first_fall(margin, lo, hi, steps: int, *, unroll: bool = True):
         m_lo2 = jnp.where(~left & (side == -1), m_lo2 / 2, m_lo2)
         return (lo2, hi2, m_lo2, m_hi2, jnp.where(left, 1, -1)), None
 
-    init = (lo, hi, margin(lo), margin(hi), jnp.asarray(0))
+    stop = jax.lax.stop_gradient
+    init = (stop(lo), stop(hi), stop(margin(lo)), stop(margin(hi)), jnp.asarray(0))
     (lo, hi, m_lo, m_hi, _), _ = jax.lax.scan(illinois, init, None, length=steps, unroll=unroll)
-    return jnp.where(m_lo > 0, secant_point(lo, hi, m_lo, m_hi), lo)
+    root = implicit_root(margin, secant_point(lo, hi, m_lo, m_hi))
+    return jnp.where(init[2] > 0, root, lo0)
 
 
 def secant_point(lo, hi, f_lo, f_hi):
