@@ -12,7 +12,10 @@ experiments/AUTODIFF_BENCHMARK.md.
 """
 
 import argparse
+import json
 import statistics
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -69,12 +72,43 @@ def timed(fn, args, repeat=5):
     return cold, statistics.median(warm)
 
 
+def split(fn, args):
+    """Trace (`jit(fn).lower`) and XLA compile (`.compile()`) seconds, separately."""
+    t = time.perf_counter()
+    lowered = jax.jit(fn).lower(*args)
+    t1 = time.perf_counter()
+    lowered.compile()
+    return t1 - t, time.perf_counter() - t1
+
+
+def split_in_fresh_process(transform: str) -> tuple[float, float]:
+    out = subprocess.run(
+        [sys.executable, __file__, "--split", transform],
+        capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    return tuple(json.loads(out.stdout.strip().splitlines()[-1]))
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--skip-simulate-hessian", action="store_true")
-    skip = ap.parse_args().skip_simulate_hessian
+    ap.add_argument("--split", choices=("value", "grad", "jacrev"), help=argparse.SUPPRESS)
+    opts = ap.parse_args()
+    if opts.split:  # child process of split_in_fresh_process
+        both = (0, 1)
+        fn = {
+            "value": periodic,
+            "grad": jax.grad(periodic, argnums=both),
+            "jacrev": jax.jacrev(periodic, argnums=both),
+        }[opts.split]
+        print(json.dumps(split(fn, (jnp.asarray(0.4), jnp.asarray(1.19)))))
+        return
+    skip = opts.skip_simulate_hessian
     fwd = diffrax.ForwardMode()
     x0 = (jnp.asarray(0.4), jnp.asarray(1.19))
+    # Trace and compile separately, each transform in a fresh interpreter (nothing cached).
+    phases = {t: split_in_fresh_process(t) for t in ("value", "grad", "jacrev")}
+    print("periodic_summary trace/compile", phases, flush=True)
     cases = {
         "periodic_summary": (periodic, periodic, x0),
         "simulate": (simulate, lambda x, k: simulate(x, k, fwd), x0),
@@ -128,6 +162,16 @@ def main():
         "(374,000 saved samples); its summary's derivatives come from the exact periodic "
         "path (`simulate` stops the solver's gradient for the summary), so reverse mode "
         "costs about what the forward run does.",
+        "",
+        "`periodic_summary`, trace / XLA compile alone (`jax.jit(...).lower(...)`, then "
+        "`.compile()`, each in a fresh interpreter): "
+        + "; ".join(f"{t} {a:.1f} s / {b:.1f} s" for t, (a, b) in phases.items())
+        + f". Reverse mode compiles in {phases['grad'][1] / phases['value'][1]:.1f}× the "
+        "forward's time, traces in "
+        f"{phases['grad'][0] / phases['value'][0]:.1f}×. The root finders (torque zeros, "
+        "risk crossings) are differentiated by the implicit function theorem "
+        "(`_solve/_quadrature.py::implicit_root`), not through their secant steps; before that change (value, then grad, traced and compiled in one process) "
+        "the grad compiled in 7.1 s against 1.6 s, and after it in 4.9 s against 1.7 s.",
     ]
     OUT.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
