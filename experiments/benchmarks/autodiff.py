@@ -170,7 +170,8 @@ def main():
         "forward's time, traces in "
         f"{phases['grad'][0] / phases['value'][0]:.1f}×. The root finders (torque zeros, "
         "risk crossings) are differentiated by the implicit function theorem "
-        "(`_solve/_quadrature.py::implicit_root`), not through their secant steps; before that change (value, then grad, traced and compiled in one process) "
+        "(`_solve/_quadrature.py::implicit_root`), not through their secant steps; before "
+        "that change (value, then grad, traced and compiled in one process) "
         "the grad compiled in 7.1 s against 1.6 s, and after it in 4.9 s against 1.7 s.",
     ]
     OUT.write_text("\n".join(lines) + "\n")
