@@ -325,3 +325,56 @@ def test_best_breaks_ties_by_the_least_margin_and_flags_the_box_edge():
     )
     assert r.on_bound(i) == expected
     assert r.on_bound(2 * 1 + 0) == ("p0_x",)  # push_force 20 is inside, p0_x 0.35 an edge
+
+
+def test_csv_is_what_the_csv_module_writes_and_limiting_group_follows_its_rule(tmp_path):
+    """The column-wise writer against `csv.DictWriter` over `rows()` (invalid cases, text
+    with commas, empty cells), and the vectorised `limiting_group` against the scalar rule
+    of `_task._groups.limiting_group` on random risk times and margins."""
+    import csv
+    import dataclasses
+    import io
+
+    from jaxfatigue._task._groups import limiting_group
+
+    r = jf.sweep({"p0_x": [0.3, 0.9], "sex": ["male", "female"]}, fixed={"minutes": 90})
+    assert not r.valid.all() and any("," in x for x in r.reason)
+    path = tmp_path / "r.csv"
+    r.to_csv(path)
+    rows = r.rows()
+    buf = io.StringIO(newline="")
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: "" if v is None else v for k, v in row.items()})
+    assert path.read_bytes() == buf.getvalue().encode("utf-8")
+
+    rng = np.random.default_rng(3)
+    n = 400
+    risk = np.where(rng.random((n, 2, 2)) < 0.7, np.inf, rng.uniform(10, 100, (n, 2, 2)))
+    least = np.where(rng.random((n, 2, 2)) < 0.2, np.nan, rng.uniform(-1, 2, (n, 2, 2)))
+    least[:5] = np.inf  # no group loaded: no margin, nothing at risk
+    risk[:5] = np.inf
+    valid = rng.random(n) < 0.9
+    fake = dataclasses.replace(
+        r,
+        names=("p0_x",),
+        values={"p0_x": np.zeros(n)},
+        shape=None,
+        valid=valid,
+        reason=("",) * n,
+        flags=np.zeros(n, int),
+        mvc_initial=np.ones((n, 2, 2)),
+        cem_final=np.ones((n, 2, 2)),
+        risk_time=risk,
+        peak_load=np.ones((n, 2, 2)),
+        torque_peak=np.ones((n, 2, 2)),
+        least_margin=least,
+        population={},
+    )
+    margin = fake.margin
+    want = tuple(
+        (limiting_group(risk[i], margin[i]) or "") if valid[i] else "" for i in range(n)
+    )
+    assert fake.limiting_group == want
+    assert "" in want[:5] and len(set(want)) == 5  # all four groups, and none

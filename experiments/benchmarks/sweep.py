@@ -20,6 +20,7 @@ Run: `python experiments/benchmarks/sweep.py [--million]`; writes experiments/SW
 
 import argparse
 import resource
+import tempfile
 import time
 from pathlib import Path
 
@@ -374,6 +375,11 @@ def main(million: bool):
     res60 = jf.sweep({k: v[:2] for k, v in c.items()}, grid=False, fixed={**fixed8, "minutes": 60})
     ode_cem60, ode_risk60 = diffrax_diffs(c, (0, 1), 60.0, res60, 1025)
 
+    # Writing the results: the CSV of all 100,000 rows (and its units file).
+    out_csv = Path(tempfile.mkdtemp()) / "sweep.csv"
+    t_csv, _ = timed(lambda: res8.to_csv(out_csv), repeat=3)
+    csv_mb = out_csv.stat().st_size / 1e6
+
     per8 = t8 / n
     lines = [
         "# Sweep benchmark",
@@ -402,15 +408,21 @@ def main(million: bool):
         f"1 h); risk times against diffrax (1 h, 1,025 samples per phase): {ode_risk60:.1e}",
         f"- peak resident memory: {rss_sweep:.0f} MB after the sweeps, {rss_np:.0f} MB after "
         "NumPy (chunks of 2,048 cases bound the sweep's share)",
+        f"- writing the CSV of the {n:,} cases ({csv_mb:.0f} MB, 37 columns, floats by `repr`, "
+        f"best of 3): {t_csv:.2f} s, {t_csv / t8:.2f}× the sweep itself",
     ]
     if million:
         big = cases(1_000_000, seed=1)
         t0 = time.perf_counter()
         rb = jf.sweep(big, grid=False, fixed=fixed8)
         tb = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        rb.to_csv(out_csv)
+        tc = time.perf_counter() - t0
         lines.append(
             f"- 1,000,000 cases, 8-hour shift: {tb:.1f} s ({rb.valid.sum():,} valid), "
-            f"peak resident memory {rss_mb():.0f} MB"
+            f"peak resident memory {rss_mb():.0f} MB; writing their CSV "
+            f"({out_csv.stat().st_size / 1e6:.0f} MB): {tc:.1f} s"
         )
     text = "\n".join(lines) + "\n"
     print(text)

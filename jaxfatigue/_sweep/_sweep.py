@@ -1,7 +1,5 @@
 """`sweep`: thousands of task geometries, operators and loads at once, chunked and sharded."""
 
-import csv
-import math
 from collections.abc import Callable, Mapping
 
 import equinox as eqx
@@ -30,7 +28,7 @@ from .._fatigue._models import get_model
 from .._io import atomic_write, write_csv_units
 from .._solve._periodic import FLAG_MVC
 from .._solve._simulate import GROUPS, JOINTS, piecewise_applies
-from .._task._groups import end_margin, limiting_group
+from .._task._groups import end_margin
 from .._validation import check_choice
 
 METHODS = ("auto", "periodic", "piecewise", "ode")
@@ -119,11 +117,20 @@ class SweepResult(eqx.Module):
         """Per case, the group that limits the job (e.g. `"shoulder push"`): the one that
         reaches its risk first, or where none does, the one with the least
         [`margin`][jaxfatigue.SweepResult.margin]; `""` for an invalid case."""
-        margin = self.margin
-        return tuple(
-            (limiting_group(self.risk_time[i], margin[i]) or "") if self.valid[i] else ""
-            for i in range(len(self))
-        )
+        # Vectorised over the cases (a sweep may hold a million): the rule of
+        # `_task._groups.limiting_group`, which the tests hold this to.
+        n = len(self)
+        risk = np.asarray(self.risk_time, dtype=float).reshape(n, 4)
+        margin = np.asarray(self.margin, dtype=float).reshape(n, 4)
+        reached = np.isfinite(risk).any(axis=1)
+        has_margin = np.isfinite(margin).any(axis=1)
+        by_risk = np.argmin(np.where(np.isfinite(risk), risk, np.inf), axis=1)
+        by_margin = np.argmin(np.where(np.isfinite(margin), margin, np.inf), axis=1)
+        pick = np.where(reached, by_risk, by_margin)
+        named = np.asarray(self.valid, dtype=bool) & (reached | has_margin)
+        labels = [f"{j} {g}" for j in JOINTS for g in GROUPS]
+        picked = zip(pick.tolist(), named.tolist(), strict=True)
+        return tuple(labels[k] if ok else "" for k, ok in picked)
 
     @property
     def earliest_risk_time(self) -> np.ndarray:
@@ -166,39 +173,51 @@ class SweepResult(eqx.Module):
             if size > 1 and k in (0, size - 1)
         )  # fmt: skip
 
+    def columns(self) -> dict[str, list]:
+        """The CSV's columns in order, each a list with one value per case (Python floats,
+        ints, bools or strings; `None` where empty: not reached, not computed, invalid). Risk
+        times in min."""
+        return {
+            k: _finite_or_none(v) if isinstance(v, np.ndarray) else v
+            for k, v in self._columns().items()
+        }
+
+    def _columns(self) -> dict:
+        """[`columns`][], with the float columns as NumPy arrays (non-finite: empty)."""
+        cols = {}
+        for n in self.names:
+            v = np.asarray(self.values[n])
+            cols[n] = v.tolist() if v.dtype != object else [_py(x) for x in v]
+        cols["valid"] = np.asarray(self.valid, dtype=bool).tolist()
+        cols["reason"] = list(self.reason)
+        cols["limiting_group"] = list(self.limiting_group)
+        cols["earliest_risk_time_min"] = self.earliest_risk_time / 60.0
+        for kind, arr, scale in (
+            ("risk_time_min", self.risk_time, 60.0),
+            ("cem_final", self.cem_final, 1.0),
+            ("peak_load", self.peak_load, 1.0),
+            ("end_margin", self.end_margin, 1.0),
+            ("least_margin", self.least_margin, 1.0),
+        ):
+            arr = np.asarray(arr, dtype=float)
+            for j, joint in enumerate(JOINTS):
+                for g, group in enumerate(GROUPS):
+                    cols[f"{joint}_{group}_{kind}"] = arr[:, j, g] / scale
+        if self.population:
+            from ._population import quantile_column
+
+            pop = self.population
+            for k in ("at_risk_fraction", "unable_fraction"):
+                cols[k] = np.asarray(pop[k], dtype=float)
+            quantile = np.asarray(pop["risk_time_quantile"], dtype=float) / 60.0
+            cols[quantile_column(pop["quantile"])] = quantile
+        return cols
+
     def rows(self) -> list[dict]:
         """One dict per case in the CSV layout (risk times in min; `None` where empty)."""
-        out = []
-        limiting, earliest, margin = self.limiting_group, self.earliest_risk_time, self.end_margin
-        for i in range(len(self)):
-            row = {n: _py(self.values[n][i]) for n in self.names}
-            row["valid"] = bool(self.valid[i])
-            row["reason"] = self.reason[i]
-            row["limiting_group"] = limiting[i]
-            first = float(earliest[i])
-            row["earliest_risk_time_min"] = first / 60.0 if math.isfinite(first) else None
-            for kind, arr, scale in (
-                ("risk_time_min", self.risk_time, 60.0),
-                ("cem_final", self.cem_final, 1.0),
-                ("peak_load", self.peak_load, 1.0),
-                ("end_margin", margin, 1.0),
-                ("least_margin", self.least_margin, 1.0),
-            ):
-                for j, joint in enumerate(JOINTS):
-                    for g, group in enumerate(GROUPS):
-                        v = float(arr[i, j, g])
-                        row[f"{joint}_{group}_{kind}"] = v / scale if math.isfinite(v) else None
-            if self.population:
-                from ._population import quantile_column
-
-                pop = self.population
-                for k in ("at_risk_fraction", "unable_fraction"):
-                    v = float(pop[k][i])
-                    row[k] = v if math.isfinite(v) else None
-                v = float(pop["risk_time_quantile"][i])
-                row[quantile_column(pop["quantile"])] = v / 60.0 if math.isfinite(v) else None
-            out.append(row)
-        return out
+        cols = self.columns()
+        names = list(cols)
+        return [dict(zip(names, vals, strict=True)) for vals in zip(*cols.values(), strict=True)]
 
     def to_csv(self, path, *, units: bool = True) -> None:
         """Write one row per case: the swept parameters, `valid`, `reason`,
@@ -212,15 +231,16 @@ class SweepResult(eqx.Module):
         ([`column_units`][jaxfatigue.SweepResult.column_units]) is also written next to the
         CSV, as `<path>.units.json` (`{"columns": {column: unit}}`, in the CSV's order).
         Both files are written atomically, the units after the CSV."""
-        rows = self.rows()
-        fields = list(rows[0]) if rows else list(self.names)
+        cols = self._columns()
+        fields = list(cols)
+        text = [_csv_texts(c) for c in cols.values()]  # column by column: no per-row dicts
 
         def write(tmp):
             with open(tmp, "w", newline="", encoding="utf-8") as f:
-                w = csv.DictWriter(f, fieldnames=fields)
-                w.writeheader()
-                for row in rows:
-                    w.writerow({k: "" if v is None else v for k, v in row.items()})
+                f.write(",".join(_csv_text(c) for c in fields) + "\r\n")
+                for start in range(0, len(self), 65536):  # bounded memory for 1M rows
+                    part = [t[start : start + 65536] for t in text]
+                    f.write("".join(",".join(r) + "\r\n" for r in zip(*part, strict=True)))
 
         atomic_write(path, write)  # an interrupted write leaves the previous file intact
         if units:  # after the CSV: an interrupted CSV keeps its previous units beside it
@@ -286,6 +306,40 @@ class SweepResult(eqx.Module):
 
 def _py(v):
     return v.item() if isinstance(v, np.generic) else v
+
+
+def _finite_or_none(a: np.ndarray) -> list:
+    """`a` as Python floats, `None` where not finite."""
+    a = np.asarray(a, dtype=float)
+    out = a.tolist()
+    for i in np.flatnonzero(~np.isfinite(a)).tolist():
+        out[i] = None
+    return out
+
+
+def _csv_text(v) -> str:
+    """One CSV field as the `csv` module writes it (excel dialect): `None` empty, floats
+    by `repr`, text quoted where it holds a comma, quote or line break."""
+    if v is None:
+        return ""
+    if isinstance(v, str):
+        if any(ch in v for ch in ',"\r\n'):
+            return '"' + v.replace('"', '""') + '"'
+        return v
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+def _csv_texts(column) -> list[str]:
+    """A whole column's fields ([`_csv_text`][]): a float array formatted by one `map` of
+    `float.__repr__` (what the `csv` module writes), empty where not finite."""
+    if isinstance(column, np.ndarray):
+        a = np.asarray(column, dtype=float)
+        bad = ~np.isfinite(a)
+        out = list(map(float.__repr__, np.where(bad, 0.0, a).tolist()))
+        for i in np.flatnonzero(bad).tolist():
+            out[i] = ""
+        return out
+    return [_csv_text(v) for v in column]
 
 
 def sweep(
