@@ -233,13 +233,14 @@ class SweepResult(eqx.Module):
         Both files are written atomically, the units after the CSV."""
         cols = self._columns()
         fields = list(cols)
-        text = [_csv_texts(c) for c in cols.values()]  # column by column: no per-row dicts
 
         def write(tmp):
             with open(tmp, "w", newline="", encoding="utf-8") as f:
                 f.write(",".join(_csv_text(c) for c in fields) + "\r\n")
-                for start in range(0, len(self), 65536):  # bounded memory for 1M rows
-                    part = [t[start : start + 65536] for t in text]
+                # Column by column (no per-row dicts), in blocks of rows (bounded memory for
+                # a million rows).
+                for start in range(0, len(self), 32768):
+                    part = [_csv_texts(c[start : start + 32768]) for c in cols.values()]
                     f.write("".join(",".join(r) + "\r\n" for r in zip(*part, strict=True)))
 
         atomic_write(path, write)  # an interrupted write leaves the previous file intact
