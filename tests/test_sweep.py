@@ -329,13 +329,20 @@ def test_best_breaks_ties_by_the_least_margin_and_flags_the_box_edge():
 
 def test_csv_is_what_the_csv_module_writes_and_limiting_group_follows_its_rule(tmp_path):
     """The column-wise writer against `csv.DictWriter` over `rows()` (invalid cases, text
-    with commas, empty cells), and the vectorised `limiting_group` against the scalar rule
-    of `_task._groups.limiting_group` on random risk times and margins."""
+    with commas, empty cells), and the vectorised `limiting_group` against the rule written
+    here case by case, on random risk times and margins."""
     import csv
     import dataclasses
     import io
 
-    from jaxfatigue._task._groups import limiting_group
+    def limiting_group(risk, margin):  # the first at risk, else the least margin, else none
+        if np.isfinite(risk).any():
+            j, g = np.unravel_index(np.argmin(risk), (2, 2))
+        elif np.isfinite(margin).any():
+            j, g = np.unravel_index(np.nanargmin(margin), (2, 2))
+        else:
+            return None
+        return f"{jf.JOINTS[j]} {jf.GROUPS[g]}"
 
     r = jf.sweep({"p0_x": [0.3, 0.9], "sex": ["male", "female"]}, fixed={"minutes": 90})
     assert not r.valid.all() and any("," in x for x in r.reason)
@@ -373,8 +380,6 @@ def test_csv_is_what_the_csv_module_writes_and_limiting_group_follows_its_rule(t
         population={},
     )
     margin = fake.margin
-    want = tuple(
-        (limiting_group(risk[i], margin[i]) or "") if valid[i] else "" for i in range(n)
-    )
+    want = tuple((limiting_group(risk[i], margin[i]) or "") if valid[i] else "" for i in range(n))
     assert fake.limiting_group == want
     assert "" in want[:5] and len(set(want)) == 5  # all four groups, and none

@@ -28,7 +28,7 @@ from .._fatigue._models import get_model
 from .._io import atomic_write, write_csv_units
 from .._solve._periodic import FLAG_MVC
 from .._solve._simulate import GROUPS, JOINTS, piecewise_applies
-from .._task._groups import end_margin
+from .._task._groups import end_margin, limiting_groups
 from .._validation import check_choice
 
 METHODS = ("auto", "periodic", "piecewise", "ode")
@@ -117,20 +117,9 @@ class SweepResult(eqx.Module):
         """Per case, the group that limits the job (e.g. `"shoulder push"`): the one that
         reaches its risk first, or where none does, the one with the least
         [`margin`][jaxfatigue.SweepResult.margin]; `""` for an invalid case."""
-        # Vectorised over the cases (a sweep may hold a million): the rule of
-        # `_task._groups.limiting_group`, which the tests hold this to.
-        n = len(self)
-        risk = np.asarray(self.risk_time, dtype=float).reshape(n, 4)
-        margin = np.asarray(self.margin, dtype=float).reshape(n, 4)
-        reached = np.isfinite(risk).any(axis=1)
-        has_margin = np.isfinite(margin).any(axis=1)
-        by_risk = np.argmin(np.where(np.isfinite(risk), risk, np.inf), axis=1)
-        by_margin = np.argmin(np.where(np.isfinite(margin), margin, np.inf), axis=1)
-        pick = np.where(reached, by_risk, by_margin)
-        named = np.asarray(self.valid, dtype=bool) & (reached | has_margin)
-        labels = [f"{j} {g}" for j in JOINTS for g in GROUPS]
-        picked = zip(pick.tolist(), named.tolist(), strict=True)
-        return tuple(labels[k] if ok else "" for k, ok in picked)
+        names = limiting_groups(self.risk_time, self.margin)  # vectorised: a million cases
+        valid = np.asarray(self.valid, dtype=bool).tolist()
+        return tuple((name or "") if ok else "" for name, ok in zip(names, valid, strict=True))
 
     @property
     def earliest_risk_time(self) -> np.ndarray:

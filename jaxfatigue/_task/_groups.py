@@ -58,14 +58,27 @@ def end_margin(cem_final, torque_peak):
 def limiting_group(risk_time, margin=None) -> str | None:
     """The group that limits the job (`"shoulder push"`): the first to reach its risk
     (`risk_time`, `(2, 2)` s), or where none does, the least `margin` (`(2, 2)`, NaN
-    ignored); `None` when neither names one."""
+    ignored); `None` when neither names one. One case of [`limiting_groups`][]."""
     import numpy as np
 
-    risk = np.asarray(risk_time, dtype=float)
-    if np.isfinite(risk).any():
-        j, g = np.unravel_index(np.argmin(risk), risk.shape)
-    elif margin is not None and np.isfinite(np.asarray(margin, dtype=float)).any():
-        j, g = np.unravel_index(np.nanargmin(np.asarray(margin, dtype=float)), (2, 2))
-    else:
-        return None
-    return f"{JOINTS[j]} {GROUPS[g]}"
+    risk = np.asarray(risk_time, dtype=float)[None]
+    return limiting_groups(risk, None if margin is None else np.asarray(margin)[None])[0]
+
+
+def limiting_groups(risk_time, margin=None) -> list[str | None]:
+    """[`limiting_group`][] for many cases at once (NumPy, vectorised): `risk_time` and
+    `margin` `(N, 2, 2)`; one name (or `None`) per case."""
+    import numpy as np
+
+    risk = np.asarray(risk_time, dtype=float).reshape(-1, 4)
+    if margin is None:
+        margin = np.full_like(risk, np.nan)
+    margin = np.asarray(margin, dtype=float).reshape(-1, 4)
+    reached = np.isfinite(risk).any(axis=1)
+    has_margin = np.isfinite(margin).any(axis=1)
+    by_risk = np.argmin(np.where(np.isfinite(risk), risk, np.inf), axis=1)
+    by_margin = np.argmin(np.where(np.isfinite(margin), margin, np.inf), axis=1)
+    pick = np.where(reached, by_risk, by_margin).tolist()
+    labels = [f"{j} {g}" for j in JOINTS for g in GROUPS]
+    named = (reached | has_margin).tolist()
+    return [labels[k] if ok else None for k, ok in zip(pick, named, strict=True)]
