@@ -47,7 +47,7 @@ from ._phase_samples import MAX_ROOTS as MAX_ROOTS
 from ._phase_samples import NODES as NODES
 from ._phase_samples import PIECES as PIECES
 from ._phase_samples import PeriodicSummary as PeriodicSummary
-from ._phase_samples import PhaseSamples
+from ._phase_samples import PhaseSamples, in_last_cycle
 from ._phase_samples import columns as _columns
 from ._phase_samples import locate as _locate
 from ._phase_samples import peaks as _peaks
@@ -356,10 +356,8 @@ def _periodic_summary(
         # sample's least is in the last cycle that reaches it: the one under way at the end
         # (index c_end, c_end cycles completed) where the shift ends after the sample in
         # it, else the one before (also when the shift ends in a rest).
-        reached_last = (kind_end != REST) & (
-            (kind < kind_end) | ((kind_end == kind) & (ph.u <= u_end))
-        )
-        c_s = jnp.where(reached_last, c_end, c_end - 1.0)[:, None, None]  # (S, 1, 1)
+        last = in_last_cycle(kind, kind_end, ph.u, u_end)
+        c_s = jnp.where(last, c_end, c_end - 1.0)[:, None, None]  # (S, 1, 1)
         seen = works & (c_s >= 0)
         log_m = jnp.where(seen, a_level[None] - c_s * decay[None] - phi, jnp.inf)
         low = jnp.min(log_m, axis=0)

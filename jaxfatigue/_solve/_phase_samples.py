@@ -140,6 +140,14 @@ def columns(kind, mode):
     return [0, 1] if mode == "torque_direction" else [kind]
 
 
+def in_last_cycle(kind, kind_end, u, u_end):
+    """Whether the samples `u` (S,) of a phase of `kind` are reached in the cycle under way
+    at the shift's end (the one after `c_end` completed cycles; ends at `kind_end`, `u_end`,
+    from [`locate`][]): the earlier phases of that cycle, and its last phase up to `u_end`.
+    None when the shift ends in a rest (that cycle has not begun)."""
+    return (kind_end != REST) & ((kind < kind_end) | ((kind_end == kind) & (u <= u_end)))
+
+
 def peaks(phases, c_end, kind_end, u_end, mode):
     """The largest relative load and torque (N·m) of each group while it works within the
     shift (`(2, 2)` each, 0 for a group that never works)."""
@@ -147,9 +155,9 @@ def peaks(phases, c_end, kind_end, u_end, mode):
     peak_torque = jnp.full((2, 2), -jnp.inf)
     for kind, ph in zip((PUSH, PULL), phases, strict=True):
         cols = columns(kind, mode)
-        # Samples inside the shift (matters only for a shift shorter than a cycle).
-        in_shift = (c_end >= 1) | (kind < jnp.where(kind_end == REST, 2, kind_end))
-        in_shift = in_shift | ((kind_end == kind) & (ph.u <= u_end))  # (S,)
+        # Samples inside the shift (matters only for a shift shorter than a cycle; a shift
+        # that ends in a rest has completed a cycle).
+        in_shift = (c_end >= 1) | in_last_cycle(kind, kind_end, ph.u, u_end)  # (S,)
         load, active = ph.load[:, :, cols], ph.active[:, :, cols]
         seen = active & in_shift[:, None, None]
         pk = jnp.max(jnp.where(seen, load / ph.mvc[:, :, cols], -jnp.inf), axis=0)

@@ -26,7 +26,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .._task._trajectory import PULL, PUSH, REST
-from ._phase_samples import columns
+from ._phase_samples import columns, in_last_cycle
 from ._quadrature import first_fall, horner
 from ._recovery_cycle import Cycle, RecoveryPhase
 from ._recovery_cycle import cycle as cycle
@@ -285,7 +285,6 @@ def outcome(
     risk = jnp.full((2, 2), jnp.inf)
     risk_cycles = jnp.full((2, 2), jnp.inf)
     margin = jnp.full((2, 2), jnp.inf)
-    order = {PUSH: 0, PULL: 1}
     for kind, ph in ((PUSH, cyc.push), (PULL, cyc.pull)):
         # Only the groups that can work in this phase (static columns).
         cols = columns(kind, mode)
@@ -335,11 +334,9 @@ def outcome(
             return (c_start + w) * inv - 1.0
 
         full = jnp.where(works & (c_end >= 1), ratio(worst[None, :, cols]), jnp.inf)
-        seen = (order[kind] < jnp.where(in_rest, 2, kind_end)) | (
-            (kind_end == kind) & (ph.u <= u_end)
-        )
+        seen = in_last_cycle(kind, kind_end, ph.u, u_end)[:, None, None]
         part_start = jnp.where(jnp.isfinite(partial_start), partial_start, 0.0)[:, cols]
-        part = jnp.where(works & seen[:, None, None] & ~in_rest, ratio(part_start[None]), jnp.inf)
+        part = jnp.where(works & seen, ratio(part_start[None]), jnp.inf)
         low = jnp.minimum(jnp.min(full, axis=0), jnp.min(part, axis=0))
         margin = margin.at[:, cols].min(low)
 
