@@ -88,6 +88,7 @@ from ._task._trajectory import HandState as HandState
 from ._task._trajectory import Task as Task
 from ._task._trajectory import cubic_time_law as cubic_time_law
 from ._task._trajectory import hand_state as hand_state
+from ._task._trajectory import lunch_break as lunch_break
 from ._task._trajectory import num_phases as num_phases
 from ._task._trajectory import paper_task as paper_task
 from ._task._trajectory import rest_schedule as rest_schedule

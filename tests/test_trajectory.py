@@ -108,3 +108,77 @@ def test_rest_arguments_are_checked():
 def test_infinite_values_name_the_parameter(field):
     with pytest.raises(ValueError, match=rf"^{field} must be finite \(.*\), got inf"):
         jf.Task(**{field: float("inf")})
+
+
+@pytest.mark.parametrize(
+    ("every", "after", "kinds", "starts"),
+    [
+        # no rests: two cycles, the lunch (60 s), then pushes and pulls afresh
+        (0, 2, [0, 1, 0, 1, 2, 0, 1, 0], [0, 5, 10, 15, 20, 80, 85, 90, 95]),
+        # a rest after every 2 cycles, the lunch after 3: the afternoon's schedule starts afresh
+        (2, 3, [0, 1, 0, 1, 2, 0, 1, 2, 0, 1, 0, 1, 2], [0, 5, 10, 15, 20, 50, 55, 60, 120, 125]),
+        # the lunch due with a rest (after 2 cycles) takes the rest's place
+        (2, 2, [0, 1, 0, 1, 2, 0, 1, 0, 1, 2], [0, 5, 10, 15, 20, 80, 85, 90, 95, 100, 130]),
+    ],
+)
+def test_phases_with_a_lunch(every, after, kinds, starts):
+    rest = {"rest_every": every, "rest_duration": 30.0} if every else {}
+    task = jf.Task(duration=400.0, lunch_after=after, lunch_duration=60.0, **rest)
+    n = len(kinds)
+    np.testing.assert_array_equal(np.asarray(phase_kind(task, np.arange(n))), kinds)
+    np.testing.assert_allclose(np.asarray(phase_starts(task, n))[: len(starts)], starts)
+    durations = np.asarray(phase_durations(task, n))
+    expected = [5.0 if k < 2 else 30.0 for k in kinds]
+    expected[task.lunch_phase] = 60.0
+    np.testing.assert_allclose(durations, expected)
+    lunch_start = after * 10.0 + ((after - 1) // every if every else 0) * 30.0
+    assert float(task.lunch_start) == lunch_start
+    assert float(phase_starts(task, n)[task.lunch_phase]) == lunch_start
+    # the count: the morning, the lunch, and the afternoon's own count (a lunch-free shift)
+    afternoon = task.without_lunch(400.0 - lunch_start - 60.0)
+    assert jf.num_phases(task) == task.lunch_phase + 1 + jf.num_phases(afternoon)
+    assert afternoon.lunch_after == 0 and afternoon.rest_every == every
+
+
+def test_lunch_break_parses_and_rejects():
+    assert jf.lunch_break("30min after 4h") == {"lunch_duration": 1800.0, "lunch_after": 1440}
+    assert jf.lunch_break("45 minutes at 100 cycles") == {
+        "lunch_duration": 2700.0,
+        "lunch_after": 100,
+    }
+    assert jf.lunch_break("none") == {"lunch_duration": 0.0, "lunch_after": 0}
+    # the last cycle finished by the stated time: 7 s cycles, 100 s -> 14 cycles (98 s)
+    assert jf.lunch_break("60s after 100s", jf.Task(t_push=4.0, t_pull=3.0))["lunch_after"] == 14
+    # with rests (10 min every 50 min of work): 4 h of clock time are 4 blocks of 300 cycles
+    task = jf.Task(**jf.rest_schedule("10min every 50min"))
+    assert jf.lunch_break("30min after 4h", task)["lunch_after"] == 1200
+    # in the middle of the fifth block's rest (4 h 55 min): its 300 cycles are done
+    assert jf.lunch_break("30min after 295min", task)["lunch_after"] == 1500
+    for bad in ("30min", "after 4h", "30min after 2.5 cycles", "30min after 5s", "0s after 1h"):
+        with pytest.raises(ValueError, match="lunch"):
+            jf.lunch_break(bad)
+
+
+def test_lunch_arguments_are_checked():
+    with pytest.raises(ValueError, match="lunch_duration and lunch_after go together"):
+        jf.Task(lunch_duration=600.0)
+    with pytest.raises(ValueError, match="lunch_duration and lunch_after go together"):
+        jf.Task(lunch_after=10)
+    with pytest.raises(ValueError, match="lunch_after must be an int >= 0"):
+        jf.Task(lunch_after=-1, lunch_duration=600.0)
+    with pytest.raises(ValueError, match="lunch_duration must be >= 0 s"):
+        jf.Task(lunch_after=10, lunch_duration=-5.0)
+    # 200 cycles (2,000 s) and a 600 s lunch do not fit in the default 2,220 s shift
+    with pytest.raises(ValueError, match=r"must end before the shift does \(duration=2220 s\)"):
+        jf.Task(lunch_after=200, lunch_duration=600.0)
+
+
+def test_lunch_end_is_checked_under_jit():
+    def end(duration):
+        task = jf.Task(duration=duration, lunch_after=10, lunch_duration=60.0).validated()
+        return task.duration
+
+    f = jax.jit(end)
+    assert float(f(200.0)) == 200.0
+    with pytest.raises(Exception, match="the lunch must end before the shift does"):
+        jax.block_until_ready(f(150.0))

@@ -242,6 +242,11 @@ def population_risk(
     warn_if_float32()
     if not isinstance(task, Task):
         raise TypeError(f"task must be a Task, got {type(task).__name__}")
+    if task.lunch_after:
+        raise ValueError(
+            f"population_risk does not take a lunch break yet (lunch_after={task.lunch_after}): "
+            "its batch engine has no lunch; use simulate or periodic_summary per operator"
+        )
     model = Ma2009() if model is None else model
     if not isinstance(model, AbstractFatigueModel):
         raise TypeError(f"model must be a fatigue model, got {type(model).__name__}")

@@ -98,6 +98,12 @@ def build_report(
 
     import jaxfatigue as jf
 
+    if task.lunch_after:
+        raise ValueError(
+            f"the report does not take a lunch break yet (lunch_after={task.lunch_after}): "
+            "its layout sweep, rest design and population sections have no lunch; use "
+            "simulate for the shift with its lunch"
+        )
     if not (isinstance(box, int | float) and math.isfinite(box) and box > 0):
         raise ValueError(f"box must be a half-width > 0 m, got {box!r}")
     if not isinstance(grid, int) or isinstance(grid, bool) or grid < 3:

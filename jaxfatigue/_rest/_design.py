@@ -282,6 +282,12 @@ def design_rest(
     check_choice("mvc", mvc, MVC_MODES)
     if not isinstance(task, Task):
         raise TypeError(f"task must be a Task, got {type(task).__name__}")
+    if task.lunch_after:
+        raise ValueError(
+            f"design_rest does not take a lunch break yet (lunch_after={task.lunch_after}): "
+            "design the rests of a lunch-free shift, then check the shift with its lunch by "
+            "simulate or periodic_summary"
+        )
     strength = ChaffinStrength(operator.sex) if strength is None else strength
     base = dataclasses.replace(task, rest_every=0, rest_duration=0.0)
     # The fast path's input checks, eagerly, before the search.

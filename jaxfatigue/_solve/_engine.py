@@ -85,11 +85,18 @@ def piecewise_applies(model: AbstractFatigueModel) -> bool:
     return bool(np.all(np.asarray(model.LD) == np.asarray(model.LR)))
 
 
-def resolve_method(model: AbstractFatigueModel, method: str) -> str:
-    """`"ode"` or `"piecewise"` for `simulate`'s `method` (see there)."""
+def resolve_method(model: AbstractFatigueModel, method: str, task: Task | None = None) -> str:
+    """`"ode"` or `"piecewise"` for `simulate`'s `method` (see there); a `task` with a lunch
+    break takes the ODE (the piecewise engine has one rest length)."""
     check_choice("method", method, METHODS)
+    lunch = task is not None and task.lunch_after > 0
     if method == "auto":
-        return "piecewise" if piecewise_applies(model) else "ode"
+        return "piecewise" if piecewise_applies(model) and not lunch else "ode"
+    if method == "piecewise" and lunch:
+        raise ValueError(
+            "method='piecewise' takes no lunch break (its engine has one rest length): use "
+            "method='ode'"
+        )
     if method == "piecewise" and not piecewise_applies(model):
         raise ValueError(
             "method='piecewise' needs a ThreeCompartment model with r_rule='rest' and "

@@ -152,6 +152,8 @@ def periodic_summary(
     """
     warn_if_float32()
     if isinstance(model, ThreeCompartment):
+        if task.lunch_after:
+            raise ValueError(_NO_LUNCH_3CC)
         if not piecewise_applies(model):
             resolve_method(model, "piecewise")  # raises, saying why
         max_phases = _phase_count(task, max_phases)
@@ -258,10 +260,20 @@ def _periodic_summary(
     max_roots: int = MAX_ROOTS,
     max_phases: int | None = None,
     loop: str = "scan",
+    cem0: Array | None = None,
 ) -> PeriodicSummary:
     """`periodic_summary` without input checks (the sweep and the layout search mask
     invalid cases themselves). For the three-compartment model `max_phases` is required
-    and `loop="while"` is cheaper under `vmap` (forward-mode differentiable only)."""
+    and `loop="while"` is cheaper under `vmap` (forward-mode differentiable only). `cem0`
+    (`(2, 2)`, N·m; Ma's models, a task without a lunch): Γcem at the start instead of the
+    rested Γ_MVC."""
+    if task.lunch_after:
+        if isinstance(model, ThreeCompartment):
+            raise ValueError(_NO_LUNCH_3CC)
+        return _lunch_summary(
+            task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
+            max_roots=max_roots,
+        )  # fmt: skip
     if isinstance(model, ThreeCompartment):
         return _cp.summary(
             task, operator, model, strength, mode=mode, mvc_c=_initial_mvc(task, operator,
@@ -271,7 +283,7 @@ def _periodic_summary(
     if isinstance(model, MaRecovery):
         return _recovery_summary(
             task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
-            max_roots=max_roots,
+            max_roots=max_roots, cem0=cem0,
         )  # fmt: skip
     mvc_c = _initial_mvc(task, operator, strength, mvc)
     k = model.k_per_second  # (2, 1)
@@ -305,7 +317,7 @@ def _periodic_summary(
         mvc0 = jnp.stack([push.mvc[0][:, 0], pull.mvc[0][:, 1]], axis=1)
     else:
         mvc0 = mvc_c
-    log_mvc0 = jnp.log(jnp.maximum(mvc0, 1e-300))
+    log_mvc0 = jnp.log(jnp.maximum(mvc0 if cem0 is None else cem0, 1e-300))
     cem_final = jnp.exp(log_mvc0 - k * total)
 
     peak, peak_torque = _peaks(phases, c_end, kind_end, u_end, mode)
@@ -402,13 +414,18 @@ def recovery_cycle(
     return _rp.cycle(push, pull, task, model, mvc0, mvc_rest, nodes), push, pull
 
 
-def _recovery_summary(task, operator, model, strength, *, mode, mvc, pieces, nodes, max_roots):
-    """`_periodic_summary` for [`jaxfatigue.MaRecovery`][] (see `_recovery_periodic`)."""
+def _recovery_summary(
+    task, operator, model, strength, *, mode, mvc, pieces, nodes, max_roots, cem0=None
+):  # fmt: skip
+    """`_periodic_summary` for [`jaxfatigue.MaRecovery`][] (see `_recovery_periodic`);
+    `cem0`: Γcem at the start, or a function of the cycle giving it (default: Γ_MVC)."""
     cyc, push, pull = recovery_cycle(
         task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
         max_roots=max_roots,
     )  # fmt: skip
     mvc0 = cyc.mvc0
+    if cem0 is not None:
+        cyc = eqx.tree_at(lambda c: c.mvc0, cyc, cem0(cyc) if callable(cem0) else cem0)
     out = _rp.outcome(cyc, task.duration, float(task.rest_every), task.rest_duration, mode=mode)
     c_end, kind_end, u_end = _locate(task, task.duration)
     peak, peak_torque = _peaks((push, pull), c_end, kind_end, u_end, mode)
@@ -422,6 +439,51 @@ def _recovery_summary(task, operator, model, strength, *, mode, mvc, pieces, nod
         risk_cycles=out.risk_cycles,
         least_margin=out.margin,
         flags=push.flags | pull.flags,
+    )
+
+
+_NO_LUNCH_3CC = (
+    "the three-compartment fast engine has one rest length and takes no lunch break: use "
+    "simulate(method='ode')"
+)
+
+
+def _lunch_summary(task, operator, model, strength, **options):
+    """A shift with a lunch: the morning (`lunch_after` cycles, from rest), the lunch (Ma2009
+    pauses; MaRecovery recovers towards the Γ_MVC at `p0`, in closed form), then the
+    afternoon, which starts the schedule afresh from the capacity after the lunch. Each part
+    is a lunch-free shift of the exact periodic path."""
+    start, lunch = task.lunch_start, task.lunch_duration
+    morning = _periodic_summary(task.without_lunch(start), operator, model, strength, **options)
+    after_morning = morning.cem_final
+    if isinstance(model, MaRecovery):
+
+        def cem0(cyc):
+            return cyc.mvc_rest + (after_morning - cyc.mvc_rest) * jnp.exp(-cyc.r * lunch)
+
+    else:
+        cem0 = after_morning
+    afternoon = _periodic_summary(
+        task.without_lunch(task.duration - start - lunch),
+        operator,
+        model,
+        strength,
+        cem0=cem0,
+        **options,
+    )
+    in_morning = jnp.isfinite(morning.risk_time)
+    return PeriodicSummary(
+        mvc_initial=morning.mvc_initial,
+        cem_final=afternoon.cem_final,
+        risk_time=jnp.where(in_morning, morning.risk_time, start + lunch + afternoon.risk_time),
+        peak_load=jnp.maximum(morning.peak_load, afternoon.peak_load),
+        torque_peak=jnp.maximum(morning.torque_peak, afternoon.torque_peak),
+        cycle_integral=morning.cycle_integral,
+        risk_cycles=jnp.where(
+            in_morning, morning.risk_cycles, task.lunch_after + afternoon.risk_cycles
+        ),
+        least_margin=jnp.minimum(morning.least_margin, afternoon.least_margin),
+        flags=morning.flags | afternoon.flags,
     )
 
 

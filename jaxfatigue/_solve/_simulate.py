@@ -586,7 +586,7 @@ def simulate(
         or int(samples_per_phase) < 2
     ):
         raise ValueError(f"samples_per_phase must be >= 2 (an int), got {samples_per_phase!r}")
-    method = resolve_method(o.model, method)
+    method = resolve_method(o.model, method, o.task)
     sim, problem = _simulate(
         o.task,
         o.operator,

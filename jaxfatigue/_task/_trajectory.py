@@ -1,5 +1,6 @@
 """The push/pull task: hand path, rest-to-rest cubic time law, phases and hand forces."""
 
+import dataclasses
 import math
 from typing import Literal
 
@@ -26,6 +27,8 @@ TASK_UNITS = {
     "tool_mass": "kg",
     "rest_duration": "s",
     "rest_every": "cycles",
+    "lunch_duration": "s",
+    "lunch_after": "cycles",
 }
 
 
@@ -50,9 +53,16 @@ class Task(eqx.Module):
       every `rest_every` cycles (static int; default 0: no rest). During a rest the hand is
       at `p0`, no force acts and every muscle group rests. [`jaxfatigue.rest_schedule`][]
       builds these from "10 min every 50 min" or "30 s every 6 cycles".
+    - `lunch_duration`, `lunch_after`: one long break (a lunch) of `lunch_duration` s after
+      `lunch_after` cycles of work (static int; default 0: none); it starts at
+      [`jaxfatigue.Task.lunch_start`][] and must end before the shift does. A regular rest
+      due at the same moment is taken as part of the lunch. After the lunch the work starts
+      again with a push and the rest schedule counts its cycles afresh (as a supervisor plans
+      the afternoon). `duration` is the shift's clock time, the lunch and the rests
+      included. [`jaxfatigue.lunch_break`][] builds these from "30min after 4h".
 
-    **Raises:** `ValueError` for non-finite positions, negative forces or tool mass, or
-    non-positive durations.
+    **Raises:** `ValueError` for non-finite positions, negative forces or tool mass,
+    non-positive durations, or a lunch that does not end before the shift does.
     """
 
     p0: Float[Array, "2"] = eqx.field(converter=_as_float_array, default=(0.4, 0.1))
@@ -65,6 +75,8 @@ class Task(eqx.Module):
     tool_mass: Float[Array, ""] = eqx.field(converter=_as_float_array, default=2.0)
     rest_duration: Float[Array, ""] = eqx.field(converter=_as_float_array, default=0.0)
     rest_every: int = eqx.field(static=True, default=0)
+    lunch_duration: Float[Array, ""] = eqx.field(converter=_as_float_array, default=0.0)
+    lunch_after: int = eqx.field(static=True, default=0)
 
     def __repr__(self) -> str:
         return values_repr(self, TASK_UNITS)
@@ -86,6 +98,32 @@ class Task(eqx.Module):
                     f"after every rest_every >= 1 cycles, got rest_duration={rest!r}, "
                     f"rest_every={self.rest_every!r}"
                 )
+        self._check_lunch()
+
+    def _check_lunch(self):
+        if (
+            not isinstance(self.lunch_after, int)
+            or isinstance(self.lunch_after, bool)
+            or self.lunch_after < 0
+        ):
+            raise ValueError(f"lunch_after must be an int >= 0 (cycles), got {self.lunch_after!r}")
+        if is_traced((self.lunch_duration, self.duration, self.t_push, self.t_pull)) or is_traced(
+            self.rest_duration
+        ):
+            return
+        lunch = float(self.lunch_duration)
+        if (self.lunch_after > 0) != (lunch > 0):
+            raise ValueError(
+                "lunch_duration and lunch_after go together: a lunch of lunch_duration > 0 s "
+                f"after lunch_after >= 1 cycles, got lunch_duration={lunch!r}, "
+                f"lunch_after={self.lunch_after!r}"
+            )
+        if self.lunch_after and not float(self.lunch_start) + lunch < float(self.duration):
+            raise ValueError(
+                f"the lunch (lunch_duration={lunch:g} s after lunch_after={self.lunch_after} "
+                f"cycles, from t = {float(self.lunch_start):g} s) must end before the shift "
+                f"does (duration={float(self.duration):g} s)"
+            )
 
     def _checked_fields(self) -> list:
         return [
@@ -98,6 +136,7 @@ class Task(eqx.Module):
             check("duration", self.duration, positive, "> 0 s"),
             check("tool_mass", self.tool_mass, non_negative, ">= 0 kg"),
             check("rest_duration", self.rest_duration, non_negative, ">= 0 s"),
+            check("lunch_duration", self.lunch_duration, non_negative, ">= 0 s"),
         ]
 
     def validated(self) -> "Task":
@@ -105,12 +144,42 @@ class Task(eqx.Module):
         concrete values were already checked at construction."""
         if not is_traced(self):
             return self
-        return eqx.tree_at(_task_fields, self, self._checked_fields())
+        fields = self._checked_fields()
+        if self.lunch_after:
+            late = self.lunch_start + self.lunch_duration >= self.duration
+            fields[6] = eqx.error_if(
+                fields[6], late, "the lunch must end before the shift does (duration)"
+            )
+        return eqx.tree_at(_task_fields, self, fields)
 
     @property
     def period(self) -> Float[Array, ""]:
         """Cycle period `T = t_push + t_pull`, s."""
         return self.t_push + self.t_pull
+
+    @property
+    def lunch_phase(self) -> int:
+        """Index of the lunch among the phases (a Python int; 0 without a lunch): the
+        `2 lunch_after` work phases before it and the rests among them."""
+        n = self.lunch_after
+        if n == 0:
+            return 0
+        m = self.rest_every
+        return 2 * n + ((n - 1) // m if m else 0)
+
+    @property
+    def lunch_start(self) -> Float[Array, ""]:
+        """Clock time (s) at which the lunch starts: the end of cycle `lunch_after`, the
+        rests before it included (0 without a lunch)."""
+        n, m = self.lunch_after, self.rest_every
+        if n == 0:
+            return jnp.zeros_like(self.duration)
+        return n * self.period + ((n - 1) // m if m else 0) * self.rest_duration
+
+    def without_lunch(self, duration: Float[ArrayLike, ""]) -> "Task":
+        """The same work and rest schedule for `duration` s, without the lunch: the morning
+        (`duration = lunch_start`) or the afternoon, which starts afresh."""
+        return dataclasses.replace(self, duration=duration, lunch_after=0, lunch_duration=0.0)
 
 
 def _task_fields(t: Task) -> list:
@@ -124,6 +193,7 @@ def _task_fields(t: Task) -> list:
         t.duration,
         t.tool_mass,
         t.rest_duration,
+        t.lunch_duration,
     ]
 
 
@@ -149,17 +219,27 @@ def cubic_time_law(u: Float[ArrayLike, "*shape"]) -> tuple[Array, Array, Array]:
 
 
 def num_phases(task: Task) -> int:
-    """Number of phases (push, pull or rest) that start before the end of the work (a Python
-    int).
+    """Number of phases (push, pull, rest or the lunch) that start before the end of the
+    work (a Python int).
 
     Needs concrete durations; under a transformation pass `max_phases` to the simulation.
     """
-    if is_traced((task.t_push, task.t_pull, task.duration, task.rest_duration)):
+    if is_traced((task.t_push, task.t_pull, task.duration, task.rest_duration)) or is_traced(
+        task.lunch_duration
+    ):
         raise ValueError(
             "the number of phases must be static: the task's durations are traced, so pass "
             "max_phases= (an upper bound on the number of push, pull and rest phases)"
         )
-    tp, tl, d = float(task.t_push), float(task.t_pull), float(task.duration)
+    if task.lunch_after:
+        afternoon = float(task.duration) - float(task.lunch_start) - float(task.lunch_duration)
+        return task.lunch_phase + 1 + _fresh_count(task, afternoon)
+    return _fresh_count(task, float(task.duration))
+
+
+def _fresh_count(task: Task, d: float) -> int:
+    """Phases starting before `d` s of the task's work/rest schedule (no lunch)."""
+    tp, tl = float(task.t_push), float(task.t_pull)
     m = task.rest_every
     if m == 0:
         n_cycles = math.floor(d / (tp + tl))
@@ -168,13 +248,11 @@ def num_phases(task: Task) -> int:
     block = m * (tp + tl) + float(task.rest_duration)
     n_blocks = math.floor(d / block)
     rem = d - n_blocks * block
-    starts = np.asarray(phase_starts(task, 2 * m + 1))[: 2 * m + 1]
+    starts = np.asarray(_fresh_starts(task, np.arange(2 * m + 1)))
     return n_blocks * (2 * m + 1) + int(np.sum(starts < rem))
 
 
-def phase_kind(task: Task, j: Int[ArrayLike, "*shape"]) -> Int[Array, "*shape"]:
-    """Kind of phase `j`: `PUSH` (0), `PULL` (1) or `REST` (2)."""
-    j = jnp.asarray(j)
+def _fresh_kind(task: Task, j):
     m = task.rest_every
     if m == 0:
         return j % 2
@@ -182,24 +260,47 @@ def phase_kind(task: Task, j: Int[ArrayLike, "*shape"]) -> Int[Array, "*shape"]:
     return jnp.where(i == 2 * m, REST, i % 2)
 
 
-def phase_durations(task: Task, n: int) -> Float[Array, " n"]:
-    """Durations (s) of phases `0 … n−1`."""
-    kind = phase_kind(task, jnp.arange(n))
-    return jnp.where(
-        kind == PUSH, task.t_push, jnp.where(kind == PULL, task.t_pull, task.rest_duration)
-    )
-
-
-def phase_starts(task: Task, n: int) -> Float[Array, " n+1"]:
-    """Start times (s) of phases `0 … n` (without rests: phase `j` is a push for even `j`, a
-    pull for odd; with rests, every `2 rest_every + 1`-th phase is a rest)."""
-    j = np.arange(n + 1)
+def _fresh_starts(task: Task, j):
     m = task.rest_every
     if m == 0:
         return (j // 2) * task.period + (j % 2) * task.t_push
     b, i = j // (2 * m + 1), j % (2 * m + 1)
     block = m * task.period + task.rest_duration
     return b * block + (i // 2) * task.period + (i % 2) * task.t_push
+
+
+def phase_kind(task: Task, j: Int[ArrayLike, "*shape"]) -> Int[Array, "*shape"]:
+    """Kind of phase `j`: `PUSH` (0), `PULL` (1) or `REST` (2, a rest or the lunch)."""
+    j = jnp.asarray(j)
+    if not task.lunch_after:
+        return _fresh_kind(task, j)
+    n1 = task.lunch_phase
+    return jnp.where(
+        j < n1, _fresh_kind(task, j), jnp.where(j == n1, REST, _fresh_kind(task, j - n1 - 1))
+    )
+
+
+def phase_durations(task: Task, n: int) -> Float[Array, " n"]:
+    """Durations (s) of phases `0 … n−1`."""
+    j = jnp.arange(n)
+    kind = phase_kind(task, j)
+    rest = task.rest_duration
+    if task.lunch_after:
+        rest = jnp.where(j == task.lunch_phase, task.lunch_duration, rest)
+    return jnp.where(kind == PUSH, task.t_push, jnp.where(kind == PULL, task.t_pull, rest))
+
+
+def phase_starts(task: Task, n: int) -> Float[Array, " n+1"]:
+    """Start times (s) of phases `0 … n` (without rests: phase `j` is a push for even `j`, a
+    pull for odd; with rests, every `2 rest_every + 1`-th phase is a rest; the lunch is
+    phase [`jaxfatigue.Task.lunch_phase`][], after which the schedule starts afresh)."""
+    j = np.arange(n + 1)
+    if not task.lunch_after:
+        return _fresh_starts(task, j)
+    n1 = task.lunch_phase
+    after = j > n1
+    fresh = _fresh_starts(task, np.where(after, j - n1 - 1, j))
+    return fresh + jnp.where(after, task.lunch_start + task.lunch_duration, 0.0)
 
 
 def rest_schedule(spec: str, task: Task | None = None) -> dict:
@@ -220,14 +321,11 @@ def rest_schedule(spec: str, task: Task | None = None) -> dict:
     """
     import re
 
-    units = {"s": 1.0, "sec": 1.0, "second": 1.0, "min": 60.0, "minute": 60.0, "m": 60.0}
-    units.update(h=3600.0, hr=3600.0, hour=3600.0)
     text = spec.strip().lower()
     if text in ("", "none", "0"):
         return {"rest_duration": 0.0, "rest_every": 0}
-    unit = r"(s|secs?|seconds?|mins?|minutes?|m|h|hrs?|hours?)"
     match = re.fullmatch(
-        r"(\d+(?:\.\d+)?)\s*" + unit + r"\s+every\s+(\d+(?:\.\d+)?)?\s*"
+        r"(\d+(?:\.\d+)?)\s*" + _UNIT + r"\s+every\s+(\d+(?:\.\d+)?)?\s*"
         r"(s|secs?|seconds?|mins?|minutes?|m|h|hrs?|hours?|cycles?)",
         text,
     )
@@ -236,11 +334,7 @@ def rest_schedule(spec: str, task: Task | None = None) -> dict:
             "rest must look like '10min every 50min', '10min every hour' or '30s every 6 "
             f"cycles', got {spec!r}"
         )
-
-    def seconds(number, word):
-        word = word.rstrip("s") if len(word) > 1 and word not in ("s",) else word
-        return float(number) * units[word]
-
+    seconds = _seconds
     rest = seconds(match.group(1), match.group(2))
     count = match.group(3) or "1"  # "every hour": one hour
     if match.group(4).startswith("cycle"):
@@ -254,6 +348,70 @@ def rest_schedule(spec: str, task: Task | None = None) -> dict:
     if rest <= 0 or every < 1:
         raise ValueError(f"rest: needs a rest > 0 s after at least one whole cycle, got {spec!r}")
     return {"rest_duration": rest, "rest_every": every}
+
+
+_UNIT = r"(s|secs?|seconds?|mins?|minutes?|m|h|hrs?|hours?)"
+_SECONDS = {"s": 1.0, "sec": 1.0, "second": 1.0, "min": 60.0, "minute": 60.0, "m": 60.0}
+_SECONDS.update(h=3600.0, hr=3600.0, hour=3600.0)
+
+
+def _seconds(number, word) -> float:
+    word = word.rstrip("s") if len(word) > 1 and word not in ("s",) else word
+    return float(number) * _SECONDS[word]
+
+
+def lunch_break(spec: str, task: Task | None = None) -> dict:
+    """Parse a lunch break into `Task` keywords `{"lunch_duration", "lunch_after"}`.
+
+    **Arguments:**
+
+    - `spec`: `"<length> after <time>"` (or `at`), with `<time>` the clock time from the
+      start of the shift (`4h`, `240 min`, `4 hours`) or a number of cycles (`1440
+      cycles`), e.g. `"30min after 4h"`; `"none"` for none.
+    - `task`: the task whose cycle and rest schedule convert a clock time into cycles
+      (default: the paper's 10 s cycle, no rests). The lunch starts when the last cycle
+      finished by `<time>` ends (never later than stated; a rest due then is part of the
+      lunch).
+
+    **Returns:** the keywords, e.g. `{"lunch_duration": 1800.0, "lunch_after": 1440}`.
+
+    **Raises:** `ValueError` for a malformed spec or a time before the first cycle ends.
+    """
+    import re
+
+    text = spec.strip().lower()
+    if text in ("", "none", "0"):
+        return {"lunch_duration": 0.0, "lunch_after": 0}
+    match = re.fullmatch(
+        r"(\d+(?:\.\d+)?)\s*" + _UNIT + r"\s+(?:after|at)\s+(\d+(?:\.\d+)?)\s*"
+        r"(s|secs?|seconds?|mins?|minutes?|m|h|hrs?|hours?|cycles?)",
+        text,
+    )
+    if not match:
+        raise ValueError(
+            f"lunch must look like '30min after 4h' or '30min after 1440 cycles', got {spec!r}"
+        )
+    length = _seconds(match.group(1), match.group(2))
+    if match.group(4).startswith("cycle"):
+        after = float(match.group(3))
+        if after != int(after):
+            raise ValueError(f"lunch: a whole number of cycles is needed, got {spec!r}")
+        after = int(after)
+    else:
+        task = task or Task()
+        at = _seconds(match.group(3), match.group(4))
+        period, m = float(task.period), task.rest_every
+        if m == 0:
+            after = math.floor(at / period + 1e-9)
+        else:
+            block = m * period + float(task.rest_duration)
+            n_blocks = math.floor(at / block + 1e-9)
+            after = n_blocks * m + min(m, math.floor((at - n_blocks * block) / period + 1e-9))
+    if length <= 0 or after < 1:
+        raise ValueError(
+            f"lunch: needs a break > 0 s after at least one whole cycle of work, got {spec!r}"
+        )
+    return {"lunch_duration": length, "lunch_after": after}
 
 
 class HandState(eqx.Module):

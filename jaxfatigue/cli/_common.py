@@ -2,6 +2,7 @@
 output checks, interrupts, progress bars and the compilation cache."""
 
 import argparse
+import dataclasses
 import math
 import os
 import signal
@@ -31,13 +32,15 @@ FIELDS = {
     "model": "ma2009, ma-recovery, 3cc or 3cc-r (k applies to the Ma models)",
     "assign": "muscle-group assignment: phase, phase_signed or torque_direction",
     "rest": "work/rest schedule, e.g. '10min every 50min' or '30s every 6 cycles'",
+    "lunch": "one long break, e.g. '30min after 4h' (clock time from the shift's start; "
+    "minutes is then the shift's clock time, the lunch included)",
     "frame": "p0/pf relative to: shoulder (default); floor (z up from the floor the operator "
     "stands on, x forward of the shoulder); bench (x forward of the bench's front edge, z up "
     "from its top; needs bench_height and bench_distance)",
     "bench_height": "bench top above the floor, m (frame = bench)",
     "bench_distance": "bench front edge forward of the shoulder, m (frame = bench)",
 }
-STRINGS = {"sex", "mode", "mvc", "model", "assign", "rest", "frame"}
+STRINGS = {"sex", "mode", "mvc", "model", "assign", "rest", "lunch", "frame"}
 FRAMES = ("shoulder", "floor", "bench")
 PAIRS = {"p0", "pf"}
 
@@ -221,6 +224,7 @@ def defaults() -> dict:
         model="ma2009",
         assign=None,
         rest="none",
+        lunch="none",
         frame="shoulder",
         bench_height=None,
         bench_distance=None,
@@ -267,12 +271,17 @@ def finish_settings(cfg: dict) -> dict:
     from .._fatigue._models import get_model
 
     model = get_model(cfg["model"])  # a clear error for an unknown name, before any work
-    if cfg["rest"].strip().lower() not in ("", "none", "0") and not type(model.factory()).recovers:
+    breaks = [
+        name
+        for name in ("rest", "lunch")
+        if str(cfg.get(name, "none")).strip().lower() not in ("", "none", "0")
+    ]
+    if breaks and not type(model.factory()).recovers:
         import warnings
 
         warnings.warn(
-            f"model {cfg['model']} does not recover: a rest only pauses its fatigue (use "
-            "--model ma-recovery, 3cc or 3cc-r for recovery during rests)",
+            f"model {cfg['model']} does not recover: a {' or a '.join(breaks)} only pauses its "
+            "fatigue (use --model ma-recovery, 3cc or 3cc-r for recovery during breaks)",
             stacklevel=2,
         )
     return cfg
@@ -339,6 +348,9 @@ def cli_task(cfg: dict):
         tool_mass=cfg["tool_mass"],
         **jf.rest_schedule(cfg["rest"], cycle),
     )
+    lunch = jf.lunch_break(cfg.get("lunch", "none"), task)
+    if lunch["lunch_after"]:
+        task = dataclasses.replace(task, **lunch)
     return task, jf.winter_operator(cfg["stature"], cfg["mass"], sex=cfg["sex"])
 
 

@@ -86,7 +86,8 @@ def _table(cfg: dict, out: dict) -> str:
             if cfg["model"].startswith("ma")
             else ""
         )
-        + f"; assign={cfg['mode']}, mvc={cfg['mvc']}, rest={cfg['rest']}",
+        + f"; assign={cfg['mode']}, mvc={cfg['mvc']}, rest={cfg['rest']}"
+        + (f", lunch={cfg['lunch']}" if cfg.get("lunch", "none") != "none" else ""),
         "",
         f"{'joint':<9}{'group':<6}{'Γcem(0) N·m':>13}{'Γcem end N·m':>14}{'peak load N·m':>15}"
         f"{'least margin':>14}{'risk time':>13}",
