@@ -275,3 +275,43 @@ def test_bench_frame_is_the_shoulder_frame_moved_to_the_bench(capsys):
     assert "frame = bench needs bench_height and bench_distance" in capsys.readouterr().err
     assert main(["simulate", "--bench-height", "0.9"]) == 2
     assert "bench_height need frame = bench" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:model ma2009 does not recover")
+def test_lunch_option_and_task_file_key(capsys, tmp_path):
+    """`--lunch "30min after 2h"` (and `lunch = ...` in a task file) give the summary of the
+    library's Task with that lunch; the table names it; a lunch that ends after the shift is
+    one line and exit 2; the report refuses a lunch until its sections take one."""
+    import jaxfatigue as jf
+
+    light = ("--p0", "0.3", "0.1", "--pf", "0.4", "0.1", "--push-force", "10")
+    args = ("--minutes", "300", *light, "--pull-force", "5")
+    with pytest.warns(UserWarning, match="a lunch only pauses"):
+        out = run_json(capsys, *args, "--lunch", "30min after 1h")
+    task = jf.Task(
+        p0=(0.3, 0.1), pf=(0.4, 0.1), push_force=10.0, pull_force=5.0, duration=18000.0,
+        **jf.lunch_break("30min after 1h"),
+    )  # fmt: skip
+    assert task.lunch_after == 360
+    ref = jf.periodic_summary(task, jf.winter_operator(), jf.Ma2009(), jf.ChaffinStrength())
+    got = out["joints"]["shoulder"]["push"]
+    assert got["cem_final"] == pytest.approx(float(ref.cem_final[0, 0]), rel=1e-12)
+    assert got["risk_time_min"] == pytest.approx(float(ref.risk_time[0, 0]) / 60, rel=1e-12)
+    assert got["risk_time_min"] > 90  # after the lunch
+    f = tmp_path / "t.toml"
+    f.write_text('minutes = 300\nlunch = "30min after 2h"\nmodel = "ma-recovery"\n')
+    assert main(["simulate", "--task", str(f)]) == 0
+    assert "lunch=30min after 2h" in capsys.readouterr().out
+    assert main(["simulate", "--lunch", "30min after 30min"]) == 2  # 37-min shift
+    assert "must end before the shift does" in capsys.readouterr().err
+    assert main(["report", "--lunch", "30min after 2h", "--minutes", "300"]) == 2
+    assert "the report does not take a lunch break yet" in capsys.readouterr().err
+
+
+def test_lunch_with_a_model_that_does_not_recover_warns():
+    from jaxfatigue.cli._common import defaults, finish_settings
+
+    cfg = {**defaults(), "lunch": "30min after 4h"}
+    with pytest.warns(UserWarning, match="model ma2009 does not recover: a lunch only pauses"):
+        finish_settings(dict(cfg))

@@ -258,3 +258,79 @@ def test_least_margin_of_a_static_posture_matches_its_closed_form(operator, dura
         want[:, 1] = np.inf
     np.testing.assert_allclose(s.least_margin, want, rtol=1e-11)
     assert np.all(np.asarray(s.least_margin)[:, 0] < np.asarray(s.cem_final)[:, 0] / 1e-9)
+
+
+# --- a lunch break ---------------------------------------------------------------------------
+
+_LIGHT = {"p0": (0.3, 0.1), "pf": (0.4, 0.1), "push_force": 10.0, "pull_force": 5.0}
+
+
+@pytest.mark.parametrize(
+    ("rest", "replaced"),
+    [({}, 0.0), ({"rest_every": 100, "rest_duration": 120.0}, 120.0)],
+)
+def test_ma2009_lunch_only_pauses_the_shift(operator, rest, replaced):
+    """Ma2009 does not recover, and a lunch at the end of a cycle (or of a block, where it
+    takes the rest's place) is followed by the same cycles: the shift with a lunch of L s is
+    the lunch-free shift L − (the replaced rest) s shorter, its risk times after the lunch
+    shifted by that much. Both numbers come from lunch-free shifts of the fast path."""
+    lunch, after, duration = 1800.0, 600, 5 * 3600.0
+    task = jf.Task(duration=duration, lunch_after=after, lunch_duration=lunch, **_LIGHT, **rest)
+    shift = lunch - replaced
+    plain = jf.Task(duration=duration - shift, **_LIGHT, **rest)
+    with_lunch = jf.periodic_summary(task, operator, jf.Ma2009(), STRENGTH)
+    without = jf.periodic_summary(plain, operator, jf.Ma2009(), STRENGTH)
+    for field in ("cem_final", "least_margin", "peak_load", "torque_peak", "mvc_initial"):
+        np.testing.assert_allclose(
+            getattr(with_lunch, field), getattr(without, field), rtol=1e-12, err_msg=field
+        )
+    start = float(task.lunch_start)
+    assert start == after * 10.0 + (replaced and (after // 100 - 1) * 120.0)
+    late = without.risk_time >= start
+    assert late[0].all() and np.isfinite(without.risk_time[0]).all()  # shoulder after lunch
+    expected = np.where(late, without.risk_time + shift, without.risk_time)
+    np.testing.assert_allclose(with_lunch.risk_time, expected, rtol=1e-12)
+    np.testing.assert_allclose(
+        with_lunch.risk_cycles, without.risk_cycles, rtol=1e-12
+    )  # the same cycles of work
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("model", "rest"),
+    [
+        (jf.Ma2009(1.5, 2.0), {"rest_every": 8, "rest_duration": 20.0}),  # lunch mid-block
+        (jf.MaRecovery(k_shoulder=3.0, k_elbow=4.0), {}),
+        # the lunch mid-block, and in a rest's place (after 30 cycles)
+        (jf.MaRecovery(k_shoulder=3.5, k_elbow=4.5), {"rest_every": 8, "rest_duration": 10.0}),
+        (jf.MaRecovery(k_shoulder=3.5, k_elbow=4.5), {"rest_every": 10, "rest_duration": 10.0}),
+    ],
+)
+def test_lunch_matches_diffrax(operator, model, rest):
+    """The fast path's morning + lunch + afternoon against diffrax through the lunch (the
+    ODE engine sees the lunch as one more rest phase of its clock)."""
+    task = jf.Task(
+        t_push=4.0, t_pull=3.0, duration=900.3, lunch_after=30, lunch_duration=240.0, **rest
+    )
+    ps = FAST(task, operator, model, STRENGTH)
+    sim = jf.simulate(task, operator, model, samples_per_phase=257, rtol=1e-12, atol=1e-12).summary
+    np.testing.assert_allclose(ps.cem_final, sim.cem_final, rtol=1e-7)
+    finite = np.isfinite(sim.risk_time)
+    assert np.array_equal(np.isfinite(ps.risk_time), finite)
+    after = sim.risk_time[finite] > float(task.lunch_start) + 240.0
+    assert after.any()  # a crossing in the afternoon
+    np.testing.assert_allclose(ps.risk_time[finite], sim.risk_time[finite], rtol=1e-6)
+    np.testing.assert_allclose(ps.least_margin, sim.least_margin, rtol=0, atol=1e-3)
+    np.testing.assert_allclose(ps.torque_peak, sim.torque_peak, rtol=1e-3, atol=1e-9)
+
+
+def test_lunch_refused_where_not_built(operator):
+    task = jf.Task(duration=3600.0, lunch_after=100, lunch_duration=600.0)
+    with pytest.raises(ValueError, match="takes no lunch break"):
+        jf.periodic_summary(task, operator, jf.ThreeCompartment(), STRENGTH)
+    with pytest.raises(ValueError, match="method='piecewise' takes no lunch break"):
+        jf.simulate(task, operator, jf.ThreeCompartment(), method="piecewise")
+    with pytest.raises(ValueError, match="population_risk does not take a lunch break"):
+        jf.population_risk(task, jf.Population())
+    with pytest.raises(ValueError, match="design_rest does not take a lunch break"):
+        jf.design_rest(task, operator, jf.MaRecovery())
