@@ -334,3 +334,5 @@ def test_lunch_refused_where_not_built(operator):
         jf.population_risk(task, jf.Population())
     with pytest.raises(ValueError, match="design_rest does not take a lunch break"):
         jf.design_rest(task, operator, jf.MaRecovery())
+    with pytest.raises(ValueError, match="'lunch': the sweep does not take a lunch break"):
+        jf.sweep({"p0_x": [0.4]}, fixed={"lunch": "30min after 4h"})

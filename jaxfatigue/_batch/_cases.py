@@ -141,6 +141,11 @@ def build_cases(
     known = known_parameters(model)
     for source, table in (("axes", axes), ("fixed", fixed)):
         for key in table:
+            if key in ("lunch", "lunch_after", "lunch_duration"):
+                raise ValueError(
+                    f"{source} parameter {key!r}: the sweep does not take a lunch break yet "
+                    "(its batch engine has none); simulate or periodic_summary take one"
+                )
             if key not in known:
                 raise ValueError(
                     f"unknown {source} parameter {key!r} for model {model!r}; known: "
