@@ -260,3 +260,21 @@ def test_sweep_population_conflicts_are_refused():
         jf.sweep({"sex": ["male", "female"]}, population=pop)
     with pytest.raises(ValueError, match="quantile must be in"):
         jf.sweep({"p0_x": [0.3]}, population=pop, quantile=1.5)
+
+
+def test_a_lunch_only_pauses_ma2009_for_every_operator():
+    """Ma2009 does not recover: with a lunch of L s after whole cycles, every sampled
+    operator's risk times are those of the lunch-free shift L s shorter, shifted by L where
+    they fall after the lunch starts (the same operators: the same key)."""
+    light = {"p0": (0.3, 0.1), "pf": (0.4, 0.1), "push_force": 10.0, "pull_force": 5.0}
+    lunch = jf.Task(duration=3 * 3600.0, **light, **jf.lunch_break("30min after 1h"))
+    plain = jf.Task(duration=3 * 3600.0 - 1800.0, **light)
+    pop = jf.Population.preset("male")
+    with_lunch = jf.population_risk(lunch, pop, n=64, key=3)
+    without = jf.population_risk(plain, pop, n=64, key=3)
+    late = without.risk_time >= 3600.0
+    want = np.where(late, without.risk_time + 1800.0, without.risk_time)
+    np.testing.assert_allclose(with_lunch.risk_time, want, rtol=1e-12)
+    assert np.isfinite(want).any() and (late & np.isfinite(want)).any()
+    np.testing.assert_array_equal(with_lunch.at_risk_fraction, without.at_risk_fraction)
+    assert with_lunch.duration == 3 * 3600.0

@@ -1,5 +1,6 @@
 """`sweep`: against a loop of `simulate`, invalid cases, chunking, sharding, export, errors."""
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -383,3 +384,34 @@ def test_csv_is_what_the_csv_module_writes_and_limiting_group_follows_its_rule(t
     want = tuple((limiting_group(risk[i], margin[i]) or "") if valid[i] else "" for i in range(n))
     assert fake.limiting_group == want
     assert "" in want[:5] and len(set(want)) == 5  # all four groups, and none
+
+
+def test_lunch_per_case(operator):
+    """A `lunch` axis: each case equals the periodic path of the Task with that lunch (parsed
+    with that case's cycle), and a lunch that does not end before the shift is flagged for
+    its case alone, with the reason."""
+    light = {"p0_x": 0.3, "p0_z": 0.1, "pf_x": 0.4, "pf_z": 0.1, "push_force": 10.0}
+    res = jf.sweep(
+        {
+            "lunch": ["none", "30min after 1h", "20min after 30min", "2h after 2h"],
+            "t_push": [5.0, 4.0],
+        },
+        fixed={"minutes": 180.0, "pull_force": 5.0, **light},
+        model="ma-recovery",
+    )
+    assert res.valid.sum() == 6
+    assert "the lunch" in res.reason[6] and "must end before the shift does" in res.reason[6]
+    model = jf.MaRecovery()
+    for i, (spec, tp) in enumerate(
+        (s, t) for s in ("none", "30min after 1h", "20min after 30min") for t in (5.0, 4.0)
+    ):
+        base = jf.Task(
+            p0=(0.3, 0.1), pf=(0.4, 0.1), push_force=10.0, pull_force=5.0, t_push=tp,
+            duration=10800.0,
+        )  # fmt: skip
+        task = dataclasses.replace(base, **jf.lunch_break(spec, base))
+        ref = jf.periodic_summary(task, operator, model, jf.ChaffinStrength())
+        np.testing.assert_allclose(res.cem_final[i], ref.cem_final, rtol=1e-12)
+        np.testing.assert_allclose(res.least_margin[i], ref.least_margin, rtol=1e-12)
+    # the lunch's recovery shows: the end capacity is above the lunch-free shift's
+    assert (res.cem_final[2] > res.cem_final[0]).all()

@@ -9,7 +9,7 @@ import numpy as np
 from .._body._anthropometry import SEXES
 from .._fatigue._models import get_model
 from .._solve._simulate import MODES, MVC_MODES
-from .._task._trajectory import Task, rest_schedule
+from .._task._trajectory import Task, lunch_break, rest_schedule
 
 #: Numeric parameters (the `simulate` names in snake case) with their defaults and units.
 NUMERIC: dict[str, tuple[float, str]] = {
@@ -36,8 +36,10 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "mode": MODES,
     "mvc": MVC_MODES,
 }
-#: `rest`: a work/rest schedule string per case, e.g. "10min every 50min" (see rest_schedule).
-STRING = ("rest",)
+#: `rest`: a work/rest schedule string per case, e.g. "10min every 50min" (see rest_schedule);
+#: `lunch`: one long break, e.g. "30min after 4h" (see lunch_break; `minutes` is then the
+#: shift's clock time, the lunch included).
+STRING = ("rest", "lunch")
 
 
 def model_parameters(model: str) -> dict[str, str]:
@@ -141,10 +143,9 @@ def build_cases(
     known = known_parameters(model)
     for source, table in (("axes", axes), ("fixed", fixed)):
         for key in table:
-            if key in ("lunch", "lunch_after", "lunch_duration"):
+            if key in ("lunch_after", "lunch_duration"):
                 raise ValueError(
-                    f"{source} parameter {key!r}: the sweep does not take a lunch break yet "
-                    "(its batch engine has none); simulate or periodic_summary take one"
+                    f"{source} parameter {key!r}: give the lunch as 'lunch', e.g. '30min after 4h'"
                 )
             if key not in known:
                 raise ValueError(
@@ -186,6 +187,7 @@ def build_cases(
         preset = get_model(model).preset()
     defaults: dict[str, object] = {k: d for k, (d, _) in NUMERIC.items()}
     defaults.update({"sex": "male", "mode": "phase", "mvc": "variable", "rest": "none"})
+    defaults["lunch"] = "none"
     defaults.update({k: float(getattr(preset, k)) for k in model_parameters(model)})
     table = {}
     for k in known:
@@ -199,8 +201,8 @@ def build_cases(
 
 def derived(table: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Numeric arrays the engines need: `pf_x`/`pf_z` from amplitude and direction where
-    given, `duration` in s, and the rest schedule as `rest_duration` (s) and `rest_every`
-    (cycles, int)."""
+    given, `duration` in s, the rest schedule as `rest_duration` (s) and `rest_every`
+    (cycles, int), and the lunch as `lunch_duration` (s) and `lunch_after` (cycles, int)."""
     out = {k: np.asarray(v, dtype=float) for k, v in table.items() if k in NUMERIC}
     amp = out.pop("amplitude")
     direction = np.deg2rad(out.pop("direction"))
@@ -231,4 +233,34 @@ def derived(table: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
             rest_m[sel] = sched["rest_every"]
     out["rest_duration"] = rest_d
     out["rest_every"] = rest_m
+    out["lunch_duration"], out["lunch_after"] = _lunches(table, out)
     return out
+
+
+def _lunches(table, out):
+    """Each case's lunch (`lunch_break` with that case's cycle and rests)."""
+    n = len(out["rest_every"])
+    lunch_d, lunch_m = np.zeros(n), np.zeros(n, dtype=int)
+    specs = np.asarray(table.get("lunch", np.full(n, "none", dtype=object)), dtype=object)
+    key = np.stack(
+        [out["t_push"], out["t_pull"], out["rest_duration"], out["rest_every"].astype(float)],
+        axis=1,
+    )
+    for spec in dict.fromkeys(specs.tolist()):
+        if str(spec).strip().lower() in ("", "none", "0"):
+            continue
+        in_spec = specs == spec
+        rows, inverse = np.unique(key[in_spec], axis=0, return_inverse=True)
+        for j, (tp, tl, rd, every) in enumerate(rows):
+            ok = tp > 0 and tl > 0 and rd >= 0
+            task = (
+                Task(t_push=tp, t_pull=tl, rest_every=int(every), rest_duration=rd) if ok else None
+            )
+            try:
+                lunch = lunch_break(spec, task)
+            except ValueError as e:
+                raise ValueError(f"lunch: {e}") from None
+            sel = np.flatnonzero(in_spec)[inverse.reshape(-1) == j]
+            lunch_d[sel] = lunch["lunch_duration"]
+            lunch_m[sel] = lunch["lunch_after"]
+    return lunch_d, lunch_m

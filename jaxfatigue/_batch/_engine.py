@@ -22,6 +22,7 @@ FLAG_P0, FLAG_PF, FLAG_PATH = 1, 2, 4
 FLAG_DURATION, FLAG_FORCE, FLAG_MODEL, FLAG_BODY, FLAG_FINITE = 8, 16, 32, 64, 512
 FLAG_SOLVE = 1024  # the ODE solve failed (step budget): this case only
 FLAG_ROM = 2048  # a posture on the path leaves the joints' range of motion
+FLAG_LUNCH = 16384  # the lunch does not end before the shift does
 ROM_SAMPLES = 33  # postures checked along the straight hand path
 TASK_KEYS = (
     "p0_x",
@@ -35,6 +36,7 @@ TASK_KEYS = (
     "duration",
     "tool_mass",
     "rest_duration",
+    "lunch_duration",
 )
 BODY_KEYS = ("stature", "mass")
 #: Multipliers on Chaffin's Γ_MVC per joint (one person's strength relative to the equation).
@@ -51,6 +53,7 @@ _SAFE = {
     "duration": 2220.0,
     "tool_mass": 2.0,
     "rest_duration": 0.0,
+    "lunch_duration": 0.0,
     "stature": 1.88,
     "mass": 90.0,
     "strength_shoulder": 1.0,
@@ -75,6 +78,8 @@ class Static(eqx.Module):
     max_steps: int = eqx.field(static=True)
     #: `(shoulder_min, shoulder_max, elbow_min, elbow_max)` in degrees, or `None`: no check.
     rom: tuple[float, float, float, float] | None = eqx.field(static=True, default=None)
+    #: Cycles before the lunch (0: none); its length is the case's `lunch_duration`.
+    lunch_after: int = eqx.field(static=True, default=0)
 
 
 def _rom_flag(task, operator, rom):
@@ -103,6 +108,8 @@ def _build(p, st: Static, model_keys):
         tool_mass=p["tool_mass"],
         rest_duration=jnp.where(st.rest_every > 0, p["rest_duration"], 0.0),
         rest_every=st.rest_every,
+        lunch_duration=p["lunch_duration"] if st.lunch_after else 0.0,
+        lunch_after=st.lunch_after,
     )
     operator = winter_operator(p["stature"], p["mass"], sex=st.sex)
     preset = get_model(st.model).preset()
@@ -119,6 +126,10 @@ def _input_flags(p, st: Static, model_keys):
     flags |= jnp.where(finite, 0, FLAG_FINITE)
     durations = jnp.stack([p["t_push"], p["t_pull"], p["duration"]])
     flags |= jnp.where(jnp.all(durations > 0) & (p["rest_duration"] >= 0), 0, FLAG_DURATION)
+    if st.lunch_after:
+        ends = lunch_start(p, st) + p["lunch_duration"]
+        fits = (p["lunch_duration"] > 0) & (ends < p["duration"])
+        flags |= jnp.where(fits, 0, FLAG_LUNCH)
     forces = jnp.stack([p["push_force"], p["pull_force"], p["tool_mass"]])
     flags |= jnp.where(jnp.all(forces >= 0), 0, FLAG_FORCE)
     if model_keys:
@@ -141,6 +152,14 @@ def _input_flags(p, st: Static, model_keys):
     flags |= jnp.where(ok0 & okf & ok_path, _rom_flag(task, operator, st.rom), 0)
     rmin, rmax = reach_bounds(operator.arm)
     return flags, rmin, rmax
+
+
+def lunch_start(p, st: Static):
+    """Clock time (s) at which a case's lunch starts (`Task.lunch_start` from the case's
+    parameters; NumPy or JAX arrays)."""
+    n, m = st.lunch_after, st.rest_every
+    rests = (n - 1) // m if m else 0
+    return n * (p["t_push"] + p["t_pull"]) + rests * p["rest_duration"]
 
 
 def _mvc_flag(task, operator):
@@ -206,7 +225,10 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
 
 
 def _safe_value(key: str, st: Static):
-    """The stand-in for an invalid case: the paper's task and operator, the model's preset."""
+    """The stand-in for an invalid case: the paper's task and operator, the model's preset
+    (a shift long enough for the group's lunch after its cycles of 10 s)."""
+    if key == "duration" and st.lunch_after:
+        return _SAFE["duration"] + 10.0 * st.lunch_after
     if key in _SAFE:
         return _SAFE[key]
     return getattr(get_model(st.model).preset(), key)

@@ -16,6 +16,7 @@ from ._engine import (
     FLAG_DURATION,
     FLAG_FINITE,
     FLAG_FORCE,
+    FLAG_LUNCH,
     FLAG_MODEL,
     FLAG_P0,
     FLAG_PATH,
@@ -55,6 +56,12 @@ def reason(flags: int, case: dict, rmin: float, rmax: float, model_keys, rom=Non
         if not case["rest_duration"] >= 0:
             bad["rest_duration"] = case["rest_duration"]
         parts.append("durations must be > 0 s: " + ", ".join(f"{k}={v!r}" for k, v in bad.items()))
+    if flags & FLAG_LUNCH:
+        parts.append(
+            f"the lunch (lunch_duration={case['lunch_duration']!r} s from "
+            f"t = {case.get('lunch_start', float('nan')):.6g} s) must end before the shift "
+            f"does (duration={case['duration']!r} s)"
+        )
     if flags & FLAG_FORCE:
         bad = {k: case[k] for k in ("push_force", "pull_force", "tool_mass") if not case[k] >= 0}
         parts.append("must be >= 0: " + ", ".join(f"{k}={v!r}" for k, v in bad.items()))
@@ -93,26 +100,38 @@ def reason(flags: int, case: dict, rmin: float, rmax: float, model_keys, rom=Non
     return "; ".join(parts)
 
 
+def lunch_starts(p: dict) -> np.ndarray:
+    """Each case's lunch start (s; 0 without a lunch), as `Task.lunch_start`."""
+    n = np.asarray(p["lunch_after"])
+    m = np.asarray(p["rest_every"])
+    rests = np.where(m > 0, (np.maximum(n, 1) - 1) // np.maximum(m, 1), 0)
+    return n * (p["t_push"] + p["t_pull"]) + rests * p["rest_duration"]
+
+
 def max_phases(p: dict) -> int:
     """An upper bound on the number of phases of every case (for the ODE engine)."""
     ok = (p["t_push"] > 0) & (p["t_pull"] > 0) & (p["duration"] > 0)
     period = np.where(ok, p["t_push"] + p["t_pull"], 10.0)
     d = np.where(ok & np.isfinite(p["duration"]), p["duration"], 2220.0)
     every = np.maximum(p["rest_every"], 1)
+    lunch = np.asarray(p.get("lunch_after", 0)) > 0
     n = (
         2 * np.ceil(d / period)
         + np.where(p["rest_every"] > 0, np.ceil(d / (every * period)), 0)
         + 2
+        + np.where(lunch, 4, 0)  # the lunch, and the afternoon's partial cycle and block
     )
     return int(np.max(n))
 
 
-def case_reasons(flags, matrix, keys, rmin, rmax, model_keys, rom) -> list[str]:
+def case_reasons(flags, matrix, keys, rmin, rmax, model_keys, rom, lunch_start=None) -> list[str]:
     """The reason of every flagged case (the columns of `matrix`, one row per parameter in
-    `keys`); `""` where the case is valid."""
+    `keys`); `""` where the case is valid. `lunch_start`: each case's lunch start (s)."""
     reasons = [""] * len(flags)
     for i in np.flatnonzero(flags):
         case = {k: float(matrix[r, i]) for r, k in enumerate(keys)}
+        if lunch_start is not None:
+            case["lunch_start"] = float(lunch_start[i])
         reasons[i] = reason(int(flags[i]), case, rmin[i], rmax[i], model_keys, rom)
     return reasons
 

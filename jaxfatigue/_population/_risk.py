@@ -242,11 +242,6 @@ def population_risk(
     warn_if_float32()
     if not isinstance(task, Task):
         raise TypeError(f"task must be a Task, got {type(task).__name__}")
-    if task.lunch_after:
-        raise ValueError(
-            f"population_risk does not take a lunch break yet (lunch_after={task.lunch_after}): "
-            "its batch engine has no lunch; use simulate or periodic_summary per operator"
-        )
     model = Ma2009() if model is None else model
     if not isinstance(model, AbstractFatigueModel):
         raise TypeError(f"model must be a fatigue model, got {type(model).__name__}")
@@ -255,7 +250,7 @@ def population_risk(
     check_choice("method", method, ("auto", "periodic", "piecewise", "ode"))
     name = _model_name(model)
     exact = MODELS[name].exact_periodic
-    piecewise = piecewise_applies(model)
+    piecewise = piecewise_applies(model) and not task.lunch_after  # one rest length
     if method == "auto":
         method = "periodic" if exact else "piecewise" if piecewise else "ode"
     if method == "periodic" and not exact:
@@ -265,7 +260,9 @@ def population_risk(
     if method == "piecewise" and not piecewise:
         raise ValueError(
             f"method='piecewise' needs a three-compartment model with LD == LR and "
-            f"r_rule='rest', got {name!r}; use method='ode'"
+            f"r_rule='rest' and a task without a lunch break, got {name!r}"
+            + (" with a lunch" if task.lunch_after else "")
+            + "; use method='ode'"
         )
     mix = as_mix(population)
     model_keys = tuple(MODELS[name].units)
@@ -299,6 +296,7 @@ def population_risk(
         "duration": task.duration,
         "tool_mass": task.tool_mass,
         "rest_duration": task.rest_duration,
+        "lunch_duration": task.lunch_duration,
     }
     total = len(weight)
     columns = {k: np.full(total, float(v)) for k, v in task_values.items()}
@@ -308,6 +306,7 @@ def population_risk(
     matrix = np.stack([columns[k] for k in param_keys])
     budget = {k: columns[k] for k in ("t_push", "t_pull", "duration")}
     budget["rest_every"] = np.full(total, int(task.rest_every))
+    budget["lunch_after"] = np.full(total, int(task.lunch_after))
     n_phases, max_steps = ode_budget(budget, name) if method != "periodic" else (0, 1024)
 
     groups = {i: np.flatnonzero(strata == i) for i in range(len(mix.members))}
@@ -325,6 +324,7 @@ def population_risk(
             float(atol),
             max_steps,
             rom_limits(rom),
+            lunch_after=int(task.lunch_after),
         )
         for i, member in enumerate(mix.members)
     }

@@ -14,8 +14,9 @@ from ._summary import GROUPS, JOINTS, K_SPREAD, earliest, summary
 def standards(jf, task, operator, model, kw):
     """Duty cycle and relative load of each group over one cycle against Potvin's limit."""
     one = dataclasses.replace(
-        task, duration=task.t_push + task.t_pull, rest_duration=0.0, rest_every=0
-    )
+        task, duration=task.t_push + task.t_pull, rest_duration=0.0, rest_every=0,
+        lunch_duration=0.0, lunch_after=0,
+    )  # fmt: skip
     sim = jf.simulate(one, operator, model, samples_per_phase=201, **kw)
     t, valid = np.asarray(sim.t), np.asarray(sim.valid)
     active = np.asarray(sim.active) & valid[:, None, None]
@@ -74,6 +75,7 @@ def layout(jf, settings, task, info, model, horizon, box, n):
         "mode": settings["mode"],
         "mvc": settings["mvc"],
         "rest": settings["rest"],
+        "lunch": settings["lunch"],
         **settings["model_params"],
     }
     axes = {

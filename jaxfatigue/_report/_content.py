@@ -52,6 +52,11 @@ def _rest_spec(task) -> str:
     return "none" if every == 0 else f"{float(task.rest_duration):.10g}s every {every} cycles"
 
 
+def _lunch_spec(task) -> str:
+    n = int(task.lunch_after)
+    return "none" if n == 0 else f"{float(task.lunch_duration):.10g}s after {n} cycles"
+
+
 def build_report(
     task,
     model: str = "ma2009",
@@ -98,12 +103,6 @@ def build_report(
 
     import jaxfatigue as jf
 
-    if task.lunch_after:
-        raise ValueError(
-            f"the report does not take a lunch break yet (lunch_after={task.lunch_after}): "
-            "its layout sweep, rest design and population sections have no lunch; use "
-            "simulate for the shift with its lunch"
-        )
     if not (isinstance(box, int | float) and math.isfinite(box) and box > 0):
         raise ValueError(f"box must be a half-width > 0 m, got {box!r}")
     if not isinstance(grid, int) or isinstance(grid, bool) or grid < 3:
@@ -182,6 +181,8 @@ def _settings(task, name, info, model, stature, mass, sex, mode, mvc) -> dict:
         "duration": float(task.duration),
         "tool_mass": float(task.tool_mass),
         "rest": _rest_spec(task),
+        "lunch": _lunch_spec(task),
+        "lunch_start": float(task.lunch_start),
         "stature": float(stature),
         "mass": float(mass),
         "sex": sex,

@@ -60,7 +60,7 @@ def population_columns(
     model_keys = tuple(model_parameters(model))
     names = (*BODY_KEYS, *STRENGTH_KEYS, *model_keys)
     samples, strata, _, weight = sample_operators(mix, n, key, names, {k: np.nan for k in names})
-    param_keys = tuple(k for k in num if k != "rest_every")
+    param_keys = tuple(k for k in num if k not in ("rest_every", "lunch_after"))
     n_cases = len(valid)
     earliest = np.zeros((n_cases, len(weight)))
     unable = np.zeros((n_cases, len(weight)), dtype=bool)

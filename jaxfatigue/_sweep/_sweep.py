@@ -19,7 +19,7 @@ from .._batch._engine import (
     rom_limits,
     run_groups,
 )
-from .._batch._reasons import case_reasons, default_chunk, ode_budget
+from .._batch._reasons import case_reasons, default_chunk, lunch_starts, ode_budget
 from .._body._range_of_motion import (
     RangeOfMotion,
 )
@@ -413,6 +413,7 @@ def sweep(
     rom_static = rom_limits(rom)
     exact = get_model(model).exact_periodic
     piecewise = piecewise_applies(get_model(model).preset())
+    auto = method == "auto"
     if method == "auto":
         # The piecewise engine needs LD == LR: cases that vary the gains go through diffrax.
         gains = any(k in ("LD", "LR") for k in (*(axes or {}), *(fixed or {})))
@@ -454,10 +455,17 @@ def sweep(
         table = {k: v[lo:hi] for k, v in table.items()}
         shape = None
     n = hi - lo
+    num = derived(table)
+    if method == "piecewise" and np.any(num["lunch_after"] > 0):
+        if not auto:
+            raise ValueError(
+                "method='piecewise' takes no lunch break (its engine has one rest length): "
+                "use method='ode'"
+            )
+        method = "ode"  # the three-compartment models take a lunch through diffrax
     chunk = int(chunk or default_chunk(method, model))
     if chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
-    num = derived(table)
     model_keys = tuple(model_parameters(model))
     for k in model_keys:
         num[k] = np.asarray(table[k], dtype=float)
@@ -465,9 +473,14 @@ def sweep(
 
     keys = np.array(
         [
-            f"{a}|{b}|{c}|{d}"
-            for a, b, c, d in zip(
-                table["sex"], table["mode"], table["mvc"], num["rest_every"], strict=True
+            f"{a}|{b}|{c}|{d}|{e}"
+            for a, b, c, d, e in zip(
+                table["sex"],
+                table["mode"],
+                table["mvc"],
+                num["rest_every"],
+                num["lunch_after"],
+                strict=True,
             )
         ]
     )
@@ -477,7 +490,7 @@ def sweep(
 
     statics = {}
     for gkey in groups:
-        sex, mode, mvc, every = gkey.split("|")
+        sex, mode, mvc, every, lunch = gkey.split("|")
         statics[gkey] = Static(
             model,
             method,
@@ -491,6 +504,7 @@ def sweep(
             float(atol),
             max_steps,
             rom_static,
+            lunch_after=int(lunch),
         )
     res = run_groups(matrix, param_keys, groups, statics, model_keys, chunk, progress)
     out = {k: res[k] for k in OUTPUTS}
@@ -500,7 +514,7 @@ def sweep(
         from ._population import population_columns
 
         pop_columns = population_columns(
-            {k: num[k] for k in (*param_keys, "rest_every")},
+            {k: num[k] for k in (*param_keys, "rest_every", "lunch_after")},
             groups,
             statics,
             model=model,
@@ -513,7 +527,9 @@ def sweep(
             valid=(flags & ~(FLAG_P0 | FLAG_PF | FLAG_PATH | FLAG_ROM | FLAG_MVC)) == 0,
         )
         pop_columns["quantile"] = float(quantile)
-    reasons = case_reasons(flags, matrix, param_keys, rmin, rmax, model_keys, rom)
+    reasons = case_reasons(
+        flags, matrix, param_keys, rmin, rmax, model_keys, rom, lunch_starts(num)
+    )
     names = tuple(axes)
     values = {k: table[k] for k in names}
     return SweepResult(
