@@ -415,3 +415,19 @@ def test_lunch_per_case(operator):
         np.testing.assert_allclose(res.least_margin[i], ref.least_margin, rtol=1e-12)
     # the lunch's recovery shows: the end capacity is above the lunch-free shift's
     assert (res.cem_final[2] > res.cem_final[0]).all()
+
+
+@pytest.mark.slow
+def test_three_compartment_lunch_takes_the_ode(operator):
+    """The 3CC fast engine has one rest length: a sweep with a lunch runs its cases through
+    diffrax (method 'ode' under 'auto'), and each equals `simulate` of its Task."""
+    res = jf.sweep(
+        {"p0_x": [0.35, 0.4]},
+        fixed={"minutes": 6.0, "lunch": "1min after 2min"},
+        model="3cc",
+    )
+    assert res.method == "ode" and res.valid.all()
+    for i, x in enumerate((0.35, 0.4)):
+        task = jf.Task(p0=(x, 0.1), duration=360.0, lunch_after=12, lunch_duration=60.0)
+        ref = jf.simulate(task, operator, jf.ThreeCompartment(), rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(res.cem_final[i], ref.summary.cem_final, rtol=1e-8)
