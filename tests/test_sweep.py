@@ -195,9 +195,11 @@ def test_other_models_use_the_ode_engine():
     o = jf.sweep({"minutes": [0.2]}, model="3cc", method="ode")
     assert t.method == "piecewise" and o.method == "ode" and t.valid.all()
     np.testing.assert_allclose(t.cem_final, o.cem_final, rtol=1e-8)
-    # The piecewise engine does not compute the least margin: ranked by the end margin.
-    assert np.isnan(t.least_margin).all() and np.isfinite(o.least_margin).all()
-    np.testing.assert_array_equal(t.margin, t.end_margin)
+    # No risk within 12 s: the piecewise engine's least margin (its closed forms at the
+    # nodes) is the ODE's (257 samples per phase), and the sweep ranks by it.
+    assert np.isfinite(t.least_margin).all() and not np.isfinite(t.risk_time).any()
+    np.testing.assert_allclose(t.least_margin, o.least_margin, rtol=0, atol=1e-3)
+    np.testing.assert_array_equal(t.margin, t.least_margin)
     np.testing.assert_array_equal(o.margin, o.least_margin)
     with pytest.raises(ValueError, match="method='piecewise' needs a three-compartment"):
         jf.sweep({"minutes": [0.2]}, model="ma2009", method="piecewise")

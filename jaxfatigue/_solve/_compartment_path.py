@@ -564,6 +564,23 @@ def shift(
     return out, push, pull
 
 
+def _least_margin(sh: Shift, kinds, last_j, u_last, nodes) -> Float[Array, "2 2"]:
+    """Per group the least `Γcem/Γ_joint − 1 = (1 − MF)/TL − 1` over the working nodes of
+    the shift (phases `0 … last_j`, the last one up to `u_last`), from regime D's closed forms
+    at every node (`regime_d`: each group's own, exact until that group's first switch, so
+    for a group that does not reach its risk), `inf` for a group that never works."""
+    _, _, sig, tl = regime_d(sh.pieces, sh.groups, kinds, nodes)  # (n, 4, P, N)
+    s_nodes = jnp.asarray(lobatto_tables(nodes)[0])
+    bk = sh.b[kinds]  # (n, P+1)
+    u = bk[:, :-1, None] + (s_nodes + 1.0) / 2 * (bk[:, 1:, None] - bk[:, :-1, None])
+    j = jnp.arange(kinds.shape[0])[:, None, None]
+    inside = (j < last_j) | ((j == last_j) & (u <= u_last))  # (n, P, N)
+    seen = inside[:, None] & (tl > 0)
+    # TL − sig = 1 − MF: the margin is −sig/TL.
+    margin = jnp.where(seen, -sig / jnp.where(seen, tl, 1.0), jnp.inf)
+    return jnp.min(margin, axis=(0, 2, 3)).reshape(2, 2)
+
+
 def summary(
     task, operator, model, strength, *, mode, mvc_c, n, pieces, nodes, max_roots, loop="scan"
 ) -> PeriodicSummary:  # fmt: skip
@@ -593,6 +610,8 @@ def summary(
     risk = jnp.where(risk <= task.duration, risk, jnp.inf)
     peak, peak_torque = peaks((push, pull), c_end, kind_end, u_end, mode)
     c_risk, _, _ = locate(task, jnp.where(jnp.isfinite(risk), risk, 0.0))
+    least = _least_margin(sh, phase_kind(task, jnp.arange(n)), last_j, u_last, nodes)
+    least = jnp.where(jnp.isfinite(risk), jnp.nan, least)
     missed = jnp.where(sh.missed > 0, FLAG_SWITCHES, 0)
     engine = jnp.where((model.LD == model.LR) & jnp.all(sh.groups.real), 0, FLAG_ENGINE)
     return PeriodicSummary(
@@ -603,6 +622,6 @@ def summary(
         torque_peak=peak_torque,
         cycle_integral=task.t_push * push.total + task.t_pull * pull.total,
         risk_cycles=jnp.where(jnp.isfinite(risk), c_risk, jnp.inf),
-        least_margin=jnp.full((2, 2), jnp.nan),  # not computed by this engine (documented)
+        least_margin=least,
         flags=push.flags | pull.flags | missed | engine,
     )

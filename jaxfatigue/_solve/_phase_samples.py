@@ -42,9 +42,11 @@ class PeriodicSummary(eqx.Module):
       optimisation.
     - `least_margin`: the least safety margin `Γcem/Γ_joint − 1` over the shift's working
       samples (the Gauss–Lobatto nodes, ≈ 45 per phase, phases cut at the torque zeros),
-      dimensionless: ≤ 0 once the risk is reached; `inf` for a group that never works. For
-      Ma2009 and MaRecovery; the three-compartment engine does not compute it (NaN: use
-      [`jaxfatigue.simulate`][]'s summary, which gives it for every model).
+      dimensionless: ≤ 0 once the risk is reached; `inf` for a group that never works. The
+      three-compartment engine gives it from its closed forms at the same nodes for a group
+      that does not reach its risk within the shift, and NaN for one that does (its margin
+      is then ≤ 0; how far below 0 is not computed: [`jaxfatigue.simulate`][]'s summary
+      gives it for every model).
     - `flags`: int bit mask of problems found (see `jaxfatigue.sweep` reasons): `256` if a
       torque changes sign more often in a phase than the quadrature resolves, `128` if
       Γ_MVC ≤ 0 somewhere on the path.

@@ -64,7 +64,7 @@ class SweepResult(eqx.Module):
       the shift), `cem_final` and `mvc_initial` (N·m), `peak_load` (largest
       Γ_joint/Γ_MVC while working), `torque_peak` (N·m) and `least_margin` (the least
       `Γcem/Γ_joint − 1` over the shift's working samples; `inf` for a group that never
-      works; NaN for the three-compartment engine, which does not compute it: see
+      works; from the three-compartment engine NaN for a group that reaches its risk: see
       [`margin`][jaxfatigue.SweepResult.margin]).
     - `method`: `"periodic"`, `"piecewise"` or `"ode"`; `model`: the model's name.
     - `population` (with `sweep(..., population=...)`, else empty): `quantile`, and per case
@@ -106,7 +106,8 @@ class SweepResult(eqx.Module):
     def margin(self) -> np.ndarray:
         """Per case, joint × group `(N, 2, 2)`: the safety margin the sweep ranks by, the
         `least_margin` over the shift where the engine computes it, else (the
-        three-compartment engine) the [`end_margin`][jaxfatigue.SweepResult.end_margin];
+        three-compartment engine, for a group past its risk) the
+        [`end_margin`][jaxfatigue.SweepResult.end_margin];
         NaN for a group that carries no load and for invalid cases."""
         least = np.asarray(self.least_margin, dtype=float)
         m = np.where(np.isnan(least), self.end_margin, np.where(np.isinf(least), np.nan, least))
@@ -214,7 +215,8 @@ class SweepResult(eqx.Module):
         `<joint>_<group>_cem_final` (N·m), `<joint>_<group>_peak_load` (Γ_joint/Γ_MVC) and
         `<joint>_<group>_end_margin` (see [`end_margin`][jaxfatigue.SweepResult.end_margin])
         and `<joint>_<group>_least_margin` (the least `Γcem/Γ_joint − 1` over the shift;
-        empty for the three-compartment engine), empty where not reached or invalid.
+        empty from the three-compartment engine for a group past its risk), empty where not
+        reached or invalid.
 
         With `units=True` (default) every column's unit
         ([`column_units`][jaxfatigue.SweepResult.column_units]) is also written next to the
