@@ -339,3 +339,21 @@ def test_lunch_refused_where_not_built(operator):
         jf.population_risk(task, jf.Population(), jf.ThreeCompartment(), method="piecewise")
     with pytest.raises(ValueError, match="give the lunch as 'lunch'"):
         jf.sweep({"p0_x": [0.4]}, fixed={"lunch_after": 10})
+
+
+@pytest.mark.slow
+def test_lunch_gradients_match_finite_differences(operator):
+    """Reverse mode through the morning, the lunch's recovery and the afternoon (MaRecovery,
+    risk reached after the lunch) against central differences."""
+    task = jf.Task(t_push=4.0, t_pull=3.0, duration=900.3, lunch_after=30, lunch_duration=240.0)
+    model = jf.MaRecovery(k_shoulder=3.0, k_elbow=4.0)
+
+    def risk(x):
+        t = eqx.tree_at(lambda t: (t.push_force, t.lunch_duration), task, (x[0], x[1]))
+        m = eqx.tree_at(lambda m: m.R_shoulder, model, x[2])
+        s = jf.periodic_summary(t, operator, m, STRENGTH)
+        return s.risk_time[0, 0] + s.cem_final[0, 0]
+
+    x = jnp.array([20.0, 240.0, float(model.R_shoulder)])
+    assert float(risk(x)) > float(task.lunch_start) + 240.0
+    check_grads(risk, (x,), order=1, modes=("rev",), eps=1e-4, atol=1e-5, rtol=1e-5)
