@@ -330,8 +330,8 @@ def test_lunch_refused_where_not_built(operator):
         jf.periodic_summary(task, operator, jf.ThreeCompartment(), STRENGTH)
     with pytest.raises(ValueError, match="method='piecewise' takes no lunch break"):
         jf.simulate(task, operator, jf.ThreeCompartment(), method="piecewise")
-    with pytest.raises(ValueError, match="design_rest does not take a lunch break"):
-        jf.design_rest(task, operator, jf.MaRecovery())
+    with pytest.raises(ValueError, match="three-compartment model takes no lunch break"):
+        jf.design_rest(task, operator, jf.ThreeCompartment())
     lunch = {"lunch": "10min after 10min", "minutes": 60.0}
     with pytest.raises(ValueError, match="method='piecewise' takes no lunch break"):
         jf.sweep({"p0_x": [0.4]}, fixed=lunch, model="3cc", method="piecewise")

@@ -219,8 +219,8 @@ def test_the_workforce_is_named_as_a_manager_reads_it():
 @pytest.mark.slow
 def test_report_with_a_lunch_break():
     """A task with a lunch: the report states it, its numbers are the periodic path's of
-    that Task, its layout grid holds the lunch too (the centre is the task itself), and the
-    rest design, which takes no lunch yet, says so instead of ignoring it."""
+    that Task, its layout grid holds the lunch too (the centre is the task itself), and its
+    rest design works around the lunch."""
     task = jf.Task(duration=3600.0, **jf.lunch_break("15min after 20min"))
     with jax.enable_x64(True):
         rep = reporting.build_report(task, "ma2009", grid=3, box=0.02)
@@ -231,7 +231,7 @@ def test_report_with_a_lunch_break():
     earliest = float(np.min(np.asarray(ref.risk_time)))
     assert earliest > 1200.0 + 900.0  # after the lunch
     assert lay["current_s"] == pytest.approx(earliest, rel=1e-9)
-    rest = rep.sections["change"]["rest"]
-    assert not rest["available"] and "does not take a lunch break" in rest["why"]
+    rest = rep.sections["change"]["rest"]  # designed around the lunch (MaRecovery, same k)
+    assert rest["available"] and rest["verified"] is True
     page = reporting.render_html(rep)
     assert "with a lunch break of 900s after 120 cycles (from 20.0 min" in page

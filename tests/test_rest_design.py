@@ -151,3 +151,53 @@ def test_infeasible_requests(operator):
         jf.design_rest(heavy, operator, model, every_cycles=5, verify=False)
     with pytest.raises(ValueError, match="infeasible: even with a rest of 5 s after every cycle"):
         jf.design_rest(heavy, operator, model, rest_s=5.0, verify=False)
+
+
+@pytest.mark.slow
+def test_a_lunch_keeps_the_steady_state_rest(operator, static_case):
+    """With a lunch after 2 h the afternoon starts from a rested capacity and reaches the
+    same block-periodic steady state within the 4-h shift: the least rest is still the
+    closed form's (the search runs on the morning, the lunch and the afternoon)."""
+    task, model = static_case
+    lunch = dataclasses.replace(task, **jf.lunch_break("30min after 2h", task))
+    d = jf.design_rest(
+        lunch, operator, model, every_cycles=12, verify=False, range_of_motion=False
+    )
+    assert d.rest_bound_s == pytest.approx(_steady_state_rest(task, operator, model, 12), rel=1e-6)
+    assert d.task.lunch_after == lunch.lunch_after and d.task.rest_every == 12
+
+
+@pytest.mark.slow
+def test_schedule_with_a_lunch_is_safe_and_tight_in_the_ode_engine(operator):
+    """The fast search with a lunch against `simulate` through the lunch (the ODE's phase
+    clock): the schedule found is safe there, and 10 % less rest is not."""
+    task = jf.Task(
+        push_force=70.0, pull_force=30.0, duration=2400.0, **jf.lunch_break("10min after 15min")
+    )
+    model = jf.MaRecovery(2.0, 2.0, 0.2, 0.2)
+    d = jf.design_rest(task, operator, model, every_cycles=30)
+    assert d.rest_s > 0 and d.verified is True and d.less_rest_at_risk is True
+    assert d.task.lunch_after == 90 and float(d.task.lunch_duration) == 600.0
+
+
+def test_fast_schedule_outcome_with_a_lunch_equals_the_periodic_path(operator):
+    """`outcome_with_lunch` (the search's closed forms, the lunch start from its own
+    formula) against `periodic_summary` of the Task with that schedule and lunch, mid-block."""
+    from jaxfatigue._solve import _recovery_periodic as rp
+    from jaxfatigue._solve._periodic import recovery_cycle
+
+    model = jf.MaRecovery(k_shoulder=3.5, k_elbow=4.5)
+    task = jf.Task(
+        t_push=4.0, t_pull=3.0, duration=900.3, rest_every=8, rest_duration=10.0,
+        lunch_after=30, lunch_duration=240.0,
+    )  # fmt: skip
+    plain = dataclasses.replace(
+        task, rest_every=0, rest_duration=0.0, lunch_after=0, lunch_duration=0.0
+    )
+    cyc, _, _ = recovery_cycle(plain, operator, model, STRENGTH, mode="phase", mvc="variable")
+    out = rp.outcome_with_lunch(cyc, 900.3, 8.0, 10.0, 30, 240.0, mode="phase")
+    ref = jf.periodic_summary(task, operator, model, STRENGTH)
+    np.testing.assert_allclose(out.cem_final, ref.cem_final, rtol=1e-12)
+    np.testing.assert_allclose(out.risk_time, ref.risk_time, rtol=1e-12)
+    assert np.isfinite(ref.risk_time).any() and (ref.risk_time > 480).any()  # afternoon
+    np.testing.assert_allclose(out.margin, ref.least_margin, rtol=1e-12)

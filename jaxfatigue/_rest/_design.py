@@ -106,16 +106,21 @@ def _padded(fn, *arrays, size=_MAX_CANDIDATES):
     return [np.asarray(o)[:n] for o in fn(*padded)]
 
 
-def _evaluate(cyc, duration, every, rest, factor, mode, refine=True):
+def _evaluate(cyc, duration, every, rest, factor, mode, refine=True, lunch=None):
     """Whether the schedule is safe (no risk within the shift at `factor` × load) and the
-    least margin over groups (minus the requested one: the function Newton steps follow)."""
-    out = rp.outcome(cyc, duration, every, rest, load_factor=factor, refine=refine, mode=mode)
+    least margin over groups (minus the requested one: the function Newton steps follow).
+    `lunch`: `(lunch_after, lunch_duration)` of the task, or `None`."""
+    kw = {"load_factor": factor, "refine": refine, "mode": mode}
+    if lunch is None:
+        out = rp.outcome(cyc, duration, every, rest, **kw)
+    else:
+        out = rp.outcome_with_lunch(cyc, duration, every, rest, *lunch, **kw)
     safe = jnp.all(jnp.isinf(out.risk_time))
     return safe, jnp.min(out.margin) - (factor - 1.0), out
 
 
 @eqx.filter_jit
-def _least_rest(cyc, duration, every, r_hi, factor, mode):
+def _least_rest(cyc, duration, every, r_hi, factor, mode, lunch=None):
     """Per candidate `every` (`(C,)`): the least rest in `[0, r_hi]` that is safe (bracket
     kept on the exact criterion, Newton steps on the smooth margin), and whether `r_hi`
     itself is safe."""
@@ -124,10 +129,10 @@ def _least_rest(cyc, duration, every, r_hi, factor, mode):
         # The bracket is kept on the first sample at risk (no secant refinement: cheaper to
         # compile); the rounded result is checked again exactly, and by `simulate`.
         def f(r):
-            return _evaluate(cyc, duration, c, r, factor, mode, False)[1]
+            return _evaluate(cyc, duration, c, r, factor, mode, False, lunch)[1]
 
-        safe_hi = _evaluate(cyc, duration, c, r_hi, factor, mode, False)[0]
-        safe_0 = _evaluate(cyc, duration, c, 0.0, factor, mode, False)[0]
+        safe_hi = _evaluate(cyc, duration, c, r_hi, factor, mode, False, lunch)[0]
+        safe_0 = _evaluate(cyc, duration, c, 0.0, factor, mode, False, lunch)[0]
 
         def step(_, state):
             lo, hi, x = state
@@ -138,7 +143,7 @@ def _least_rest(cyc, duration, every, r_hi, factor, mode):
             width = hi - lo
             inside = (newton > lo + 0.01 * width) & (newton < hi - 0.01 * width)
             x_new = jnp.where(ok & inside, newton, 0.5 * (lo + hi))
-            safe = _evaluate(cyc, duration, c, x_new, factor, mode, False)[0]
+            safe = _evaluate(cyc, duration, c, x_new, factor, mode, False, lunch)[0]
             return jnp.where(safe, lo, x_new), jnp.where(safe, x_new, hi), x_new
 
         _, hi, _ = jax.lax.fori_loop(0, _STEPS, step, (0.0, r_hi, 0.5 * r_hi))
@@ -148,9 +153,9 @@ def _least_rest(cyc, duration, every, r_hi, factor, mode):
 
 
 @eqx.filter_jit
-def _safe_many(cyc, duration, every, rest, factor, mode):
+def _safe_many(cyc, duration, every, rest, factor, mode, lunch=None):
     def one(c, r):
-        safe, margin, out = _evaluate(cyc, duration, c, r, factor, mode)
+        safe, margin, out = _evaluate(cyc, duration, c, r, factor, mode, lunch=lunch)
         return safe, margin + (factor - 1.0), out.rest_time, out.margin
 
     return jax.vmap(one)(every, rest)
@@ -241,7 +246,10 @@ def design_rest(
     Gauss–Lobatto node of the shift has `(1 + margin) TL > 1 − MF`; the least rest is
     bisected (32 schedules per compiled call), and with neither part of the schedule given
     the candidates between rests are 1–30 cycles and 5–240 minutes of work (what a
-    supervisor schedules; `max_every_cycles` caps them). The rest found is rounded up to
+    supervisor schedules; `max_every_cycles` caps them). A task with a lunch break (Ma's
+    recovery model) keeps it after its `lunch_after` cycles of work (later on the clock when
+    rests come before it): each schedule's shift is then the morning, the lunch's recovery
+    and the afternoon, which starts the schedule afresh. The rest found is rounded up to
     `resolution` s (a rest a supervisor can time). With `verify`, `simulate` replays the
     schedule (the ODE engine for MaRecovery; the 3CC's engine, which also locates regime
     switches between the nodes): no risk must be reached; with 10 % less rest (or one more
@@ -266,7 +274,8 @@ def design_rest(
     **Returns:** a [`jaxfatigue.RestDesign`][].
 
     **Raises:** `ValueError` for Ma2009 (no recovery), a 3CC with `LD ≠ LR` or the
-    `"recovering"` rule (no exact engine: use `simulate` with `method="ode"`), bad
+    `"recovering"` rule (no exact engine: use `simulate` with `method="ode"`) or with a
+    lunch break (its engine has one rest length), bad
     options, an unreachable or otherwise invalid task, or an infeasible request: a load that
     a rested operator cannot hold through the cycles between rests (lower the force or
     change the layout, or rest more often), or a fixed rest too short for even one cycle
@@ -282,12 +291,7 @@ def design_rest(
     check_choice("mvc", mvc, MVC_MODES)
     if not isinstance(task, Task):
         raise TypeError(f"task must be a Task, got {type(task).__name__}")
-    if task.lunch_after:
-        raise ValueError(
-            f"design_rest does not take a lunch break yet (lunch_after={task.lunch_after}): "
-            "design the rests of a lunch-free shift, then check the shift with its lunch by "
-            "simulate or periodic_summary"
-        )
+    lunch = (task.lunch_after, task.lunch_duration) if task.lunch_after else None
     strength = ChaffinStrength(operator.sex) if strength is None else strength
     base = dataclasses.replace(task, rest_every=0, rest_duration=0.0)
     # The fast path's input checks, eagerly, before the search.
@@ -300,6 +304,12 @@ def design_rest(
         if every_cycles < 1:
             raise ValueError(f"every_s={every_s!r} s is shorter than one cycle ({period:g} s)")
     if isinstance(model, ThreeCompartment):
+        if lunch is not None:
+            raise ValueError(
+                f"design_rest with a three-compartment model takes no lunch break yet "
+                f"(lunch_after={task.lunch_after}): its engine has one rest length; design "
+                "with ma-recovery, or the rests of a lunch-free shift"
+            )
         return _design_compartment(
             base, operator, model, strength, mode=mode, mvc=mvc, every_cycles=every_cycles,
             rest_s=rest_s, margin=margin, max_every_cycles=max_every_cycles,
@@ -312,20 +322,21 @@ def design_rest(
     factor = 1.0 + margin
     dur = jnp.asarray(duration)
     if bool(
-        _padded(lambda e, r: _safe_many(cyc, dur, e, r, factor, mode), np.zeros(1), np.zeros(1))[
-            0
-        ][0]
+        _padded(
+            lambda e, r: _safe_many(cyc, dur, e, r, factor, mode, lunch), np.zeros(1), np.zeros(1)
+        )[0][0]
     ):
+        fast = _fast_outcome(cyc, duration, 0, 0.0, margin, mode, lunch)
         return _result(
-            base, operator, model, strength, _fast_outcome(cyc, duration, 0, 0.0, margin, mode),
-            0, 0.0, 0.0, margin, "none", True, verify, mode=mode, mvc=mvc,
+            base, operator, model, strength, fast, 0, 0.0, 0.0, margin, "none", True, verify,
+            mode=mode, mvc=mvc,
         )  # fmt: skip
 
     if rest_s is not None and every_cycles is None:
         c_max = max_every_cycles or min(cycles_in_shift, _MAX_CANDIDATES)
         cands = np.arange(1, c_max + 1, dtype=float)
         safe = _padded(
-            lambda e, r: _safe_many(cyc, dur, e, r, factor, mode),
+            lambda e, r: _safe_many(cyc, dur, e, r, factor, mode, lunch),
             cands,
             np.full(c_max, float(rest_s)),
         )[0]
@@ -342,7 +353,7 @@ def design_rest(
             c_max = max_every_cycles or min(cycles_in_shift, _MAX_CANDIDATES)
             cands = np.arange(1, c_max + 1, dtype=float)
         r_least, safe_hi = _padded(
-            lambda e: _least_rest(cyc, dur, e, jnp.asarray(duration), factor, mode),
+            lambda e: _least_rest(cyc, dur, e, jnp.asarray(duration), factor, mode, lunch),
             cands,
             size=1 if len(cands) == 1 else _MAX_CANDIDATES,
         )
@@ -353,7 +364,9 @@ def design_rest(
         cands, rounded, r_least = cands[fin], rounded[fin], r_least[fin]
 
         def check(r):
-            return _padded(lambda e, rr: _safe_many(cyc, dur, e, rr, factor, mode), cands, r)
+            return _padded(
+                lambda e, rr: _safe_many(cyc, dur, e, rr, factor, mode, lunch), cands, r
+            )
 
         ok, _, total, _ = check(rounded)
         if not ok.all():  # the exact crossing (secant-refined) is a little earlier: one step up
@@ -365,7 +378,7 @@ def design_rest(
         bound = float(r_least[best])
         edge = rest == 0.0
 
-    fast = _fast_outcome(cyc, duration, every, rest, margin, mode)
+    fast = _fast_outcome(cyc, duration, every, rest, margin, mode, lunch)
     return _result(
         base, operator, model, strength, fast, every, rest, bound, margin, family, edge,
         verify, mode=mode, mvc=mvc,
@@ -405,10 +418,10 @@ def _with_rest(task, every, rest):
     return dataclasses.replace(task, rest_every=int(every), rest_duration=float(rest))
 
 
-def _fast_outcome(cyc, duration, every, rest, margin, mode):
+def _fast_outcome(cyc, duration, every, rest, margin, mode, lunch=None):
     """The fast path's least margin, per group `(2, 2)`, and the rest in the shift (s)."""
     _, margin_fast, total, per_group = _padded(
-        lambda e, r: _safe_many(cyc, jnp.asarray(duration), e, r, 1.0 + margin, mode),
+        lambda e, r: _safe_many(cyc, jnp.asarray(duration), e, r, 1.0 + margin, mode, lunch),
         np.array([float(every)]),
         np.array([rest]),
     )

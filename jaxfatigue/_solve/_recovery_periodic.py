@@ -342,3 +342,46 @@ def outcome(
 
     rest_time = _pick(sch.has_rest, lambda: nb_end * sch.rest + elapsed, lambda: jnp.zeros(()))
     return Outcome(cem_final, risk, risk_cycles, margin, rest_time)
+
+
+def outcome_with_lunch(
+    cyc: Cycle,
+    duration: Float[Array, ""],
+    every: Float[Array, ""],
+    rest: Float[Array, ""],
+    lunch_after: int,
+    lunch: Float[Array, ""],
+    **options,
+) -> Outcome:
+    """[`outcome`][] of a shift with a lunch of `lunch` s after `lunch_after` cycles (static;
+    see [`jaxfatigue.Task`][]): the morning from rest, the lunch's recovery towards the Γ_MVC
+    at `p0` (`M + (C − M) e^{−R L}`), then the afternoon, which starts the schedule afresh
+    from that capacity. A schedule whose rests push the lunch past the shift's end has no
+    lunch (and no afternoon) within the shift."""
+    every = jnp.asarray(every, float)
+    rests = jnp.where(every > 0, jnp.floor((lunch_after - 1) / jnp.maximum(every, 1.0)), 0.0)
+    rests = jnp.where(rest > 0, rests, 0.0)
+    start = lunch_after * (cyc.t_push + cyc.t_pull) + rests * rest
+    morning_length = jnp.minimum(start, duration)
+    morning = outcome(cyc, morning_length, every, rest, **options)
+    capacity = cyc.mvc_rest + (morning.cem_final - cyc.mvc_rest) * jnp.exp(-cyc.r * lunch)
+    afternoon_length = duration - start - lunch
+    has_afternoon = afternoon_length > 0
+    afternoon = outcome(
+        eqx.tree_at(lambda c: c.mvc0, cyc, capacity),
+        jnp.where(has_afternoon, afternoon_length, 1.0),
+        every,
+        rest,
+        **options,
+    )
+    in_morning = jnp.isfinite(morning.risk_time)
+    late = has_afternoon & ~in_morning
+    return Outcome(
+        cem_final=jnp.where(has_afternoon, afternoon.cem_final, capacity),
+        risk_time=jnp.where(late, start + lunch + afternoon.risk_time, morning.risk_time),
+        risk_cycles=jnp.where(late, lunch_after + afternoon.risk_cycles, morning.risk_cycles),
+        margin=jnp.where(
+            has_afternoon, jnp.minimum(morning.margin, afternoon.margin), morning.margin
+        ),
+        rest_time=morning.rest_time + jnp.where(has_afternoon, afternoon.rest_time, 0.0),
+    )
