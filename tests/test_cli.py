@@ -282,7 +282,7 @@ def test_bench_frame_is_the_shoulder_frame_moved_to_the_bench(capsys):
 def test_lunch_option_and_task_file_key(capsys, tmp_path):
     """`--lunch "30min after 2h"` (and `lunch = ...` in a task file) give the summary of the
     library's Task with that lunch; the table names it; a lunch that ends after the shift is
-    one line and exit 2; the report refuses a lunch until its sections take one."""
+    one line and exit 2 (the report with a lunch: tests/test_report.py)."""
     import jaxfatigue as jf
 
     light = ("--p0", "0.3", "0.1", "--pf", "0.4", "0.1", "--push-force", "10")
@@ -305,8 +305,6 @@ def test_lunch_option_and_task_file_key(capsys, tmp_path):
     assert "lunch=30min after 2h" in capsys.readouterr().out
     assert main(["simulate", "--lunch", "30min after 30min"]) == 2  # 37-min shift
     assert "must end before the shift does" in capsys.readouterr().err
-    assert main(["report", "--lunch", "30min after 2h", "--minutes", "300"]) == 2
-    assert "the report does not take a lunch break yet" in capsys.readouterr().err
 
 
 def test_lunch_with_a_model_that_does_not_recover_warns():
