@@ -334,8 +334,7 @@ def rest_schedule(spec: str, task: Task | None = None) -> dict:
             "rest must look like '10min every 50min', '10min every hour' or '30s every 6 "
             f"cycles', got {spec!r}"
         )
-    seconds = _seconds
-    rest = seconds(match.group(1), match.group(2))
+    rest = _seconds(match.group(1), match.group(2))
     count = match.group(3) or "1"  # "every hour": one hour
     if match.group(4).startswith("cycle"):
         every = float(count)
@@ -344,7 +343,7 @@ def rest_schedule(spec: str, task: Task | None = None) -> dict:
         every = int(every)
     else:
         period = float((task or Task()).period)
-        every = math.floor(seconds(count, match.group(4)) / period + 1e-9)
+        every = math.floor(_seconds(count, match.group(4)) / period + 1e-9)
     if rest <= 0 or every < 1:
         raise ValueError(f"rest: needs a rest > 0 s after at least one whole cycle, got {spec!r}")
     return {"rest_duration": rest, "rest_every": every}
