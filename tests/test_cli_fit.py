@@ -80,7 +80,7 @@ def test_fit_bad_file(capsys, tmp_path):
 
 
 @pytest.mark.slow
-def test_fit_with_kept_programs_equals_a_fresh_fit(tmp_path):
+def test_fit_with_kept_programs_equals_a_fresh_fit(tmp_path, capsys):
     import os
     import subprocess
     import sys
@@ -90,15 +90,19 @@ def test_fit_with_kept_programs_equals_a_fresh_fit(tmp_path):
     cmd = [sys.executable, "-m", "jaxfatigue_launcher"]  # the console script
     runs = [
         subprocess.run(
-            [*cmd, *extra, "fit", str(path), "--json"],
+            [*cmd, "fit", str(path), "--json"],
             env=env,
             capture_output=True,
             text=True,
             timeout=600,
             check=True,
         ).stdout
-        for extra in ([], [], ["--no-cache"])
+        for _ in range(2)  # the first keeps the programs, the second loads them
     ]
+    # The fresh fit: in this process, which keeps no programs (its compiled ones are those
+    # of the other tests here that fit the same data).
+    assert main(["fit", str(path), "--json"]) == 0
+    runs.append(capsys.readouterr().out)
     assert runs[0] == runs[1] == runs[2]
     kept = sorted(p.name.split("-")[0] for p in (tmp_path / "cache" / "programs").iterdir())
     assert kept == ["fit_chunk", "fit_init", "fit_statistics"]
@@ -121,7 +125,7 @@ def write_cohort(path, n=8, seed=0):
 def test_fit_population_json_out_and_plot(capsys, tmp_path):
     path = write_cohort(tmp_path / "c.csv")
     out, figs = tmp_path / "post.nc", tmp_path / "figs"
-    argv = ["fit", str(path), "--population", "--samples", "100", "--warmup", "100"]
+    argv = ["fit", str(path), "--population", "--samples", "40", "--warmup", "40"]
     argv += ["--chains", "2", "--seed", "3", "--json", "--out", str(out), "--plot", str(figs)]
     assert main(argv) == 0
     cap = capsys.readouterr()

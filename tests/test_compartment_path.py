@@ -129,7 +129,9 @@ CASES = {
 @pytest.mark.parametrize("name", list(CASES))
 def test_piecewise_engine_matches_a_tight_ode_solve(name):
     task, model, mode, mvc = CASES[name]
-    kw = dict(mode=mode, mvc=mvc, samples_per_phase=9)
+    # 257 samples per phase: dense enough for the least margin's reference below, so one tight
+    # ODE solve (one compile) serves every comparison.
+    kw = dict(mode=mode, mvc=mvc, samples_per_phase=257)
     fast = jf.simulate(task, OPERATOR, model, method="piecewise", **kw)
     ode = jf.simulate(
         task, OPERATOR, model, method="ode", rtol=1e-12, atol=1e-12, max_steps=400_000, **kw
@@ -150,13 +152,10 @@ def test_piecewise_engine_matches_a_tight_ode_solve(name):
     assert np.all(np.abs(r_exact[finite] - r_samples[finite]) < task.t_push / 8)
     # The least margin at the nodes (closed forms) against the ODE's 257 samples per phase,
     # for the groups that stay safe; NaN for those past their risk (ranked by risk time).
-    dense = jf.simulate(
-        task, OPERATOR, model, method="ode", mode=mode, mvc=mvc, rtol=1e-12, atol=1e-12,
-        max_steps=400_000, samples_per_phase=257,
-    ).summary  # fmt: skip
     least = np.asarray(s.least_margin)
     assert np.array_equal(np.isnan(least), finite)
-    np.testing.assert_allclose(least[~finite], np.asarray(dense.least_margin)[~finite], atol=1e-3)
+    dense = np.asarray(ode.summary.least_margin)
+    np.testing.assert_allclose(least[~finite], dense[~finite], atol=1e-3)
 
 
 @pytest.mark.slow

@@ -4,6 +4,7 @@ verification by `simulate`, the fixed-rest family, and its errors."""
 import dataclasses
 import math
 
+import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -194,8 +195,11 @@ def test_fast_schedule_outcome_with_a_lunch_equals_the_periodic_path(operator):
     plain = dataclasses.replace(
         task, rest_every=0, rest_duration=0.0, lunch_after=0, lunch_duration=0.0
     )
-    cyc, _, _ = recovery_cycle(plain, operator, model, STRENGTH, mode="phase", mvc="variable")
-    out = rp.outcome_with_lunch(cyc, 900.3, 8.0, 10.0, 30, 240.0, mode="phase")
+    # Each under one jit (run eagerly, their hundreds of small operations compile one by one).
+    cycle = eqx.filter_jit(lambda t: recovery_cycle(t, operator, model, STRENGTH, mode="phase",
+                                                    mvc="variable")[0])  # fmt: skip
+    cyc = cycle(plain)
+    out = eqx.filter_jit(rp.outcome_with_lunch)(cyc, 900.3, 8.0, 10.0, 30, 240.0, mode="phase")
     ref = jf.periodic_summary(task, operator, model, STRENGTH)
     np.testing.assert_allclose(out.cem_final, ref.cem_final, rtol=1e-12)
     np.testing.assert_allclose(out.risk_time, ref.risk_time, rtol=1e-12)

@@ -395,18 +395,19 @@ def test_lunch_per_case(operator):
     light = {"p0_x": 0.3, "p0_z": 0.1, "pf_x": 0.4, "pf_z": 0.1, "push_force": 10.0}
     res = jf.sweep(
         {
-            "lunch": ["none", "30min after 1h", "20min after 30min", "2h after 2h"],
+            # A clock-time lunch (parsed per case: 450 and 514 cycles) and a count of cycles
+            # (one static count, so one compiled group) that ends after the shift.
+            "lunch": ["none", "30min after 1h", "2h after 1000 cycles"],
             "t_push": [5.0, 4.0],
         },
         fixed={"minutes": 180.0, "pull_force": 5.0, **light},
         model="ma-recovery",
     )
-    assert res.valid.sum() == 6
-    assert "the lunch" in res.reason[6] and "must end before the shift does" in res.reason[6]
+    assert res.valid.sum() == 4
+    for i in (4, 5):
+        assert "the lunch" in res.reason[i] and "must end before the shift does" in res.reason[i]
     model = jf.MaRecovery()
-    for i, (spec, tp) in enumerate(
-        (s, t) for s in ("none", "30min after 1h", "20min after 30min") for t in (5.0, 4.0)
-    ):
+    for i, (spec, tp) in enumerate((s, t) for s in ("none", "30min after 1h") for t in (5.0, 4.0)):
         base = jf.Task(
             p0=(0.3, 0.1), pf=(0.4, 0.1), push_force=10.0, pull_force=5.0, t_push=tp,
             duration=10800.0,
