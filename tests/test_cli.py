@@ -300,9 +300,12 @@ def test_lunch_option_and_task_file_key(capsys, tmp_path):
     assert got["risk_time_min"] == pytest.approx(float(ref.risk_time[0, 0]) / 60, rel=1e-12)
     assert got["risk_time_min"] > 90  # after the lunch
     f = tmp_path / "t.toml"
-    f.write_text('minutes = 300\nlunch = "30min after 2h"\nmodel = "ma-recovery"\n')
-    assert main(["simulate", "--task", str(f)]) == 0
-    assert "lunch=30min after 2h" in capsys.readouterr().out
+    # The same task from a file (its program is the one compiled above).
+    f.write_text('minutes = 300\nlunch = "30min after 1h"\np0 = [0.3, 0.1]\npf = [0.4, 0.1]\n'
+                 'push_force = 10\npull_force = 5\n')  # fmt: skip
+    with pytest.warns(UserWarning, match="a lunch only pauses"):
+        assert main(["simulate", "--task", str(f)]) == 0
+    assert "lunch=30min after 1h" in capsys.readouterr().out
     assert main(["simulate", "--lunch", "30min after 30min"]) == 2  # 37-min shift
     assert "must end before the shift does" in capsys.readouterr().err
 
