@@ -1,26 +1,7 @@
-from pathlib import Path
-
 import jax
 import pytest
 
 jax.config.update("jax_enable_x64", True)
-
-# The suite's compiled programs are kept on disk between its processes (the two xdist workers,
-# the default run and the slow set): JAX's persistent compilation cache, in the checkout's
-# `.pytest_cache` (git-ignored; a clean checkout starts empty). A program compiled by one worker
-# is loaded, not recompiled, by the other and by the slow set. Only this test process is
-# configured (the CLI's own cache is tested in its subprocesses, which set theirs), and JAX
-# leaves out programs with host callbacks (Equinox's in-graph checks), so what the tests
-# compute is unchanged: a kept program is the same XLA executable.
-_CACHE = Path(__file__).resolve().parent.parent / ".pytest_cache" / "jax-compilation-cache"
-jax.config.update("jax_compilation_cache_dir", str(_CACHE))
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
-try:  # JAX bounds the cache (least recently used out) only with `filelock` installed
-    import filelock  # noqa: F401
-
-    jax.config.update("jax_compilation_cache_max_size", 2 * 1024**3)
-except ImportError:  # unbounded: `rm -rf .pytest_cache` clears it
-    pass
 
 
 @pytest.fixture(scope="session")
