@@ -5,6 +5,10 @@ import pytest
 
 from jaxfatigue.cli import main
 
+# One xdist worker runs this module (`--dist loadgroup`): its fits of the same data share
+# their compiled programs (the in-process fresh fit below among them).
+pytestmark = pytest.mark.xdist_group("cli_fit")
+
 
 def met(k, f):
     return -np.log(f) / (k / 60.0 * f)
@@ -99,8 +103,8 @@ def test_fit_with_kept_programs_equals_a_fresh_fit(tmp_path, capsys):
         ).stdout
         for _ in range(2)  # the first keeps the programs, the second loads them
     ]
-    # The fresh fit: in this process, which keeps no programs (its compiled ones are those
-    # of the other tests here that fit the same data).
+    # The fresh fit: in this process, which keeps no programs; it reuses those the module's
+    # other fits of this data compiled in this worker.
     assert main(["fit", str(path), "--json"]) == 0
     runs.append(capsys.readouterr().out)
     assert runs[0] == runs[1] == runs[2]

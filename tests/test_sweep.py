@@ -395,7 +395,7 @@ def test_lunch_per_case(operator):
     light = {"p0_x": 0.3, "p0_z": 0.1, "pf_x": 0.4, "pf_z": 0.1, "push_force": 10.0}
     res = jf.sweep(
         {
-            # A clock-time lunch (parsed per case: 450 and 514 cycles) and a count of cycles
+            # A clock-time lunch (parsed per case: 360 and 400 cycles) and a count of cycles
             # (one static count, so one compiled group) that ends after the shift.
             "lunch": ["none", "30min after 1h", "2h after 1000 cycles"],
             "t_push": [5.0, 4.0],
