@@ -97,6 +97,20 @@ def test_same_key_same_draws_and_another_key_others(fitted):
 
 
 @pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
+def test_a_second_cohort_of_the_same_shapes_compiles_nothing(fitted, caplog):
+    # The sampler is one program per settings and data shapes, the data its arguments: a
+    # new cohort of the same shapes only runs it (NumPyro's MCMC driver compiled its loop
+    # again at every run).
+    other, _ = cohort(5, 10, 3, mu=(0.2, -0.1), sigma=(0.45, 0.3))
+    with jax.log_compiles(), caplog.at_level("WARNING"):
+        caplog.clear()
+        res = jf.fit_population(jf.Ma2009(1.0, 1.0), other, key=3, **SMALL)
+    compiled = [r.getMessage() for r in caplog.records if "Compiling" in r.getMessage()]
+    assert compiled == []
+    assert res.mu.shape == (2, 300, 2) and np.all(np.isfinite(res.mu))
+
+
+@pytest.mark.slow  # compile-heavy: with the slow set (default suite < 5 min)
 def test_json_summary(fitted):
     _, _, res = fitted
     d = res.to_dict()

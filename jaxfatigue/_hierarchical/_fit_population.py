@@ -20,12 +20,10 @@ from .._solve._simulate import Mode, MvcMode, _options
 from .._task._trajectory import Task
 from .._validation import warn_if_float32
 from ._diagnostics import ess_bulk, split_rhat
-from ._likelihood import Predictor, has_exact_hold, numpyro_model
+from ._likelihood import Predictor, has_exact_hold
+from ._nuts import as_arrays, nuts_program
 from ._result import QUANTILES, EnduranceCurves, PopulationFit
 
-#: Compiled samplers, by everything that fixes their program (NumPyro re-uses an MCMC's
-#: compiled chain for new data of the same shapes when `jit_model_args=True`).
-_SAMPLERS: dict = {}
 _CURVE_DRAWS = 1000
 _CURVE_LOADS = np.linspace(0.05, 0.95, 37)
 
@@ -69,35 +67,6 @@ def _key(key):
     if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
         return jax.random.key_data(key)
     return key
-
-
-def _sampler(
-    predictor, num_warmup, num_samples, num_chains, target_accept, max_tree_depth, dense_mass
-):
-    from numpyro.infer import MCMC, NUTS, init_to_median
-
-    cache_key = (
-        predictor, num_warmup, num_samples, num_chains, target_accept, max_tree_depth,
-        dense_mass,
-    )  # fmt: skip
-    if cache_key not in _SAMPLERS:
-        kernel = NUTS(
-            lambda base, d, priors, context: numpyro_model(predictor, base, d, priors, context),
-            target_accept_prob=target_accept,
-            max_tree_depth=max_tree_depth,
-            init_strategy=init_to_median(num_samples=15),
-            dense_mass=dense_mass,
-        )
-        _SAMPLERS[cache_key] = MCMC(
-            kernel,
-            num_warmup=num_warmup,
-            num_samples=num_samples,
-            num_chains=num_chains,
-            chain_method="vectorized",
-            progress_bar=False,
-            jit_model_args=True,
-        )
-    return _SAMPLERS[cache_key]
 
 
 @eqx.filter_jit
@@ -168,8 +137,10 @@ def fit_population(
     Endurance times come from the model's closed form where it has one
     ([`jaxfatigue.AbstractFatigueModel.hold_endurance_time`][]: Ma2009, MaRecovery, the
     3CC), else from the diffrax solve with forward-mode derivatives, as do capacity series.
-    The chains run vectorised (`chain_method="vectorized"`) on one device; each starts at
-    the median of 15 prior draws (so chains start apart).
+    The chains run vectorised on one device, NumPyro's NUTS kernel in one compiled program
+    (a second fit of data of the same shapes, with the same sampler settings, does not
+    compile again); each chain starts at the median of 15 prior draws (so chains start
+    apart).
 
     **Arguments:**
 
@@ -261,13 +232,13 @@ def fit_population(
             "time is 0 at relative_load = 1)"
         )
 
-    mcmc = _sampler(
+    run = nuts_program(
         predictor, num_warmup, num_samples, num_chains, float(target_accept_prob),
         max_tree_depth, bool(dense_mass),
     )  # fmt: skip
-    mcmc.run(_key(key), model, stacked, all_priors, context, extra_fields=("diverging",))
-    draws = {k: np.asarray(v) for k, v in mcmc.get_samples(group_by_chain=True).items()}
-    diverging = np.asarray(mcmc.get_extra_fields(group_by_chain=True)["diverging"])
+    chains = run(_key(key), *as_arrays((model, stacked, all_priors, context)))
+    draws = {k: np.asarray(v) for k, v in chains.samples.items()}
+    diverging = np.asarray(chains.diverging)
 
     mu = np.stack([draws[f"mu_{n}"] for n in names], axis=-1)
     sigma = np.stack([draws[f"sigma_{n}"] for n in names], axis=-1)

@@ -162,7 +162,10 @@ def force_sensitivity(jf, task, operator, model, kw, horizon, *, base, step=0.1)
             return s.risk_cycles[j, g] * cycle_time
 
         forces = jax.numpy.stack([longer.push_force, longer.pull_force])
-        trend = np.asarray(jax.grad(smooth_risk)(forces))
+        # One compiled program (forward and backward): an eager `jax.grad` around the
+        # summary's own `jit` compiles its forward and its transpose apart, about twice the
+        # time (lunch task: 29 s against 17 s on a 2-core machine).
+        trend = np.asarray(eqx.filter_jit(jax.grad(smooth_risk))(forces))
         out["push_force"]["trend_s_per_N"] = float(trend[0])
         out["pull_force"]["trend_s_per_N"] = float(trend[1])
     return out
