@@ -266,7 +266,8 @@ def _periodic_summary(
     invalid cases themselves). For the three-compartment model `max_phases` is required
     and `loop="while"` is cheaper under `vmap` (forward-mode differentiable only). `cem0`
     (`(2, 2)`, N·m; Ma's models, a task without a lunch): Γcem at the start instead of the
-    rested Γ_MVC."""
+    rested Γ_MVC, or a function giving it from the rested Γ_MVC `(2, 2)` (Ma2009) or from
+    the cycle (`_recovery_periodic.Cycle`, MaRecovery)."""
     if task.lunch_after:
         if isinstance(model, ThreeCompartment):
             raise ValueError(_NO_LUNCH_3CC)
@@ -317,6 +318,8 @@ def _periodic_summary(
         mvc0 = jnp.stack([push.mvc[0][:, 0], pull.mvc[0][:, 1]], axis=1)
     else:
         mvc0 = mvc_c
+    if callable(cem0):
+        cem0 = cem0(mvc0)
     log_mvc0 = jnp.log(jnp.maximum(mvc0 if cem0 is None else cem0, 1e-300))
     cem_final = jnp.exp(log_mvc0 - k * total)
 
@@ -452,25 +455,34 @@ def _lunch_summary(task, operator, model, strength, **options):
     """A shift with a lunch: the morning (`lunch_after` cycles, from rest), the lunch (Ma2009
     pauses; MaRecovery recovers towards the Γ_MVC at `p0`, in closed form), then the
     afternoon, which starts the schedule afresh from the capacity after the lunch. Each part
-    is a lunch-free shift of the exact periodic path."""
+    is a lunch-free shift of the exact periodic path, both from one `lax.scan` of two steps
+    (the capacity carried across the lunch): the compiled program holds the path once, not
+    twice (about half the compile time)."""
     start, lunch = task.lunch_start, task.lunch_duration
-    morning = _periodic_summary(task.without_lunch(start), operator, model, strength, **options)
-    after_morning = morning.cem_final
-    if isinstance(model, MaRecovery):
+    recovers = isinstance(model, MaRecovery)
 
-        def cem0(cyc):
-            return cyc.mvc_rest + (after_morning - cyc.mvc_rest) * jnp.exp(-cyc.r * lunch)
+    def part(after, xs):
+        duration, first = xs  # the part's length (s); whether it is the morning
 
-    else:
-        cem0 = after_morning
-    afternoon = _periodic_summary(
-        task.without_lunch(task.duration - start - lunch),
-        operator,
-        model,
-        strength,
-        cem0=cem0,
-        **options,
-    )
+        if recovers:
+
+            def cem0(cyc):
+                recovered = cyc.mvc_rest + (after - cyc.mvc_rest) * jnp.exp(-cyc.r * lunch)
+                return jnp.where(first, cyc.mvc0, recovered)
+
+        else:
+
+            def cem0(mvc0):
+                return jnp.where(first, mvc0, after)
+
+        s = _periodic_summary(
+            task.without_lunch(duration), operator, model, strength, cem0=cem0, **options
+        )
+        return s.cem_final.astype(after.dtype), s
+
+    lengths = jnp.stack(jnp.broadcast_arrays(start, task.duration - start - lunch))
+    _, parts = jax.lax.scan(part, jnp.zeros((2, 2)), (lengths, jnp.array([True, False])))
+    morning, afternoon = (jax.tree_util.tree_map(lambda x, i=i: x[i], parts) for i in (0, 1))
     in_morning = jnp.isfinite(morning.risk_time)
     return PeriodicSummary(
         mvc_initial=morning.mvc_initial,
