@@ -188,7 +188,7 @@ def test_gradients_match_finite_differences():
 
     theta = jnp.array([0.2, 0.4, 40.0])
     assert np.isfinite(float(f(theta)))
-    g = jax.grad(f)(theta)
+    g = jax.jit(jax.grad(f))(theta)  # one program (an eager grad compiles two)
     eps = np.array([1e-5, 1e-5, 1e-4])
     for i in range(3):
         e = jnp.zeros(3).at[i].set(eps[i])

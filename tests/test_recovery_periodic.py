@@ -107,10 +107,16 @@ def test_static_posture_matches_its_closed_form(operator, rww):
     np.testing.assert_allclose(np.asarray(s.risk_time)[fin], risk[fin], rtol=1e-9)
 
 
+#: Rest schedules (cycles between rests, static), one per assignment mode: each distinct
+#: (mode, schedule, recover_while_working) is one compiled program per engine, so 9 cases
+#: compile 6 of them (each ~15 s here per engine), not one per case.
+_SCHEDULES = (0, 2, 5)
+
+
 def _random_case(rng, i):
     x, z = rng.uniform(0.25, 0.45), rng.uniform(-0.15, 0.2)
     amp = rng.uniform(0.08, 0.2)
-    m = int(rng.integers(0, 6))
+    m = _SCHEDULES[i % 3]
     task = jf.Task(
         p0=(x, z),
         pf=(x + amp, z + rng.uniform(-0.05, 0.05)),

@@ -392,17 +392,24 @@ def test_lunch_per_case(operator):
     """A `lunch` axis: each case equals the periodic path of the Task with that lunch (parsed
     with that case's cycle), and a lunch that does not end before the shift is flagged for
     its case alone, with the reason."""
+    from jaxfatigue._batch._engine import batch_program
+
     light = {"p0_x": 0.3, "p0_z": 0.1, "pf_x": 0.4, "pf_z": 0.1, "push_force": 10.0}
+    compiled = batch_program.cache_info().misses
     res = jf.sweep(
         {
             # A clock-time lunch (parsed per case: 360 and 400 cycles) and a count of cycles
-            # (one static count, so one compiled group) that ends after the shift.
+            # that ends after the shift.
             "lunch": ["none", "30min after 1h", "2h after 1000 cycles"],
             "t_push": [5.0, 4.0],
         },
         fixed={"minutes": 180.0, "pull_force": 5.0, **light},
         model="ma-recovery",
     )
+    # The periodic engine takes each case's lunch cycles traced: one program for the cases
+    # without a lunch, one for every lunch (not one per cycle count; fewer if another test
+    # of this worker built one already).
+    assert batch_program.cache_info().misses - compiled <= 2
     assert res.valid.sum() == 4
     for i in (4, 5):
         assert "the lunch" in res.reason[i] and "must end before the shift does" in res.reason[i]

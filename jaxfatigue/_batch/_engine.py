@@ -78,7 +78,9 @@ class Static(eqx.Module):
     max_steps: int = eqx.field(static=True)
     #: `(shoulder_min, shoulder_max, elbow_min, elbow_max)` in degrees, or `None`: no check.
     rom: tuple[float, float, float, float] | None = eqx.field(static=True, default=None)
-    #: Cycles before the lunch (0: none); its length is the case's `lunch_duration`.
+    #: Cycles before the lunch (0: none); its length is the case's `lunch_duration`. With a
+    #: `lunch_cycles` parameter (the periodic engine) only whether there is a lunch: the
+    #: count is then each case's own (traced), and one program serves every lunch.
     lunch_after: int = eqx.field(static=True, default=0)
 
 
@@ -156,8 +158,8 @@ def _input_flags(p, st: Static, model_keys):
 
 def lunch_start(p, st: Static):
     """Clock time (s) at which a case's lunch starts (`Task.lunch_start` from the case's
-    parameters; NumPy or JAX arrays)."""
-    n, m = st.lunch_after, st.rest_every
+    parameters, its `lunch_cycles` where it has one; NumPy or JAX arrays)."""
+    n, m = p.get("lunch_cycles", st.lunch_after), st.rest_every
     rests = (n - 1) // m if m else 0
     return n * (p["t_push"] + p["t_pull"]) + rests * p["rest_duration"]
 
@@ -181,6 +183,8 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
         strength = ScaledStrength(strength, jnp.stack([safe_p[k] for k in STRENGTH_KEYS]))
     if st.method in ("periodic", "piecewise"):
         extra = {"max_phases": st.n_phases, "loop": "while"} if st.method == "piecewise" else {}
+        if st.lunch_after and "lunch_cycles" in safe_p:
+            extra["lunch_cycles"] = safe_p["lunch_cycles"]
         s = _periodic_summary(task, operator, model, strength, mode=st.mode, mvc=st.mvc, **extra)
         out = {k: getattr(s, k) for k in OUTPUTS}
         flags |= jnp.where(ok, s.flags, 0)
@@ -229,6 +233,8 @@ def _safe_value(key: str, st: Static):
     (a shift long enough for the group's lunch after its cycles of 10 s)."""
     if key == "duration" and st.lunch_after:
         return _SAFE["duration"] + 10.0 * st.lunch_after
+    if key == "lunch_cycles":
+        return float(st.lunch_after)
     if key in _SAFE:
         return _SAFE[key]
     return getattr(get_model(st.model).preset(), key)

@@ -261,19 +261,22 @@ def _periodic_summary(
     max_phases: int | None = None,
     loop: str = "scan",
     cem0: Array | None = None,
+    lunch_cycles: Array | None = None,
 ) -> PeriodicSummary:
     """`periodic_summary` without input checks (the sweep and the layout search mask
     invalid cases themselves). For the three-compartment model `max_phases` is required
     and `loop="while"` is cheaper under `vmap` (forward-mode differentiable only). `cem0`
     (`(2, 2)`, N·m; Ma's models, a task without a lunch): Γcem at the start instead of the
     rested Γ_MVC, or a function giving it from the rested Γ_MVC `(2, 2)` (Ma2009) or from
-    the cycle (`_recovery_periodic.Cycle`, MaRecovery)."""
+    the cycle (`_recovery_periodic.Cycle`, MaRecovery). `lunch_cycles` (a task with a
+    lunch): the cycles before the lunch as a (traced) number instead of the static
+    `task.lunch_after`, so that one compiled program serves every lunch (the sweep)."""
     if task.lunch_after:
         if isinstance(model, ThreeCompartment):
             raise ValueError(_NO_LUNCH_3CC)
         return _lunch_summary(
-            task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
-            max_roots=max_roots,
+            task, operator, model, strength, lunch_cycles, mode=mode, mvc=mvc, pieces=pieces,
+            nodes=nodes, max_roots=max_roots,
         )  # fmt: skip
     if isinstance(model, ThreeCompartment):
         return _cp.summary(
@@ -451,14 +454,20 @@ _NO_LUNCH_3CC = (
 )
 
 
-def _lunch_summary(task, operator, model, strength, **options):
+def _lunch_summary(task, operator, model, strength, lunch_cycles=None, **options):
     """A shift with a lunch: the morning (`lunch_after` cycles, from rest), the lunch (Ma2009
     pauses; MaRecovery recovers towards the Γ_MVC at `p0`, in closed form), then the
     afternoon, which starts the schedule afresh from the capacity after the lunch. Each part
     is a lunch-free shift of the exact periodic path, both from one `lax.scan` of two steps
     (the capacity carried across the lunch): the compiled program holds the path once, not
-    twice (about half the compile time)."""
-    start, lunch = task.lunch_start, task.lunch_duration
+    twice (about half the compile time). `lunch_cycles`: the cycles before the lunch, traced
+    (default: the static `task.lunch_after`)."""
+    lunch = task.lunch_duration
+    if lunch_cycles is None:
+        n, start = task.lunch_after, task.lunch_start
+    else:
+        n, m = lunch_cycles, task.rest_every
+        start = n * task.period + ((n - 1) // m if m else 0.0) * task.rest_duration
     recovers = isinstance(model, MaRecovery)
 
     def part(after, xs):
@@ -491,9 +500,7 @@ def _lunch_summary(task, operator, model, strength, **options):
         peak_load=jnp.maximum(morning.peak_load, afternoon.peak_load),
         torque_peak=jnp.maximum(morning.torque_peak, afternoon.torque_peak),
         cycle_integral=morning.cycle_integral,
-        risk_cycles=jnp.where(
-            in_morning, morning.risk_cycles, task.lunch_after + afternoon.risk_cycles
-        ),
+        risk_cycles=jnp.where(in_morning, morning.risk_cycles, n + afternoon.risk_cycles),
         least_margin=jnp.minimum(morning.least_margin, afternoon.least_margin),
         flags=morning.flags | afternoon.flags,
     )

@@ -472,6 +472,13 @@ def sweep(
     for k in model_keys:
         num[k] = np.asarray(table[k], dtype=float)
     param_keys = (*TASK_KEYS, *BODY_KEYS, *STRENGTH_KEYS, *model_keys)
+    lunch_group = num["lunch_after"]
+    if method == "periodic" and np.any(num["lunch_after"] > 0):
+        # The periodic engine takes each case's lunch cycle count traced: one compiled group
+        # for every lunch (a clock-time lunch parses to a count per case).
+        num["lunch_cycles"] = np.asarray(num["lunch_after"], dtype=float)
+        param_keys = (*param_keys, "lunch_cycles")
+        lunch_group = np.minimum(num["lunch_after"], 1)
 
     keys = np.array(
         [
@@ -481,7 +488,7 @@ def sweep(
                 table["mode"],
                 table["mvc"],
                 num["rest_every"],
-                num["lunch_after"],
+                lunch_group,
                 strict=True,
             )
         ]
