@@ -34,3 +34,20 @@ def _release_compiled_programs():
 
         jax.clear_caches()
         gc.collect()
+
+
+def pytest_runtest_logreport(report):
+    """With `JAXFATIGUE_TEST_TIMES=S` in the environment (`.ci/run` sets it), print each test
+    that took more than S seconds as it finishes (setup and call), so that a CI log cut off by
+    its time limit still shows where the time went."""
+    import os
+
+    limit = os.environ.get("JAXFATIGUE_TEST_TIMES")
+    if not limit or report.when == "teardown" or report.duration <= float(limit):
+        return
+    if os.environ.get("PYTEST_XDIST_WORKER"):  # the controller prints what workers report
+        return
+    import sys
+
+    sys.stdout.write(f"\n[{report.duration:6.1f} s {report.when}] {report.nodeid}\n")
+    sys.stdout.flush()

@@ -356,8 +356,9 @@ def sweep(
     """Evaluate many cases of the task at once: per case, joint and muscle group, the risk
     time, Γcem at the end of the shift and the peak relative load.
 
-    Each group of cases with the same options (`sex`, `mode`, `mvc`, rest schedule) is one
-    jit-compiled, vmapped computation, run in chunks of `chunk` cases so that memory stays
+    Each group of cases with the same options (`sex`, `mode`, `mvc`, rest schedule; with
+    the ODE engine also the lunch's cycle count, which the periodic engine takes per case) is
+    one jit-compiled, vmapped computation, run in chunks of `chunk` cases so that memory stays
     bounded, with the chunks sharded across all local JAX devices (`jax.local_devices()`).
     Computed in float64 (scoped; the global JAX config is left alone).
 
