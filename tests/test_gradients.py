@@ -125,7 +125,7 @@ def test_simulate_gradients_across_torque_zeros_match_the_periodic_path():
     [("phase_signed", True, "ma2009"), ("torque_direction", True, "ma-recovery")],
 )
 def test_battery_in_every_mode_with_rests_and_recovery(mode, rest, model):
-    xs = check_battery(8, mode=mode, rest=rest, seed=1, model=model)
+    xs = check_battery(6, mode=mode, rest=rest, seed=1, model=model)  # 3 with interior zeros
     assert _zeros_inside(xs, rest) >= 2
 
 

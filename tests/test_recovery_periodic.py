@@ -108,8 +108,8 @@ def test_static_posture_matches_its_closed_form(operator, rww):
 
 
 #: Rest schedules (cycles between rests, static), one per assignment mode: each distinct
-#: (mode, schedule, recover_while_working) is one compiled program per engine, so 9 cases
-#: compile 6 of them (each ~15 s here per engine), not one per case.
+#: (mode, schedule, recover_while_working) is one compiled program per engine (each ~15 s
+#: here), so the random cases cover the 6 combinations with 6 programs, not one per draw.
 _SCHEDULES = (0, 2, 5)
 
 
@@ -185,7 +185,7 @@ def test_one_random_case_equals_diffrax(operator):
 def test_random_layouts_and_schedules_equal_diffrax(operator):
     rng = np.random.default_rng(0)
     reached = 0
-    for i in range(9):
+    for i in range(6):  # each (mode, schedule, recover_while_working) once
         task, model, mode = _random_case(rng, i)
         reached += _compare_with_diffrax(operator, task, model, mode)
     assert reached >= 3
