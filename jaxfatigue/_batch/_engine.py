@@ -16,7 +16,7 @@ from .._body._strength import ChaffinStrength, ScaledStrength
 from .._fatigue._models import get_model
 from .._solve._periodic import FLAG_MVC, _periodic_summary, path_reachable
 from .._solve._simulate import PROBLEM_SOLVE, _simulate, constant_mvc
-from .._task._trajectory import Task
+from .._task._trajectory import Task, lunch_start_time
 
 FLAG_P0, FLAG_PF, FLAG_PATH = 1, 2, 4
 FLAG_DURATION, FLAG_FORCE, FLAG_MODEL, FLAG_BODY, FLAG_FINITE = 8, 16, 32, 64, 512
@@ -159,9 +159,8 @@ def _input_flags(p, st: Static, model_keys):
 def lunch_start(p, st: Static):
     """Clock time (s) at which a case's lunch starts (`Task.lunch_start` from the case's
     parameters, its `lunch_cycles` where it has one; NumPy or JAX arrays)."""
-    n, m = p.get("lunch_cycles", st.lunch_after), st.rest_every
-    rests = (n - 1) // m if m else 0
-    return n * (p["t_push"] + p["t_pull"]) + rests * p["rest_duration"]
+    n = p.get("lunch_cycles", st.lunch_after)
+    return lunch_start_time(n, p["t_push"] + p["t_pull"], st.rest_every, p["rest_duration"])
 
 
 def _mvc_flag(task, operator):

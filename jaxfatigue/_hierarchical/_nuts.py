@@ -1,6 +1,6 @@
 """The compiled NUTS run behind [`jaxfatigue.fit_population`][]: NumPyro's NUTS kernel (its
 functional interface, `numpyro.infer.hmc.hmc`), the chains vectorised, warm-up and sampling
-in one `lax.scan`,, the whole run one program compiled once per sampler settings and data
+in one `lax.scan`, the whole run one program compiled once per sampler settings and data
 shapes, the data, priors and model passed to it as arguments.
 
 NumPyro's `MCMC` driver compiles its sampling loop again at every `run` when the chains are
@@ -13,8 +13,8 @@ import functools
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 
+from .._validation import as_float_array
 from ._likelihood import Predictor, numpyro_model
 
 
@@ -80,7 +80,6 @@ def nuts_program(
 
 
 def as_arrays(tree):
-    """`tree` with its Python floats as float64 arrays (traced, not compiled in)."""
-    return jax.tree_util.tree_map(
-        lambda x: jnp.asarray(x, dtype=float) if isinstance(x, float) else x, tree
-    )
+    """`tree` with its Python floats as arrays (traced, not compiled in; converted in NumPy,
+    no eager JAX operation)."""
+    return jax.tree_util.tree_map(lambda x: as_float_array(x) if isinstance(x, float) else x, tree)

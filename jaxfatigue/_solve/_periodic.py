@@ -28,7 +28,7 @@ from .._body._strength import AbstractStrength
 from .._fatigue._ma import Ma2009, MaRecovery
 from .._fatigue._three_compartment import ThreeCompartment
 from .._task._groups import MODES, MVC_MODES
-from .._task._trajectory import PULL, PUSH, REST, Task
+from .._task._trajectory import PULL, PUSH, REST, Task, lunch_start_time
 from .._validation import check_choice, is_traced, warn_if_float32
 from . import _compartment_path as _cp
 from . import _recovery_periodic as _rp
@@ -466,8 +466,8 @@ def _lunch_summary(task, operator, model, strength, lunch_cycles=None, **options
     if lunch_cycles is None:
         n, start = task.lunch_after, task.lunch_start
     else:
-        n, m = lunch_cycles, task.rest_every
-        start = n * task.period + ((n - 1) // m if m else 0.0) * task.rest_duration
+        n = lunch_cycles
+        start = lunch_start_time(n, task.period, task.rest_every, task.rest_duration)
     recovers = isinstance(model, MaRecovery)
 
     def part(after, xs):

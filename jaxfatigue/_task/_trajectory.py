@@ -171,15 +171,22 @@ class Task(eqx.Module):
     def lunch_start(self) -> Float[Array, ""]:
         """Clock time (s) at which the lunch starts: the end of cycle `lunch_after`, the
         rests before it included (0 without a lunch)."""
-        n, m = self.lunch_after, self.rest_every
-        if n == 0:
+        if self.lunch_after == 0:
             return jnp.zeros_like(self.duration)
-        return n * self.period + ((n - 1) // m if m else 0) * self.rest_duration
+        return lunch_start_time(self.lunch_after, self.period, self.rest_every, self.rest_duration)
 
     def without_lunch(self, duration: Float[ArrayLike, ""]) -> "Task":
         """The same work and rest schedule for `duration` s, without the lunch: the morning
         (`duration = lunch_start`) or the afternoon, which starts afresh."""
         return dataclasses.replace(self, duration=duration, lunch_after=0, lunch_duration=0.0)
+
+
+def lunch_start_time(n, period, rest_every: int, rest_duration):
+    """Clock time (s) at which a lunch after `n` >= 1 cycles of `period` s starts, the rests
+    of `rest_duration` s after every `rest_every` cycles before it included (`n`, `period`,
+    `rest_duration`: numbers or arrays, traced or not; `rest_every`: a static int)."""
+    rests = (n - 1) // rest_every if rest_every else 0
+    return n * period + rests * rest_duration
 
 
 def _task_fields(t: Task) -> list:
