@@ -1,9 +1,12 @@
+import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import jaxfatigue as jf
 from jaxfatigue._fit._fit import _Problem, _Residuals, _stack
+from jaxfatigue._solve._simulate import _options
 
 K_TRUE = (1.3, 0.7)  # min⁻¹
 
@@ -114,6 +117,29 @@ def test_loss_gradient_through_diffrax_matches_finite_differences():
     h = 1e-5
     fd = [(pb.loss_u(u + h * e, d) - pb.loss_u(u - h * e, d)) / (2 * h) for e in jnp.eye(2)]
     np.testing.assert_allclose(g, fd, rtol=1e-6)
+
+
+@pytest.mark.slow
+def test_a_failed_trial_solve_is_a_rejected_point_not_an_error():
+    """A line-search trial point with a stiff rate (R = 1e6 min⁻¹: the solver's step budget
+    runs out) predicts NaN, a loss the search rejects, instead of raising and ending the whole
+    fit; where the solve succeeds the prediction is the throwing one's (= `capacity_at`), and
+    the throwing residuals (a fit's start) still raise with the solver's message."""
+    task = jf.Task(duration=60.0, rest_every=2, rest_duration=10.0)
+    o = _options(task, None, jf.MaRecovery(), None, "phase", "variable", None, 1e-10, 1e-10, None)
+    opts = {"task": o.task, "operator": o.operator, "strength": o.strength}
+    static = ("phase", "variable", o.n, 1e-10, 1e-10, o.max_steps)
+    t = np.array([0.0, 30.0, 60.0])
+    d = {"t": jnp.asarray(t), "joint": jnp.array([0, 0, 1]), "group": jnp.array([0, 1, 0])}
+    d["obs"] = jnp.ones(3)
+    searching = eqx.filter_jit(lambda m: _Residuals("capacity", opts, static, False).predict(m, d))
+    stiff, fine = jf.MaRecovery(R_shoulder=1e6), jf.MaRecovery(k_shoulder=1.3, R_elbow=0.2)
+    assert np.all(np.isnan(searching(stiff)[0]))
+    cem = np.asarray(jf.capacity_at(task, None, fine, t, rtol=1e-10, atol=1e-10))
+    np.testing.assert_allclose(searching(fine)[0], cem[[0, 1, 2], [0, 0, 1], [0, 1, 0]], rtol=1e-9)
+    throwing = eqx.filter_jit(lambda m: _Residuals("capacity", opts, static).predict(m, d))
+    with pytest.raises(Exception, match="maximum number of solver steps"):
+        jax.block_until_ready(throwing(stiff))
 
 
 @pytest.mark.slow

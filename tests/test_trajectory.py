@@ -182,3 +182,23 @@ def test_lunch_end_is_checked_under_jit():
     assert float(f(200.0)) == 200.0
     with pytest.raises(Exception, match="the lunch must end before the shift does"):
         jax.block_until_ready(f(150.0))
+
+
+def test_num_phases_of_a_concrete_task_inside_a_callers_jit():
+    """A task built outside a user's `jit` is concrete inside it: its phase count (which
+    sizes every simulation) is found there too, rests and lunch included, as eagerly."""
+    tasks = [
+        jf.Task(duration=400.0, rest_every=3, rest_duration=20.0),
+        jf.Task(
+            duration=400.0, rest_every=3, rest_duration=20.0, lunch_after=5, lunch_duration=60.0
+        ),
+    ]
+    seen = []
+
+    @jax.jit
+    def f(x):
+        seen.extend(jf.num_phases(t) for t in tasks)
+        return x
+
+    f(1.0)
+    assert seen == [jf.num_phases(t) for t in tasks]

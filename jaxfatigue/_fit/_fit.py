@@ -1,5 +1,6 @@
 """`fit`: identify fatigue-model parameters from measured data, through the diffrax solve."""
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from typing import Literal
@@ -119,6 +120,9 @@ class _Residuals(eqx.Module):
     kind: str = eqx.field(static=True)
     opts: dict
     static: tuple = eqx.field(static=True)
+    # Without `throw` a failed solve predicts NaN (a loss a line search rejects) instead of
+    # raising: a trial point far from the optimum (a stiff recovery rate) must not end a fit.
+    throw: bool = eqx.field(static=True, default=True)
 
     def predict(self, model, d):
         """The model's prediction and the observation, both on the residual's scale (log
@@ -133,7 +137,7 @@ class _Residuals(eqx.Module):
             return jnp.log(pred), jnp.log(d["obs"])
         mode, mvc, n, rtol, atol, steps = self.static
         o = self.opts
-        cem, _ = _capacity_at(
+        cem, problem = _capacity_at(
             o["task"],
             o["operator"],
             model,
@@ -146,8 +150,12 @@ class _Residuals(eqx.Module):
             atol,
             steps,
             diffrax.ForwardMode(),
+            throw=self.throw,
         )
-        return cem[jnp.arange(cem.shape[0]), d["joint"], d["group"]], d["obs"]
+        pred = cem[jnp.arange(cem.shape[0]), d["joint"], d["group"]]
+        if not self.throw:
+            pred = jnp.where(problem == 0, pred, jnp.nan)
+        return pred, d["obs"]
 
     def __call__(self, model, d):
         pred, y = self.predict(model, d)
@@ -194,8 +202,13 @@ class _Problem(eqx.Module):
 def _make_optimizer(name, learning_rate):
     if name == "adam":
         return optax.adam(learning_rate)
-    # The line search is ours (`_chunk`): each trial point needs the gradient anyway, which
-    # forward mode gives with the value at little extra cost.
+    # The line search is ours (`_chunk`): each trial point gets value and gradient in one
+    # forward-mode solve. optax's `scale_by_backtracking_linesearch` (value-only trial points,
+    # then one more solve for the gradient: its `store_grad` needs reverse mode) reaches the
+    # same optimum (to 3e-9) with 1.3-1.4x the solves: 1.04-1.64x our time on MaRecovery
+    # capacity fits, 0.88-0.92x on Huber endurance fits, in three runs of
+    # experiments/benchmarks/fit_linesearch.py (FIT_LINESEARCH_BENCHMARK.md); `fit` with it
+    # in place of ours took 11.5 s against 4.1-6.0 s on the least-squares capacity fit.
     return optax.lbfgs(linesearch=None)
 
 
@@ -497,6 +510,9 @@ def fit(
         opts = {"task": o.task, "operator": o.operator, "strength": o.strength}
         residuals = _Residuals("capacity", opts, (mode, mvc, o.n, rtol, atol, o.max_steps))
     pb = _Problem(model, residuals, names, loss, float(huber_delta))
+    # The start and the statistics raise on a failed solve (its message names the cause);
+    # the search's trial points do not (a failed one is rejected, see `_Residuals.throw`).
+    search = dataclasses.replace(pb, residuals=dataclasses.replace(residuals, throw=False))
 
     # Everything around the three compiled programs is NumPy: with kept programs (the CLI)
     # each eager JAX operation would cost a compilation-cache lookup.
@@ -522,7 +538,7 @@ def fit(
     done_steps = 0
     while done_steps < int(max_steps) and not np.all(np.asarray(carry.done)):
         length = min(int(chunk), int(max_steps) - done_steps)
-        args = (pb, optimizer, learning_rate, gtol, xtol, carry, stacked, length)
+        args = (search, optimizer, learning_rate, gtol, xtol, carry, stacked, length)
         out = jax.tree_util.tree_structure((carry, 0))
         carry, values = _programs.call("fit_chunk", _chunk, args, out)
         history.append(np.asarray(values))

@@ -238,8 +238,16 @@ def num_phases(task: Task) -> int:
             "the number of phases must be static: the task's durations are traced, so pass "
             "max_phases= (an upper bound on the number of push, pull and rest phases)"
         )
+    # Python floats only: a JAX operation here, even on concrete fields, would be staged
+    # into (and traced by) a caller's `jit`.
     if task.lunch_after:
-        afternoon = float(task.duration) - float(task.lunch_start) - float(task.lunch_duration)
+        start = lunch_start_time(
+            task.lunch_after,
+            float(task.t_push) + float(task.t_pull),
+            task.rest_every,
+            float(task.rest_duration),
+        )
+        afternoon = float(task.duration) - start - float(task.lunch_duration)
         return task.lunch_phase + 1 + _fresh_count(task, afternoon)
     return _fresh_count(task, float(task.duration))
 
@@ -255,7 +263,8 @@ def _fresh_count(task: Task, d: float) -> int:
     block = m * (tp + tl) + float(task.rest_duration)
     n_blocks = math.floor(d / block)
     rem = d - n_blocks * block
-    starts = np.asarray(_fresh_starts(task, np.arange(2 * m + 1)))
+    i = np.arange(2 * m + 1)  # the phases of one block, as `_fresh_starts` numbers them
+    starts = (i // 2) * (tp + tl) + (i % 2) * tp
     return n_blocks * (2 * m + 1) + int(np.sum(starts < rem))
 
 
