@@ -315,3 +315,32 @@ def test_capacity_series_of_a_cohort():
     assert np.all(np.isfinite(res.theta)) and np.all(np.isfinite(res.tau))
     med = res.population()["k_elbow"]["median"]
     assert 0.93 / 1.5 < med < 0.93 * 1.5
+
+
+@pytest.mark.slow
+def test_the_samplers_capacity_predictor_rejects_a_failed_solve():
+    """NUTS may leap into rates whose solve runs out of steps (R = 1e6 min⁻¹ here): the
+    sampler's predictor gives NaN there (log-density -inf, a rejected divergence) instead of
+    raising and ending the run; the starting-values check's predictor still raises."""
+    import equinox as eqx
+    import jax.numpy as jnp
+
+    from jaxfatigue._hierarchical._likelihood import Predictor
+    from jaxfatigue._solve._simulate import _options
+
+    task = jf.Task(duration=60.0, rest_every=2, rest_duration=10.0)
+    base = jf.MaRecovery()
+    o = _options(task, None, base, None, "phase", "variable", None, 1e-10, 1e-10, None)
+    static = ("phase", "variable", o.n, 1e-10, 1e-10, o.max_steps)
+    d = {"t": jnp.array([0.0, 30.0, 60.0]), "joint": jnp.array([0, 0, 1])}
+    d.update(group=jnp.array([0, 1, 0]), obs=jnp.ones(3))
+    context = (o.task, o.operator, o.strength)
+
+    def predict(throw):
+        p = Predictor(("R_shoulder",), "capacity", static, throw)
+        return eqx.filter_jit(lambda th: p(base, th, d, context))
+
+    stiff = jnp.array([1e6])
+    assert np.all(np.isnan(predict(False)(stiff)))
+    with pytest.raises(Exception, match="maximum number of solver steps"):
+        jax.block_until_ready(predict(True)(stiff))

@@ -1,6 +1,7 @@
 """`fit_population`: hierarchical Bayesian identification of fatigue parameters (NumPyro NUTS),
 every subject's rate drawn from a lognormal population distribution."""
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 
@@ -232,8 +233,9 @@ def fit_population(
             "time is 0 at relative_load = 1)"
         )
 
+    sampled = dataclasses.replace(predictor, throw=False)  # see `Predictor.throw`
     run = nuts_program(
-        predictor, num_warmup, num_samples, num_chains, float(target_accept_prob),
+        sampled, num_warmup, num_samples, num_chains, float(target_accept_prob),
         max_tree_depth, bool(dense_mass),
     )  # fmt: skip
     chains = run(_key(key), *as_arrays((model, stacked, all_priors, context)))

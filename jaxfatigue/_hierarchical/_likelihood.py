@@ -54,6 +54,10 @@ class Predictor(eqx.Module):
     names: tuple[str, ...] = eqx.field(static=True)
     kind: str = eqx.field(static=True)  # "exact" | "ode" | "capacity"
     static: tuple = eqx.field(static=True)
+    # The sampler's predictor does not throw: a trajectory into rates whose solve fails (a
+    # stiff recovery rate) predicts NaN, log-density -inf, a divergence NUTS rejects, instead
+    # of an error that ends the run. The check at the starting values throws.
+    throw: bool = eqx.field(static=True, default=True)
 
     def _exact(self, model, d):
         def one(j, f):
@@ -70,7 +74,7 @@ class Predictor(eqx.Module):
         # The diffrax predictions of `fit` (`_Residuals.predict`), the same static settings.
         kind = "endurance" if self.kind == "ode" else "capacity"
         opts = dict(zip(("task", "operator", "strength"), context or (), strict=False))
-        residuals = _Residuals(kind, opts, self.static)
+        residuals = _Residuals(kind, opts, self.static, self.throw)
 
         def fn(theta, d):
             return residuals.predict(with_params(base, self.names, theta), d)[0]
