@@ -90,6 +90,15 @@ def _met(k_per_minute, relative_load):
     return jnp.log(1.0 / f) / (k * f)
 
 
+def _check_rates(model):
+    """Each of `model._rates` (its rates, min⁻¹, declared once per class) must be > 0 and
+    finite: eagerly a `ValueError` naming it, under a transformation an `eqx.error_if`.
+    Returns the model with the checked values (the in-jit check acts through them)."""
+    names = model._rates
+    checked = [check(n, getattr(model, n), positive, "> 0 min⁻¹") for n in names]
+    return eqx.tree_at(lambda m: [getattr(m, n) for n in names], model, checked)
+
+
 class Ma2009(AbstractFatigueModel):
     """Ma's fatigue model without recovery, per joint and muscle group:
 
@@ -115,19 +124,13 @@ class Ma2009(AbstractFatigueModel):
     recovers: ClassVar[bool] = False  # any load f > 0 is eventually failed
     exact_periodic: ClassVar[bool] = True
 
+    _rates: ClassVar[tuple[str, ...]] = ("k_shoulder", "k_elbow")
+
     def __check_init__(self):
-        check("k_shoulder", self.k_shoulder, positive, "> 0 min⁻¹")
-        check("k_elbow", self.k_elbow, positive, "> 0 min⁻¹")
+        _check_rates(self)
 
     def validated(self) -> "Ma2009":
-        return eqx.tree_at(
-            lambda m: (m.k_shoulder, m.k_elbow),
-            self,
-            (
-                check("k_shoulder", self.k_shoulder, positive, "> 0 min⁻¹"),
-                check("k_elbow", self.k_elbow, positive, "> 0 min⁻¹"),
-            ),
-        )
+        return _check_rates(self)
 
     @property
     def k_per_second(self) -> Float[Array, "2 1"]:
@@ -190,22 +193,13 @@ class MaRecovery(AbstractFatigueModel):
     recover_while_working: bool = eqx.field(static=True, default=False)
     exact_periodic: ClassVar[bool] = True
 
-    def _checks(self):
-        return [
-            ("k_shoulder", self.k_shoulder),
-            ("k_elbow", self.k_elbow),
-            ("R_shoulder", self.R_shoulder),
-            ("R_elbow", self.R_elbow),
-        ]
+    _rates: ClassVar[tuple[str, ...]] = ("k_shoulder", "k_elbow", "R_shoulder", "R_elbow")
 
     def __check_init__(self):
-        for name, value in self._checks():
-            check(name, value, positive, "> 0 min⁻¹")
+        _check_rates(self)
 
     def validated(self) -> "MaRecovery":
-        names = [n for n, _ in self._checks()]
-        checked = [check(n, v, positive, "> 0 min⁻¹") for n, v in self._checks()]
-        return eqx.tree_at(lambda m: [getattr(m, n) for n in names], self, checked)
+        return _check_rates(self)
 
     # State: log Γcem, as in Ma2009.
     def initial_state(self, mvc0):
