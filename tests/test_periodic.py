@@ -357,3 +357,19 @@ def test_lunch_gradients_match_finite_differences(operator):
     x = jnp.array([20.0, 240.0, float(model.R_shoulder)])
     assert float(risk(x)) > float(task.lunch_start) + 240.0
     check_grads(risk, (x,), order=1, modes=("rev",), eps=1e-4, atol=1e-5, rtol=1e-5)
+
+
+@pytest.mark.slow
+def test_omitted_inputs_are_simulates_defaults():
+    """`periodic_summary()` takes `simulate`'s defaults: the paper's task, Winter's operator,
+    `Ma2009()`, and Chaffin's strength of the operator's sex (a female operator's own)."""
+    female = jf.winter_operator(1.65, 60.0, sex="female")
+    for operator in (None, female):
+        op = jf.winter_operator() if operator is None else operator
+        explicit = jf.periodic_summary(jf.Task(), op, jf.Ma2009(), jf.ChaffinStrength(op.sex))
+        implicit = jf.periodic_summary(None, operator)
+        leaves = jax.tree_util.tree_leaves
+        for a, b in zip(leaves(implicit), leaves(explicit), strict=True):
+            np.testing.assert_array_equal(a, b)
+    male = jf.periodic_summary(None, female, None, jf.ChaffinStrength("male"))
+    assert not np.array_equal(male.cem_final, implicit.cem_final)

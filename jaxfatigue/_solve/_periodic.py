@@ -20,11 +20,11 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
-from .._body._anthropometry import Operator
+from .._body._anthropometry import Operator, winter_operator
 from .._body._kinematics import check_path_reachable, is_reachable
 from .._body._range_of_motion import RangeOfMotion, warn_outside_range
 from .._body._range_of_motion import resolve as resolve_range_of_motion
-from .._body._strength import AbstractStrength
+from .._body._strength import AbstractStrength, ChaffinStrength
 from .._fatigue._ma import Ma2009, MaRecovery
 from .._fatigue._three_compartment import ThreeCompartment
 from .._task._groups import MODES, MVC_MODES
@@ -99,10 +99,10 @@ def _crossing(ph: PhaseSamples, first, level, jg, k, duration, vinv: np.ndarray)
 
 
 def periodic_summary(
-    task: Task,
-    operator: Operator,
-    model: Ma2009,
-    strength: AbstractStrength,
+    task: Task | None = None,
+    operator: Operator | None = None,
+    model: Ma2009 | MaRecovery | ThreeCompartment | None = None,
+    strength: AbstractStrength | None = None,
     *,
     mode: str = "phase",
     mvc: str = "variable",
@@ -124,12 +124,15 @@ def periodic_summary(
     **Arguments:**
 
     - `task`, `operator`: the [`jaxfatigue.Task`][] (rest schedules included) and
-      [`jaxfatigue.Operator`][].
-    - `model`: a [`jaxfatigue.Ma2009`][] or [`jaxfatigue.MaRecovery`][] (their ODE is linear
-      in Γcem: closed forms over the shift), or a [`jaxfatigue.ThreeCompartment`][] with
+      [`jaxfatigue.Operator`][] (defaults, as in [`jaxfatigue.simulate`][]: the paper's task
+      and [`jaxfatigue.winter_operator`][]`()`).
+    - `model`: a [`jaxfatigue.Ma2009`][] (default, `Ma2009()`) or
+      [`jaxfatigue.MaRecovery`][] (their ODE is linear in Γcem: closed forms over the
+      shift), or a [`jaxfatigue.ThreeCompartment`][] with
       `LD == LR` and `r_rule="rest"` (the exact piecewise-linear engine; its
       `risk_cycles` counts the cycles before the risk within the shift, `inf` beyond it).
-    - `strength`: the strength model (e.g. [`jaxfatigue.ChaffinStrength`][]).
+    - `strength`: the strength model (default [`jaxfatigue.ChaffinStrength`][] of the
+      operator's sex).
     - `mode`, `mvc`: as in [`jaxfatigue.simulate`][] (keyword-only, static).
     - `pieces`, `nodes`: uniform pieces per phase (`>= 1`) and Gauss–Lobatto nodes per
       piece (both ends included, `>= 3`); the phase is also cut at every torque zero (up to
@@ -151,6 +154,10 @@ def periodic_summary(
     doi:10.1090/S0025-5718-69-99647-1 (Gauss–Lobatto: §4)
     """
     warn_if_float32()
+    task = Task() if task is None else task
+    operator = winter_operator() if operator is None else operator
+    model = Ma2009() if model is None else model
+    strength = ChaffinStrength(operator.sex) if strength is None else strength
     if isinstance(model, ThreeCompartment):
         if task.lunch_after:
             raise ValueError(_NO_LUNCH_3CC)
