@@ -205,3 +205,15 @@ def test_fast_schedule_outcome_with_a_lunch_equals_the_periodic_path(operator):
     np.testing.assert_allclose(out.risk_time, ref.risk_time, rtol=1e-12)
     assert np.isfinite(ref.risk_time).any() and (ref.risk_time > 480).any()  # afternoon
     np.testing.assert_allclose(out.margin, ref.least_margin, rtol=1e-12)
+
+
+def test_traced_inputs_are_refused_with_a_clear_error():
+    """A rest design is a search over concrete schedules (a RestDesign of Python numbers),
+    not a differentiable component: traced inputs get a TypeError saying so, before any
+    work, instead of JAX's concretization error from deep inside the search."""
+    import jax
+
+    task = jf.Task(duration=600.0)
+    op = jf.winter_operator()
+    with pytest.raises(TypeError, match=r"design_rest cannot run under jax\.jit"):
+        jax.jit(lambda k: jf.design_rest(task, op, jf.MaRecovery(k, 1.0)).rest_s)(1.2)

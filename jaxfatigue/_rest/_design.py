@@ -19,7 +19,7 @@ from .._solve import _recovery_periodic as rp
 from .._solve._periodic import FLAG_MVC, MAX_ROOTS, _initial_mvc, _result_messages, recovery_cycle
 from .._solve._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies, simulate
 from .._task._trajectory import Task
-from .._validation import check_choice, warn_if_float32
+from .._validation import check_choice, is_traced, warn_if_float32
 from . import _compartment as rdc
 from ._search import least_total, no_rest_helps, rest_too_short
 
@@ -279,13 +279,20 @@ def design_rest(
     options, an unreachable or otherwise invalid task, or an infeasible request: a load that
     a rested operator cannot hold through the cycles between rests (lower the force or
     change the layout, or rest more often), or a fixed rest too short for even one cycle
-    between rests.
+    between rests. `TypeError` for traced inputs (under `jit`, `vmap` or `grad`): the
+    search needs concrete numbers and returns a schedule of Python numbers.
 
     **References:** L. Ma et al., Virtual and Physical Prototyping 5(3):123-137, 2010,
     doi:10.1080/17452759.2010.504056 (the recovery model); T. Xia, L. A. Frey-Law,
     J. Biomech. 41(14):3046-3052, 2008, doi:10.1016/j.jbiomech.2008.07.013 (3CC)
     """
     warn_if_float32()
+    if is_traced((task, operator, model, strength)):
+        raise TypeError(
+            "design_rest cannot run under jax.jit, vmap or grad: it searches schedules with "
+            "concrete numbers and returns a RestDesign of Python numbers; call it outside "
+            "the transformation (to batch designs, loop over them)"
+        )
     _check_options(model, margin, resolution, every_cycles, every_s, rest_s, max_every_cycles)
     check_choice("mode", mode, MODES)
     check_choice("mvc", mvc, MVC_MODES)
