@@ -90,13 +90,17 @@ def _met(k_per_minute, relative_load):
     return jnp.log(1.0 / f) / (k * f)
 
 
-def _check_rates(model):
+def _checked_rates(model) -> list:
     """Each of `model._rates` (its rates, min⁻¹, declared once per class) must be > 0 and
-    finite: eagerly a `ValueError` naming it, under a transformation an `eqx.error_if`.
-    Returns the model with the checked values (the in-jit check acts through them)."""
-    names = model._rates
-    checked = [check(n, getattr(model, n), positive, "> 0 min⁻¹") for n in names]
-    return eqx.tree_at(lambda m: [getattr(m, n) for n in names], model, checked)
+    finite: eagerly a `ValueError` naming it, under a transformation an `eqx.error_if`
+    (which acts through the returned values)."""
+    return [check(n, getattr(model, n), positive, "> 0 min⁻¹") for n in model._rates]
+
+
+def _validated_rates(model):
+    """`model` with its checked rates (`validated()`)."""
+    rates = lambda m: [getattr(m, n) for n in m._rates]  # noqa: E731
+    return eqx.tree_at(rates, model, _checked_rates(model))
 
 
 class Ma2009(AbstractFatigueModel):
@@ -127,10 +131,10 @@ class Ma2009(AbstractFatigueModel):
     _rates: ClassVar[tuple[str, ...]] = ("k_shoulder", "k_elbow")
 
     def __check_init__(self):
-        _check_rates(self)
+        _checked_rates(self)
 
     def validated(self) -> "Ma2009":
-        return _check_rates(self)
+        return _validated_rates(self)
 
     @property
     def k_per_second(self) -> Float[Array, "2 1"]:
@@ -196,10 +200,10 @@ class MaRecovery(AbstractFatigueModel):
     _rates: ClassVar[tuple[str, ...]] = ("k_shoulder", "k_elbow", "R_shoulder", "R_elbow")
 
     def __check_init__(self):
-        _check_rates(self)
+        _checked_rates(self)
 
     def validated(self) -> "MaRecovery":
-        return _check_rates(self)
+        return _validated_rates(self)
 
     # State: log Γcem, as in Ma2009.
     def initial_state(self, mvc0):

@@ -7,10 +7,10 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from .._body._anthropometry import Operator
+from .._body._anthropometry import Operator, winter_operator
 from .._body._kinematics import inverse_kinematics
-from .._body._strength import AbstractStrength
-from .._fatigue._ma import AbstractFatigueModel
+from .._body._strength import AbstractStrength, ChaffinStrength
+from .._fatigue._ma import AbstractFatigueModel, Ma2009
 from .._fatigue._three_compartment import ThreeCompartment
 from .._task._trajectory import PUSH, Task, hand_state, num_phases
 from .._validation import check_choice, is_traced
@@ -18,6 +18,16 @@ from .._validation import check_choice, is_traced
 #: The most phases one simulation allocates (memory grows with it: an 8-h shift of 5 s
 #: phases is 5,760); a task that needs more is refused up front with its count.
 MAX_PHASES = 100_000
+
+
+def default_inputs(task, operator, model, strength) -> tuple:
+    """Every engine's defaults for omitted inputs: the paper's task, Winter's operator,
+    `Ma2009()` and Chaffin's strength of the operator's sex."""
+    task = Task() if task is None else task
+    operator = winter_operator() if operator is None else operator
+    model = Ma2009() if model is None else model
+    strength = ChaffinStrength(operator.sex) if strength is None else strength
+    return task, operator, model, strength
 
 
 def check_phase_count(task: Task) -> int:

@@ -20,11 +20,11 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
-from .._body._anthropometry import Operator, winter_operator
+from .._body._anthropometry import Operator
 from .._body._kinematics import check_path_reachable, is_reachable
 from .._body._range_of_motion import RangeOfMotion, warn_outside_range
 from .._body._range_of_motion import resolve as resolve_range_of_motion
-from .._body._strength import AbstractStrength, ChaffinStrength
+from .._body._strength import AbstractStrength
 from .._fatigue._ma import Ma2009, MaRecovery
 from .._fatigue._three_compartment import ThreeCompartment
 from .._task._groups import MODES, MVC_MODES
@@ -38,6 +38,7 @@ from ._engine import (
     PROBLEMS,
     check_phase_count,
     constant_mvc,
+    default_inputs,
     piecewise_applies,
     resolve_method,
 )
@@ -154,10 +155,7 @@ def periodic_summary(
     doi:10.1090/S0025-5718-69-99647-1 (Gauss–Lobatto: §4)
     """
     warn_if_float32()
-    task = Task() if task is None else task
-    operator = winter_operator() if operator is None else operator
-    model = Ma2009() if model is None else model
-    strength = ChaffinStrength(operator.sex) if strength is None else strength
+    task, operator, model, strength = default_inputs(task, operator, model, strength)
     if isinstance(model, ThreeCompartment):
         if task.lunch_after:
             raise ValueError(_NO_LUNCH_3CC)

@@ -10,7 +10,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
-from .._body._anthropometry import Operator, winter_operator
+from .._body._anthropometry import Operator
 from .._body._dynamics import inverse_dynamics
 from .._body._kinematics import (
     check_path_reachable,
@@ -20,8 +20,8 @@ from .._body._kinematics import (
 )
 from .._body._range_of_motion import RangeOfMotion, warn_outside_range
 from .._body._range_of_motion import resolve as resolve_range_of_motion
-from .._body._strength import AbstractStrength, ChaffinStrength
-from .._fatigue._ma import AbstractFatigueModel, Ma2009
+from .._body._strength import AbstractStrength
+from .._fatigue._ma import AbstractFatigueModel
 from .._fatigue._three_compartment import CompartmentState
 from .._repr import values_repr
 from .._task._groups import GROUPS as GROUPS
@@ -55,6 +55,7 @@ from ._engine import PROBLEM_SWITCHES as PROBLEM_SWITCHES
 from ._engine import PROBLEMS as PROBLEMS
 from ._engine import check_phase_count as check_phase_count
 from ._engine import constant_mvc as constant_mvc
+from ._engine import default_inputs
 from ._engine import piecewise_applies as piecewise_applies
 from ._engine import resolve_method as resolve_method
 from ._periodic import _periodic_summary
@@ -659,10 +660,7 @@ class _Options(eqx.Module):
 
 def _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps):
     """Defaults and eager checks shared by `simulate` and `capacity_at`."""
-    task = Task() if task is None else task
-    operator = winter_operator() if operator is None else operator
-    model = Ma2009() if model is None else model
-    strength = ChaffinStrength(operator.sex) if strength is None else strength
+    task, operator, model, strength = default_inputs(task, operator, model, strength)
     check_choice("mode", mode, MODES)
     check_choice("mvc", mvc, MVC_MODES)
     durations_known = not is_traced((task.t_push, task.t_pull, task.duration, task.rest_duration))

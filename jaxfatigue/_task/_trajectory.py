@@ -263,8 +263,7 @@ def _fresh_count(task: Task, d: float) -> int:
     block = m * (tp + tl) + float(task.rest_duration)
     n_blocks = math.floor(d / block)
     rem = d - n_blocks * block
-    i = np.arange(2 * m + 1)  # the phases of one block, as `_fresh_starts` numbers them
-    starts = (i // 2) * (tp + tl) + (i % 2) * tp
+    starts = _schedule_starts(np.arange(2 * m + 1), tp, tp + tl, m, float(task.rest_duration))
     return n_blocks * (2 * m + 1) + int(np.sum(starts < rem))
 
 
@@ -277,12 +276,17 @@ def _fresh_kind(task: Task, j):
 
 
 def _fresh_starts(task: Task, j):
-    m = task.rest_every
+    return _schedule_starts(j, task.t_push, task.period, task.rest_every, task.rest_duration)
+
+
+def _schedule_starts(j, t_push, period, m: int, rest_duration):
+    """Start (s) of phase `j` of a work/rest schedule without lunch: NumPy for numbers
+    (the phase count), JAX for arrays (the phase clock)."""
     if m == 0:
-        return (j // 2) * task.period + (j % 2) * task.t_push
+        return (j // 2) * period + (j % 2) * t_push
     b, i = j // (2 * m + 1), j % (2 * m + 1)
-    block = m * task.period + task.rest_duration
-    return b * block + (i // 2) * task.period + (i % 2) * task.t_push
+    block = m * period + rest_duration
+    return b * block + (i // 2) * period + (i % 2) * t_push
 
 
 def phase_kind(task: Task, j: Int[ArrayLike, "*shape"]) -> Int[Array, "*shape"]:
