@@ -74,14 +74,15 @@ from ._rest._design import RestDesign as RestDesign
 from ._rest._design import design_rest as design_rest
 from ._solve._capacity import capacity_at as capacity_at
 from ._solve._endurance import endurance_time as endurance_time
-from ._solve._periodic import PeriodicSummary as PeriodicSummary
 from ._solve._periodic import periodic_summary as periodic_summary
 from ._solve._simulate import GROUPS as GROUPS
 from ._solve._simulate import JOINTS as JOINTS
 from ._solve._simulate import Simulation as Simulation
-from ._solve._simulate import Summary as Summary
 from ._solve._simulate import check_inputs as check_inputs
 from ._solve._simulate import simulate as simulate
+from ._solve._summary import RESULTS as RESULTS
+from ._solve._summary import PeriodicSummary as PeriodicSummary
+from ._solve._summary import Summary as Summary
 from ._sweep._sweep import SweepResult as SweepResult
 from ._sweep._sweep import sweep as sweep
 from ._task._trajectory import HandState as HandState

@@ -19,6 +19,7 @@ from ._fatigue._ma import Ma2009
 from ._population._quantile import smooth_quantile
 from ._solve._periodic import _periodic_summary, path_reachable
 from ._solve._simulate import MODES, MVC_MODES
+from ._solve._summary import RESULTS
 from ._task._trajectory import Task
 from ._validation import check_choice
 
@@ -332,7 +333,8 @@ class _Crowd(eqx.Module):
                     mode=self.mode,
                     mvc=self.mvc,
                 )
-                ok = jnp.all(jnp.stack(path_reachable(task, op))) & (s.flags == 0)
+                ok = jnp.all(jnp.stack(path_reachable(task, op)))
+                ok = ok & (s.result == RESULTS.successful)
                 if self.rom is not None:
                     ok = ok & _path_inside(task, op, self.rom)
                 cycles = jnp.min(s.risk_cycles)

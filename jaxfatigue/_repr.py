@@ -23,11 +23,13 @@ def _value(x, unit: str) -> str:
     return f"{text} {unit}" if unit else text
 
 
-def values_repr(module, units: dict[str, str]) -> str:
+def values_repr(module, units: dict[str, str], shown: dict[str, str] | None = None) -> str:
     """`Name(field=value unit, …)` over the module's dataclass fields (`units[field]`, or no
-    unit); traced values show as `<traced dtype[shape]>`."""
+    unit; `shown[field]`: the text to show instead); traced values show as
+    `<traced dtype[shape]>`."""
+    shown = shown or {}
     parts = [
-        f"{f.name}={_value(getattr(module, f.name), units.get(f.name, ''))}"
+        f"{f.name}=" + shown.get(f.name, _value(getattr(module, f.name), units.get(f.name, "")))
         for f in dataclasses.fields(module)
     ]
     return f"{type(module).__name__}({', '.join(parts)})"

@@ -63,7 +63,9 @@ def test_fast_path_equals_diffrax_on_random_cases(operator, mode):
         np.testing.assert_allclose(ps.torque_peak, sim.torque_peak, rtol=1e-3, atol=1e-9)
         # So is the least margin (≈ 45 Gauss–Lobatto nodes vs 257 uniform samples).
         np.testing.assert_allclose(ps.least_margin, sim.least_margin, rtol=0, atol=1e-3)
-        assert int(ps.flags) == 0
+        np.testing.assert_allclose(ps.elbow_displacement, sim.elbow_displacement, rtol=1e-12)
+        np.testing.assert_allclose(ps.peak_load, sim.peak_load, rtol=1e-3, atol=1e-9)
+        assert ps.result == jf.RESULTS.successful
     assert reached >= 3  # the comparison covered actual crossings
 
 

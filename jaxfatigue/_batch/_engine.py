@@ -14,8 +14,9 @@ from .._body._anthropometry import winter_operator
 from .._body._kinematics import inverse_kinematics, reach_bounds
 from .._body._strength import ChaffinStrength, ScaledStrength
 from .._fatigue._models import get_model
-from .._solve._periodic import FLAG_MVC, _periodic_summary, path_reachable
-from .._solve._simulate import PROBLEM_SOLVE, _simulate, constant_mvc
+from .._solve._periodic import _periodic_summary, path_reachable
+from .._solve._simulate import _simulate, constant_mvc
+from .._solve._summary import FLAG_ENGINE, FLAG_MVC, FLAG_ROOTS, FLAG_SWITCHES, RESULTS
 from .._task._trajectory import Task, lunch_start_time
 
 FLAG_P0, FLAG_PF, FLAG_PATH = 1, 2, 4
@@ -23,6 +24,17 @@ FLAG_DURATION, FLAG_FORCE, FLAG_MODEL, FLAG_BODY, FLAG_FINITE = 8, 16, 32, 64, 5
 FLAG_SOLVE = 1024  # the ODE solve failed (step budget): this case only
 FLAG_ROM = 2048  # a posture on the path leaves the joints' range of motion
 FLAG_LUNCH = 16384  # the lunch does not end before the shift does
+FLAG_PHASES = 32768  # the ODE engine's phase budget is short of the case's phases
+#: The engines' `RESULTS` as the sweep's bits (the first four are the engines' own).
+RESULT_FLAGS = (
+    ("mvc_start", FLAG_MVC),
+    ("mvc_path", FLAG_MVC),
+    ("torque_zeros", FLAG_ROOTS),
+    ("piecewise_model", FLAG_ENGINE),
+    ("piecewise_switches", FLAG_SWITCHES),
+    ("max_steps_reached", FLAG_SOLVE),
+    ("max_phases_short", FLAG_PHASES),
+)
 ROM_SAMPLES = 33  # postures checked along the straight hand path
 TASK_KEYS = (
     "p0_x",
@@ -170,6 +182,14 @@ def _mvc_flag(task, operator):
     return jnp.where(jnp.all(low > 0), 0, FLAG_MVC)
 
 
+def result_flag(result: RESULTS):
+    """A case's engine `result` as the sweep's flag bit (0 when successful)."""
+    flag = jnp.asarray(0)
+    for name, bit in RESULT_FLAGS:
+        flag = jnp.where(result == getattr(RESULTS, name), bit, flag)
+    return flag
+
+
 def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
     """Outputs of one case (joint × group `(2, 2)` each, NaN where invalid), its flags and
     the arm's reach bounds."""
@@ -185,8 +205,7 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
         if st.lunch_after and "lunch_cycles" in safe_p:
             extra["lunch_cycles"] = safe_p["lunch_cycles"]
         s = _periodic_summary(task, operator, model, strength, mode=st.mode, mvc=st.mvc, **extra)
-        out = {k: getattr(s, k) for k in OUTPUTS}
-        flags |= jnp.where(ok, s.flags, 0)
+        flags |= jnp.where(ok, result_flag(s.result), 0)
     else:
         flags |= jnp.where(ok, _mvc_flag(task, operator), 0)
         good = flags == 0
@@ -196,7 +215,7 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
             st,
             model_keys,
         )
-        sim, problem = _simulate(
+        s = _simulate(
             task,
             operator,
             model,
@@ -209,21 +228,10 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
             st.atol,
             st.max_steps,
             False,  # no case may abort the others: a failed solve is flagged instead
-        )
-        flags |= jnp.where(good & (problem == PROBLEM_SOLVE), FLAG_SOLVE, 0)
-        mask = sim.active & sim.valid[:, None, None]
-        rel = jnp.where(mask, sim.load / sim.mvc, -jnp.inf)
-        peak = jnp.max(rel, axis=0)
-        out = {
-            "mvc_initial": sim.summary.mvc_initial,
-            "cem_final": sim.summary.cem_final,
-            "risk_time": sim.summary.risk_time,
-            "peak_load": jnp.where(jnp.any(mask, axis=0), peak, 0.0),
-            "torque_peak": sim.summary.torque_peak,
-            "least_margin": sim.summary.least_margin,
-        }
+        ).summary
+        flags |= jnp.where(good, result_flag(s.result), 0)
     valid = flags == 0
-    out = {k: jnp.where(valid, v, jnp.nan) for k, v in out.items()}
+    out = {k: jnp.where(valid, getattr(s, k), jnp.nan) for k in OUTPUTS}
     return {**out, "flags": flags, "r_min": rmin, "r_max": rmax}
 
 

@@ -8,8 +8,8 @@ import numpy as np
 from .._body._anthropometry import winter_arm_lengths
 from .._body._range_of_motion import describe_violation, postures_between, worst_posture
 from .._fatigue._models import get_model
-from .._solve._compartment_path import FLAG_ENGINE, FLAG_SWITCHES
-from .._solve._periodic import FLAG_MVC, FLAG_ROOTS, MAX_ROOTS
+from .._solve._periodic import MAX_ROOTS
+from .._solve._summary import FLAG_ENGINE, FLAG_MVC, FLAG_ROOTS, FLAG_SWITCHES
 from ._engine import (
     BODY_KEYS,
     FLAG_BODY,
@@ -21,6 +21,7 @@ from ._engine import (
     FLAG_P0,
     FLAG_PATH,
     FLAG_PF,
+    FLAG_PHASES,
     FLAG_ROM,
     FLAG_SOLVE,
     STRENGTH_KEYS,
@@ -92,6 +93,8 @@ def reason(flags: int, case: dict, rmin: float, rmax: float, model_keys, rom=Non
         )
     if flags & FLAG_SOLVE:
         parts.append("the ODE solve failed for this case (maximum number of solver steps reached)")
+    if flags & FLAG_PHASES:
+        parts.append("the ODE engine's phase budget is short of this case's phases")
     if flags & FLAG_ROOTS:
         parts.append(
             f"a joint torque changes sign more than {MAX_ROOTS} times in a phase "

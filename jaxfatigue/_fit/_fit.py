@@ -20,6 +20,7 @@ from .._fatigue._ma import AbstractFatigueModel
 from .._solve._capacity import _capacity_at
 from .._solve._endurance import DEFAULT_HORIZON, _endurance_time
 from .._solve._simulate import Mode, MvcMode, _options
+from .._solve._summary import RESULTS
 from .._task._trajectory import Task
 from .._validation import as_array, as_float_array, check_choice, warn_if_float32
 from ._data import CapacityData, EnduranceData
@@ -154,7 +155,7 @@ class _Residuals(eqx.Module):
         )
         pred = cem[jnp.arange(cem.shape[0]), d["joint"], d["group"]]
         if not self.throw:
-            pred = jnp.where(problem == 0, pred, jnp.nan)
+            pred = jnp.where(problem == RESULTS.successful, pred, jnp.nan)
         return pred, d["obs"]
 
     def __call__(self, model, d):

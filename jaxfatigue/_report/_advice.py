@@ -133,7 +133,7 @@ def force_sensitivity(jf, task, operator, model, kw, horizon, *, base, step=0.1)
     instant the capacity first meets the load, and a change of force can move it to the cycle
     before, a jump of up to one cycle; between jumps it moves only within its cycle (paper's
     task: 1 s/N). Its trend is the derivative of the real-valued number of cycles to the risk
-    (`PeriodicSummary.risk_cycles`) times the time a cycle takes (rests included):
+    (`Summary.risk_cycles`) times the time a cycle takes (rests included):
     `trend_s_per_N` (paper's task: 32 s/N). `base`: `(earliest risk time, its group)` over
     the horizon, as the fatigue section computed them.
     """

@@ -19,8 +19,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._solve import _compartment_path as cp
-from .._solve._phase_samples import FLAG_MVC, MAX_ROOTS, NODES, PIECES
+from .._solve._phase_samples import MAX_ROOTS, NODES, PIECES
 from .._solve._quadrature import lobatto_tables
+from .._solve._summary import raise_flags
 from .._task._trajectory import PULL, PUSH, REST
 from ._search import least_total, no_rest_helps, rest_too_short
 
@@ -50,7 +51,7 @@ def phase_sequence(t_push, t_pull, every, rest, n: int):
 class Evaluation(eqx.Module):
     """Per schedule: whether it is safe, the least `Γcem/Γ_joint − 1` per group over the
     working nodes of the shift (`(2, 2)`; valid where safe) and the rest within the shift
-    (s); and the task's flags (`PeriodicSummary.flags`: Γ_MVC ≤ 0, too many torque zeros)."""
+    (s); and the task's problem bits (`_solve._summary`: Γ_MVC ≤ 0, too many torque zeros)."""
 
     safe: jax.Array
     margin: jax.Array
@@ -174,12 +175,12 @@ def candidates(period: float, cycles_in_shift: int, max_every: int | None) -> np
 
 def search(
     task, operator, model, strength, *, mode, mvc_c, every_cycles, rest_s, margin,
-    max_every_cycles, resolution, messages,
+    max_every_cycles, resolution,
 ):  # fmt: skip
     """The least-rest schedule for a three-compartment model (see `design_rest`):
     `(every, rest, bound, family, edge, fast)` with `fast` the engine's `(least margin,
-    margin per group (2, 2), rest in the shift)` for it. `messages[i]` explains flag code
-    `i` of the engine (an invalid task)."""
+    margin per group (2, 2), rest in the shift)` for it. Raises the engine's problem (an
+    invalid task) as a `ValueError`."""
     s = Searcher(
         task, operator, model, strength, 1.0 + margin, mode=mode, mvc_c=mvc_c, pieces=PIECES,
         nodes=NODES, max_roots=MAX_ROOTS,
@@ -187,8 +188,7 @@ def search(
     period, duration = float(task.period), float(task.duration)
     cycles_in_shift = max(1, math.floor(duration / period))
     safe0, _, _, flags = s([s.no_rest], [0.0], flags=True)
-    if flags:
-        raise ValueError(messages[1 if flags & FLAG_MVC else 2])
+    raise_flags(flags, MAX_ROOTS)
 
     def fast(every, rest):
         _, m, total = s([every], [rest])

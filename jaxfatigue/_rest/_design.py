@@ -16,8 +16,9 @@ from .._body._strength import AbstractStrength, ChaffinStrength
 from .._fatigue._ma import AbstractFatigueModel, Ma2009
 from .._fatigue._three_compartment import ThreeCompartment
 from .._solve import _recovery_periodic as rp
-from .._solve._periodic import FLAG_MVC, MAX_ROOTS, _initial_mvc, _result_messages, recovery_cycle
+from .._solve._periodic import MAX_ROOTS, _initial_mvc, recovery_cycle
 from .._solve._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies, simulate
+from .._solve._summary import raise_flags
 from .._task._trajectory import Task
 from .._validation import check_choice, is_traced, warn_if_float32
 from . import _compartment as rdc
@@ -323,9 +324,7 @@ def design_rest(
             resolution=resolution, verify=verify,
         )  # fmt: skip
     cyc, flags = _cycle(base, operator, model, strength, mode=mode, mvc=mvc)
-    flags = int(flags)
-    if flags:
-        raise ValueError(_result_messages(MAX_ROOTS)[1 if flags & FLAG_MVC else 2])
+    raise_flags(int(flags), MAX_ROOTS)
     factor = 1.0 + margin
     dur = jnp.asarray(duration)
     if bool(
@@ -401,7 +400,6 @@ def _design_compartment(
         base, operator, model, strength, mode=mode, mvc_c=_initial_mvc(base, operator,
         strength, mvc), every_cycles=every_cycles, rest_s=rest_s, margin=margin,
         max_every_cycles=max_every_cycles, resolution=resolution,
-        messages=_result_messages(MAX_ROOTS),
     )  # fmt: skip
     return _result(
         base, operator, model, strength, fast, every, rest, bound, margin, family, edge,

@@ -13,16 +13,13 @@ from .._fatigue._ma import AbstractFatigueModel
 from .._task._trajectory import Task
 from .._validation import check, finite, is_traced, non_negative, warn_if_float32
 from ._simulate import (
-    PROBLEM_MVC_PATH,
-    PROBLEM_SOLVE,
     Mode,
     MvcMode,
-    _first_problem,
     _options,
     _problem,
     check_range_of_motion,
-    raise_problem,
 )
+from ._summary import RESULTS, either, first_result, raise_result
 
 
 @eqx.filter_jit
@@ -38,12 +35,10 @@ def _capacity_at(
     ys, solved = pb.solve(s, rtol, atol, steps, adjoint, throw=throw)
     j = jnp.clip(jnp.floor(s).astype(int), 0, pb.n - 1)
     mvc = jax.vmap(lambda j, u: pb.state_at(j, u).mvc)(j, jnp.clip(s - j, 0.0, 1.0))
-    problem = jnp.where(
-        pb.problem > 0,
-        pb.problem,
-        _first_problem((PROBLEM_MVC_PATH, ~jnp.all(mvc > 0)), (PROBLEM_SOLVE, ~solved)),
+    result = first_result(
+        (RESULTS.mvc_path, ~jnp.all(mvc > 0)), (RESULTS.max_steps_reached, ~solved)
     )
-    return jax.vmap(pb.model.capacity)(ys, mvc), problem
+    return jax.vmap(pb.model.capacity)(ys, mvc), either(pb.result, result)
 
 
 def capacity_at(
@@ -111,4 +106,4 @@ def capacity_at(
         adjoint,
         traced,
     )
-    return raise_problem(cem, problem)
+    return raise_result(cem, problem)

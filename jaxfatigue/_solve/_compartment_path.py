@@ -42,14 +42,15 @@ from jaxtyping import Array, Bool, Float, Int
 
 from .._body._pointwise import phase_torque
 from .._task._trajectory import PULL, PUSH, REST, phase_durations, phase_kind, phase_starts
-from ._phase_samples import PeriodicSummary, locate, peaks, phase_samples
+from ._engine import elbow_displacement
+from ._phase_samples import locate, peaks, phase_samples
 from ._quadrature import horner, lobatto_tables, secant_point
+from ._summary import FLAG_ENGINE as FLAG_ENGINE
+from ._summary import FLAG_SWITCHES as FLAG_SWITCHES
+from ._summary import Summary, result_from_flags
 
 #: Regime switches located per piece and group (a third one raises `FLAG_SWITCHES`).
 SLOTS = 2
-# Bits of `PeriodicSummary.flags` (the sweep's other bits are 1 … 2048).
-FLAG_SWITCHES = 4096  # more regime switches in a piece than SLOTS
-FLAG_ENGINE = 8192  # LD != LR, or regime M's eigenvalues not real
 _NEWTON_STEPS = 4  # from the secant point of a node interval: quadratic convergence
 _SERIES_TERMS = 24  # |z| < 2: 2²⁴/24! < 3e-17
 
@@ -583,9 +584,9 @@ def _least_margin(sh: Shift, kinds, last_j, u_last, nodes) -> Float[Array, "2 2"
 
 def summary(
     task, operator, model, strength, *, mode, mvc_c, n, pieces, nodes, max_roots, loop="scan"
-) -> PeriodicSummary:  # fmt: skip
+) -> Summary:  # fmt: skip
     """The shift's outcome for a [`jaxfatigue.ThreeCompartment`][] model (see `shift`),
-    as a [`jaxfatigue.PeriodicSummary`][]: the risk time is the first entry into regime M
+    as a [`jaxfatigue.Summary`][]: the risk time is the first entry into regime M
     (Γcem = Γ_joint), located on the closed forms; `risk_cycles` counts the cycles before
     it (`inf` if not within the shift: beyond it the 3CC is not extrapolated)."""
     c_end, kind_end, u_end = locate(task, task.duration)
@@ -614,14 +615,15 @@ def summary(
     least = jnp.where(jnp.isfinite(risk), jnp.nan, least)
     missed = jnp.where(sh.missed > 0, FLAG_SWITCHES, 0)
     engine = jnp.where((model.LD == model.LR) & jnp.all(sh.groups.real), 0, FLAG_ENGINE)
-    return PeriodicSummary(
+    return Summary(
         mvc_initial=mvc0,
         cem_final=(1.0 - mf_end) * mvc_end,
-        risk_time=risk,
-        peak_load=peak,
         torque_peak=peak_torque,
+        risk_time=risk,
+        elbow_displacement=elbow_displacement(task, operator, check=False),
+        least_margin=least,
+        peak_load=peak,
         cycle_integral=task.t_push * push.total + task.t_pull * pull.total,
         risk_cycles=jnp.where(jnp.isfinite(risk), c_risk, jnp.inf),
-        least_margin=least,
-        flags=push.flags | pull.flags | missed | engine,
+        result=result_from_flags(push.flags | pull.flags | missed | engine),
     )

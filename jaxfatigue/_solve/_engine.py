@@ -1,5 +1,5 @@
-"""What the simulation engines share: the problem codes the compiled cores report, the phase
-budget, the constant-Γ_MVC variant, and which engine integrates a model (`simulate`'s
+"""What the simulation engines share: the default inputs, the phase budget, the elbow's
+displacement, the constant-Γ_MVC variant, and which engine integrates a model (`simulate`'s
 `method`)."""
 
 import jax
@@ -8,7 +8,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from .._body._anthropometry import Operator, winter_operator
-from .._body._kinematics import inverse_kinematics
+from .._body._kinematics import elbow_position, inverse_kinematics
 from .._body._strength import AbstractStrength, ChaffinStrength
 from .._fatigue._ma import AbstractFatigueModel, Ma2009
 from .._fatigue._three_compartment import ThreeCompartment
@@ -63,22 +63,15 @@ def constant_mvc(
     return jnp.min(jax.vmap(one)(u), axis=(0, 2))
 
 
-#: Problems found inside the compiled core when it does not throw (code → message); the
-#: public functions raise them eagerly, or compile them in when called under a trace.
-PROBLEMS = (
-    "",
-    "Γ_MVC (Chaffin capacity at the start postures) must be > 0 N·m",
-    "Γ_MVC (Chaffin capacity along the path) must be > 0 N·m",
-    "max_phases is smaller than the number of phases the work needs",
-    "the ODE solve failed (maximum number of solver steps reached): pass max_steps= or a "
-    "larger rtol",
-    "method='piecewise' needs a three-compartment model with LD == LR and real regime "
-    "eigenvalues: pass method='ode'",
-    "method='piecewise' found more load/capacity crossings in a piece than it locates (a "
-    "load that dips across the capacity within ~0.2 s): pass method='ode'",
-)
-PROBLEM_MVC0, PROBLEM_MVC_PATH, PROBLEM_PHASES, PROBLEM_SOLVE = 1, 2, 3, 4
-PROBLEM_ENGINE, PROBLEM_SWITCHES = 5, 6
+def elbow_displacement(task: Task, operator: Operator, *, check: bool = True) -> Array:
+    """The elbow's motion `[dx, dz]` (m) when the hand goes from `p0` to `pf` (both engines'
+    `Summary.elbow_displacement`)."""
+    arm = operator.arm
+    q0 = inverse_kinematics(task.p0, arm, name="p0", check=check)
+    qf = inverse_kinematics(task.pf, arm, name="pf", check=check)
+    return elbow_position(qf, arm) - elbow_position(q0, arm)
+
+
 METHODS = ("auto", "ode", "piecewise")
 
 

@@ -33,21 +33,16 @@ from .._validation import check_choice, is_traced, warn_if_float32
 from . import _compartment_path as _cp
 from . import _recovery_periodic as _rp
 from ._engine import (
-    PROBLEM_ENGINE,
-    PROBLEM_SWITCHES,
-    PROBLEMS,
     check_phase_count,
     constant_mvc,
     default_inputs,
+    elbow_displacement,
     piecewise_applies,
     resolve_method,
 )
-from ._phase_samples import FLAG_MVC as FLAG_MVC
-from ._phase_samples import FLAG_ROOTS as FLAG_ROOTS
 from ._phase_samples import MAX_ROOTS as MAX_ROOTS
 from ._phase_samples import NODES as NODES
 from ._phase_samples import PIECES as PIECES
-from ._phase_samples import PeriodicSummary as PeriodicSummary
 from ._phase_samples import PhaseSamples, in_last_cycle
 from ._phase_samples import columns as _columns
 from ._phase_samples import locate as _locate
@@ -58,6 +53,7 @@ from ._quadrature import (
     horner,
     lobatto_tables,
 )
+from ._summary import RESULTS, Summary, either, raise_result, result_from_flags, roots_detail
 
 _CROSSING_STEPS = 8  # Illinois steps for a risk crossing within a sample interval
 
@@ -112,7 +108,8 @@ def periodic_summary(
     max_roots: int = MAX_ROOTS,
     range_of_motion: RangeOfMotion | bool | None = None,
     max_phases: int | None = None,
-) -> PeriodicSummary:
+    throw: bool = True,
+) -> Summary:
     """The outcome of a whole shift from one cycle's samples, exactly (no time stepping).
 
     Differentiable, and cheap to `vmap`: for Ma's models the cost of a case does not grow
@@ -142,13 +139,20 @@ def periodic_summary(
       ranges; `False`: no check).
     - `max_phases`: for the three-compartment model, the static number of phases to
       integrate (default: the task's own count; pass it when durations are traced).
+    - `throw`: whether a problem the engine finds (Γ_MVC ≤ 0 on the path, more torque
+      sign changes in a phase than `max_roots`, a three-compartment case beyond the
+      piecewise engine) raises (default), or is returned in the summary's `result` (a
+      [`jaxfatigue.RESULTS`][] item) for the caller to handle, as a batch does. The input
+      checks (reach, durations, forces, rates) raise either way.
 
-    **Returns:** a [`jaxfatigue.PeriodicSummary`][].
+    **Returns:** a [`jaxfatigue.Summary`][] (its `elbow_displacement`, `cycle_integral`,
+    `risk_cycles` and `result` included).
 
     **Raises:** `TypeError` for another model; `ValueError` for an unknown `mode`
     or `mvc`, `pieces`, `nodes` or `max_roots` out of range, an unreachable `p0`/`pf`, a path
-    through the arm's inner unreachable disc, Γ_MVC ≤ 0 on the path, or more torque sign
-    changes in a phase than `max_roots`.
+    through the arm's inner unreachable disc, and (with `throw=True`) Γ_MVC ≤ 0 on the path
+    or more torque sign changes in a phase than `max_roots`. Under a trace the same checks
+    are Equinox runtime errors.
 
     **References:** Ma et al. 2009, doi:10.1016/j.ergon.2008.04.004; G. H. Golub,
     J. H. Welsch, *Calculation of Gauss quadrature rules*, Math. Comp. 23:221-230, 1969,
@@ -175,7 +179,7 @@ def periodic_summary(
         # checks would otherwise run (and compile) operation by operation.
         return _checked_summary(
             task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
-            max_roots=max_roots, max_phases=max_phases,
+            max_roots=max_roots, max_phases=max_phases, throw=bool(throw),
         )  # fmt: skip
     check_path_reachable(task.p0, task.pf, operator.arm)
     warn_outside_range(task, operator, resolve_range_of_motion(range_of_motion))
@@ -191,12 +195,7 @@ def periodic_summary(
         max_roots=max_roots,
         max_phases=max_phases,
     )
-    code = _flag_code(s.flags)
-    if is_traced(code):
-        return eqx.branched_error_if(s, code > 0, code, _result_messages(max_roots))
-    if int(code):
-        raise ValueError(_result_messages(max_roots)[int(code)])
-    return s
+    return raise_result(s, s.result, roots_detail(max_roots)) if throw else s
 
 
 _REACH_MESSAGES = (
@@ -205,27 +204,6 @@ _REACH_MESSAGES = (
     "pf is out of the arm's reach",
     "the path from p0 to pf passes through the arm's unreachable inner disc",
 )
-
-
-def _result_messages(max_roots):
-    return (
-        "",
-        "Γ_MVC (Chaffin capacity along the path) must be > 0 N·m",
-        f"a joint torque changes sign more than max_roots={max_roots} times in a phase: "
-        "raise max_roots or use simulate",
-        PROBLEMS[PROBLEM_SWITCHES].replace("pass method='ode'", "use simulate(method='ode')"),
-        PROBLEMS[PROBLEM_ENGINE].replace("pass method='ode'", "use simulate(method='ode')"),
-    )
-
-
-def _flag_code(flags):
-    """The first problem in `flags` as an index into `_result_messages` (0: none)."""
-    code = jnp.asarray(0)
-    for c, bit in reversed(
-        ((1, FLAG_MVC), (2, FLAG_ROOTS), (3, _cp.FLAG_SWITCHES), (4, _cp.FLAG_ENGINE))
-    ):
-        code = jnp.where((flags & bit) > 0, c, code)
-    return code
 
 
 def _phase_count(task, max_phases):
@@ -267,7 +245,7 @@ def _periodic_summary(
     loop: str = "scan",
     cem0: Array | None = None,
     lunch_cycles: Array | None = None,
-) -> PeriodicSummary:
+) -> Summary:
     """`periodic_summary` without input checks (the sweep and the layout search mask
     invalid cases themselves). For the three-compartment model `max_phases` is required
     and `loop="while"` is cheaper under `vmap` (forward-mode differentiable only). `cem0`
@@ -386,16 +364,17 @@ def _periodic_summary(
         low = jnp.min(log_m, axis=0)
         fin = jnp.isfinite(low)
         least = least.at[:, cols].min(jnp.where(fin, jnp.expm1(jnp.where(fin, low, 0.0)), jnp.inf))
-    return PeriodicSummary(
+    return Summary(
         mvc_initial=mvc0,
         cem_final=cem_final,
-        risk_time=risk,
-        peak_load=peak,
         torque_peak=peak_torque,
+        risk_time=risk,
+        elbow_displacement=elbow_displacement(task, operator, check=False),
+        least_margin=least,
+        peak_load=peak,
         cycle_integral=per_cycle,
         risk_cycles=risk_cycles,
-        least_margin=least,
-        flags=push.flags | pull.flags,
+        result=result_from_flags(push.flags | pull.flags),
     )
 
 
@@ -440,16 +419,17 @@ def _recovery_summary(
     out = _rp.outcome(cyc, task.duration, float(task.rest_every), task.rest_duration, mode=mode)
     c_end, kind_end, u_end = _locate(task, task.duration)
     peak, peak_torque = _peaks((push, pull), c_end, kind_end, u_end, mode)
-    return PeriodicSummary(
+    return Summary(
         mvc_initial=mvc0,
         cem_final=out.cem_final,
-        risk_time=out.risk_time,
-        peak_load=peak,
         torque_peak=peak_torque,
+        risk_time=out.risk_time,
+        elbow_displacement=elbow_displacement(task, operator, check=False),
+        least_margin=out.margin,
+        peak_load=peak,
         cycle_integral=task.t_push * push.total + task.t_pull * pull.total,
         risk_cycles=out.risk_cycles,
-        least_margin=out.margin,
-        flags=push.flags | pull.flags,
+        result=result_from_flags(push.flags | pull.flags),
     )
 
 
@@ -498,16 +478,17 @@ def _lunch_summary(task, operator, model, strength, lunch_cycles=None, **options
     _, parts = jax.lax.scan(part, jnp.zeros((2, 2)), (lengths, jnp.array([True, False])))
     morning, afternoon = (jax.tree_util.tree_map(lambda x, i=i: x[i], parts) for i in (0, 1))
     in_morning = jnp.isfinite(morning.risk_time)
-    return PeriodicSummary(
+    return Summary(
         mvc_initial=morning.mvc_initial,
         cem_final=afternoon.cem_final,
-        risk_time=jnp.where(in_morning, morning.risk_time, start + lunch + afternoon.risk_time),
-        peak_load=jnp.maximum(morning.peak_load, afternoon.peak_load),
         torque_peak=jnp.maximum(morning.torque_peak, afternoon.torque_peak),
+        risk_time=jnp.where(in_morning, morning.risk_time, start + lunch + afternoon.risk_time),
+        elbow_displacement=morning.elbow_displacement,
+        least_margin=jnp.minimum(morning.least_margin, afternoon.least_margin),
+        peak_load=jnp.maximum(morning.peak_load, afternoon.peak_load),
         cycle_integral=morning.cycle_integral,
         risk_cycles=jnp.where(in_morning, morning.risk_cycles, n + afternoon.risk_cycles),
-        least_margin=jnp.minimum(morning.least_margin, afternoon.least_margin),
-        flags=morning.flags | afternoon.flags,
+        result=either(morning.result, afternoon.result),
     )
 
 
@@ -517,7 +498,7 @@ _periodic_summary_jit = eqx.filter_jit(_periodic_summary)
 
 @eqx.filter_jit
 def _checked_summary(
-    task, operator, model, strength, *, mode, mvc, pieces, nodes, max_roots, max_phases
+    task, operator, model, strength, *, mode, mvc, pieces, nodes, max_roots, max_phases, throw
 ):  # fmt: skip
     """[`periodic_summary`][] for traced inputs: the checks compiled in (`eqx.error_if`)."""
     task, model = task.validated(), model.validated()
@@ -528,8 +509,7 @@ def _checked_summary(
         task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
         max_roots=max_roots, max_phases=max_phases,
     )  # fmt: skip
-    code = _flag_code(s.flags)
-    return eqx.branched_error_if(s, code > 0, code, _result_messages(max_roots))
+    return s.result.error_if(s, s.result != RESULTS.successful) if throw else s
 
 
 def path_reachable(task: Task, operator: Operator) -> tuple[Array, Array, Array]:

@@ -1,6 +1,6 @@
 """What the fast paths share: one phase kind's samples (breakpoints cut at the torque
 zeros, Gauss–Lobatto nodes per piece, the loads, Γ_MVC and working groups there), where a
-time falls in the shift, the groups' peak loads, and the summary they return."""
+time falls in the shift, and the groups' peak loads."""
 
 import equinox as eqx
 import jax
@@ -12,6 +12,7 @@ from .._body._pointwise import phase_torque
 from .._task._groups import group_loads, working_groups
 from .._task._trajectory import PULL, PUSH, REST, Task
 from ._quadrature import cumulative_integral, lobatto_tables, sorted_small, torque_zeros
+from ._summary import FLAG_MVC, FLAG_ROOTS
 
 #: Default quadrature: uniform pieces per phase and Gauss–Lobatto nodes per piece (ends
 #: included and shared with the neighbours, so 5 new samples a piece; exact to degree 9). With
@@ -19,52 +20,6 @@ from ._quadrature import cumulative_integral, lobatto_tables, sorted_small, torq
 #: relative on 800 random layouts (6e-10 at worst; tests/test_periodic.py checks 1e-8). Fewer
 #: samples miss 1e-9: 3 pieces of 6 nodes give 1.5e-9 to 2e-8, 4 pieces of 5 nodes 4e-8 to 9e-8.
 PIECES, NODES, MAX_ROOTS = 4, 6, 2
-
-
-class PeriodicSummary(eqx.Module):
-    """The shift's outcome per joint × group (`(2, 2)`: rows shoulder/elbow, columns
-    push/pull), from [`jaxfatigue.periodic_summary`][].
-
-    - `mvc_initial`: Γcem(0), N·m.
-    - `cem_final`: Γcem at the end of the shift, N·m.
-    - `risk_time`: first time (s) Γcem falls to the working group's Γ_joint; `inf` if not
-      within the shift. A sawtooth in the task's parameters: a change can move the first
-      crossing to the cycle before (a jump of up to one cycle), and between jumps it moves
-      within its cycle, so its derivative is that within-cycle slope, not the trend (paper's
-      task, d/d push force: 1 s/N against 32 s/N); for the trend differentiate
-      `risk_cycles` (× the cycle's time).
-    - `peak_load`: largest relative load Γ_joint/Γ_MVC while the group works (0 if never).
-    - `torque_peak`: largest Γ_joint (N·m) while the group works (0 if never).
-    - `cycle_integral`: `∫ g dt` over one cycle (s), the per-cycle decay of `log Γcem` is
-      `k` times it.
-    - `risk_cycles`: the (real-valued) number of cycles at which the risk would first be
-      reached, ignoring the shift's end (`inf` if never); smooth in the task, for
-      optimisation.
-    - `least_margin`: the least safety margin `Γcem/Γ_joint − 1` over the shift's working
-      samples (the Gauss–Lobatto nodes, ≈ 45 per phase, phases cut at the torque zeros),
-      dimensionless: ≤ 0 once the risk is reached; `inf` for a group that never works. The
-      three-compartment engine gives it from its closed forms at the same nodes for a group
-      that does not reach its risk within the shift, and NaN for one that does (its margin
-      is then ≤ 0; how far below 0 is not computed: [`jaxfatigue.simulate`][]'s summary
-      gives it for every model).
-    - `flags`: int bit mask of problems found (see `jaxfatigue.sweep` reasons): `256` if a
-      torque changes sign more often in a phase than the quadrature resolves, `128` if
-      Γ_MVC ≤ 0 somewhere on the path.
-    """
-
-    mvc_initial: Float[Array, "2 2"]
-    cem_final: Float[Array, "2 2"]
-    risk_time: Float[Array, "2 2"]
-    peak_load: Float[Array, "2 2"]
-    torque_peak: Float[Array, "2 2"]
-    cycle_integral: Float[Array, "2 2"]
-    risk_cycles: Float[Array, "2 2"]
-    least_margin: Float[Array, "2 2"]
-    flags: Int[Array, ""]
-
-
-FLAG_MVC = 128
-FLAG_ROOTS = 256
 
 
 class PhaseSamples(eqx.Module):

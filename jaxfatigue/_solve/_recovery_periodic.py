@@ -205,7 +205,7 @@ class Schedule(eqx.Module):
 
 class Outcome(eqx.Module):
     """A MaRecovery shift's outcome per joint × group (`(2, 2)`), see
-    [`jaxfatigue.PeriodicSummary`][]; `margin` is the least `Γcem/Γ_joint − 1` over the
+    [`jaxfatigue.Summary`][]; `margin` is the least `Γcem/Γ_joint − 1` over the
     working samples of the shift (`inf` for a group that never works)."""
 
     cem_final: Float[Array, "2 2"]

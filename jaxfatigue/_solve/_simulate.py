@@ -23,7 +23,6 @@ from .._body._range_of_motion import resolve as resolve_range_of_motion
 from .._body._strength import AbstractStrength
 from .._fatigue._ma import AbstractFatigueModel
 from .._fatigue._three_compartment import CompartmentState
-from .._repr import values_repr
 from .._task._groups import GROUPS as GROUPS
 from .._task._groups import JOINTS as JOINTS
 from .._task._groups import MODES as MODES
@@ -46,13 +45,6 @@ from .._validation import check, check_choice, is_traced, positive, warn_if_floa
 from . import _compartment_path as _cp
 from ._engine import MAX_PHASES as MAX_PHASES
 from ._engine import METHODS as METHODS
-from ._engine import PROBLEM_ENGINE as PROBLEM_ENGINE
-from ._engine import PROBLEM_MVC0 as PROBLEM_MVC0
-from ._engine import PROBLEM_MVC_PATH as PROBLEM_MVC_PATH
-from ._engine import PROBLEM_PHASES as PROBLEM_PHASES
-from ._engine import PROBLEM_SOLVE as PROBLEM_SOLVE
-from ._engine import PROBLEM_SWITCHES as PROBLEM_SWITCHES
-from ._engine import PROBLEMS as PROBLEMS
 from ._engine import check_phase_count as check_phase_count
 from ._engine import constant_mvc as constant_mvc
 from ._engine import default_inputs
@@ -61,6 +53,9 @@ from ._engine import resolve_method as resolve_method
 from ._periodic import _periodic_summary
 from ._phase_samples import MAX_ROOTS, NODES, PIECES
 from ._quadrature import torque_zeros
+from ._summary import RESULTS as RESULTS
+from ._summary import Summary as Summary
+from ._summary import either, first_result, raise_result
 
 
 class PointState(eqx.Module):
@@ -100,37 +95,6 @@ def point_state(
     return PointState(
         hand.p, js.q, js.qd, js.qdd, torque, mvc, group_loads(torque, mode=mode), active
     )
-
-
-class Summary(eqx.Module):
-    """Per joint and group (arrays `(2, 2)`: rows shoulder/elbow, columns push/pull).
-
-    - `mvc_initial`: Γcem(0), N·m.
-    - `cem_final`: Γcem at the end of the work, N·m.
-    - `torque_peak`: the largest load Γ_joint while the group works, N·m (signed in
-      `phase_signed` mode; 0 for a group that never works).
-    - `risk_time`: first time (s) the working group's Γcem falls to its Γ_joint;
-      `inf` when not reached within the work time (its derivative is then 0). Its
-      derivative is the crossing's slope within its cycle, not the trend over cycles (see
-      [`jaxfatigue.PeriodicSummary`][]'s `risk_cycles` for a smooth one).
-    - `elbow_displacement`: elbow motion `[dx, dz]` (m) when the hand goes from P0 to Pf.
-    - `least_margin`: the least safety margin `Γcem/Γ_joint − 1` over the work's samples
-      where the group carries load (`samples_per_phase` per phase, both ends included),
-      dimensionless: ≤ 0 once the risk is reached; `inf` for a group that never carries
-      load. Its accuracy is the sampling's: denser samples can only lower it.
-    """
-
-    mvc_initial: Float[Array, "2 2"]
-    cem_final: Float[Array, "2 2"]
-    torque_peak: Float[Array, "2 2"]
-    risk_time: Float[Array, "2 2"]
-    elbow_displacement: Float[Array, "2"]
-    least_margin: Float[Array, "2 2"]
-
-    def __repr__(self) -> str:
-        units = {"mvc_initial": "N·m", "cem_final": "N·m", "torque_peak": "N·m"}
-        units.update(risk_time="s", elbow_displacement="m", least_margin="")
-        return values_repr(self, units)
 
 
 class Simulation(eqx.Module):
@@ -194,9 +158,9 @@ class _Problem(eqx.Module):
     last_j: Int[Array, ""]
     s_end: Float[Array, ""]
     #: Whether checks are compiled in (`eqx.error_if`, for traced inputs); with `False` the
-    #: problems are reported in `problem` (a `PROBLEMS` code) and raised by the caller.
+    #: problems are reported in `result` (a `RESULTS` item) and raised by the caller.
     throw: bool = eqx.field(static=True)
-    problem: Int[Array, ""]
+    result: RESULTS
 
     def state_at(self, j, u) -> PointState:
         """The model at normalised time u of phase j."""
@@ -238,7 +202,7 @@ class _Problem(eqx.Module):
 
     def piecewise(self, s_save):
         """The three-compartment state at the phase times `s_save` from the exact
-        piecewise-linear engine (`_compartment_path`), and a `PROBLEMS` code (0: none)."""
+        piecewise-linear engine (`_compartment_path`), and a `RESULTS` item."""
         sh, _, _ = _cp.shift(
             self.task, self.operator, self.model, self.strength, mode=self.mode,
             mvc_c=self.mvc_c, n=self.n, pieces=PIECES, nodes=NODES, max_roots=MAX_ROOTS,
@@ -249,8 +213,10 @@ class _Problem(eqx.Module):
         xs = jax.vmap(_cp.state_at, in_axes=(None, 0, 0, 0))(sh, j, phase_kind(self.task, j), u)
         ma, mf = xs[..., 0].reshape(-1, 2, 2), xs[..., 1].reshape(-1, 2, 2)
         ok = (self.model.LD == self.model.LR) & jnp.all(sh.groups.real)
-        problem = _first_problem((PROBLEM_ENGINE, ~ok), (PROBLEM_SWITCHES, sh.missed > 0))
-        return CompartmentState(ma, 1.0 - ma - mf, mf), problem
+        result = first_result(
+            (RESULTS.piecewise_model, ~ok), (RESULTS.piecewise_switches, sh.missed > 0)
+        )
+        return CompartmentState(ma, 1.0 - ma - mf, mf), result
 
     def solve(self, s_save, rtol, atol, max_steps, adjoint, *, throw=True):
         """Γ state at the phase times `s_save`, and whether the solve succeeded."""
@@ -283,25 +249,6 @@ class _Problem(eqx.Module):
 _MAX_ROOTS = 2  # torque zeros per joint and phase given to the solver as jump times
 
 
-def raise_problem(out, problem):
-    """Raise the core's `problem` code (see `PROBLEMS`) as a `ValueError` when it is concrete,
-    or attach it to `out` with `eqx.branched_error_if` when it is traced (a caller's jit)."""
-    if is_traced(problem):
-        return eqx.branched_error_if(out, problem > 0, problem, PROBLEMS)
-    code = int(problem)
-    if code:
-        raise ValueError(PROBLEMS[code])
-    return out
-
-
-def _first_problem(*conditions):
-    """The first code whose condition holds (codes in `PROBLEMS` order), 0 if none."""
-    code = jnp.asarray(0)
-    for c, cond in reversed(conditions):
-        code = jnp.where(cond, c, code)
-    return code
-
-
 def _problem(task, operator, model, strength, mode, mvc_mode, n, throw=True) -> _Problem:
     if throw:
         task = task.validated()
@@ -325,9 +272,9 @@ def _problem(task, operator, model, strength, mode, mvc_mode, n, throw=True) -> 
     bad_mvc0 = ~jnp.all(mvc0 > 0)
     if throw:
         mvc0 = check("Γ_MVC (Chaffin capacity at the start postures)", mvc0, positive, "> 0 N·m")
-        duration = eqx.error_if(task.duration, short, PROBLEMS[PROBLEM_PHASES])
+        duration = RESULTS.max_phases_short.error_if(task.duration, short)
         task = eqx.tree_at(lambda t: t.duration, task, duration)
-    problem = _first_problem((PROBLEM_MVC0, bad_mvc0), (PROBLEM_PHASES, short))
+    result = first_result((RESULTS.mvc_start, bad_mvc0), (RESULTS.max_phases_short, short))
     last_j = jnp.clip(jnp.searchsorted(starts, task.duration, side="left") - 1, 0, n - 1)
     s_end = last_j + (task.duration - starts[last_j]) / durations[last_j]
     return _Problem(
@@ -344,7 +291,7 @@ def _problem(task, operator, model, strength, mode, mvc_mode, n, throw=True) -> 
         last_j,
         s_end,
         throw,
-        problem,
+        result,
     )
 
 
@@ -364,10 +311,13 @@ def _simulate(
     throw=True,
     adjoint=None,
     method="ode",
+    solve_throw=True,
 ):
-    """The compiled core of `simulate`: the `Simulation` and a `PROBLEMS` code. With
-    `throw=True` every check is compiled in; with `False` none is (no host callback, so the
-    program can be cached) and the code says what went wrong."""
+    """The compiled core of `simulate`: the `Simulation`, its `summary.result` a `RESULTS`
+    item. With `throw=True` every check is compiled in; with `False` none is (no host
+    callback, so the program can be cached) and `result` says what went wrong.
+    `solve_throw=False`: a failed solve is reported in `result` even when checks are
+    compiled in."""
     pb = _problem(task, operator, model, strength, mode, mvc_mode, n, throw)
     task, arm, n, last_j, s_end = pb.task, operator.arm, pb.n, pb.last_j, pb.s_end
     starts, durations, state_at = pb.starts, pb.durations, pb.state_at
@@ -383,11 +333,11 @@ def _simulate(
     u_eff = jnp.clip(s_grid - j_eff, 0.0, 1.0)
     t_grid = starts[j_eff] + u_eff * durations[j_eff]
     if method == "piecewise":
-        ys, engine_problem = pb.piecewise(s_grid)
+        ys, engine_result = pb.piecewise(s_grid)
         solved = jnp.asarray(True)
     else:
-        ys, solved = pb.solve(s_grid, rtol, atol, max_steps, adjoint, throw=throw)
-        engine_problem = jnp.asarray(0)
+        ys, solved = pb.solve(s_grid, rtol, atol, max_steps, adjoint, throw=throw and solve_throw)
+        engine_result = RESULTS.successful
     pts = jax.vmap(state_at)(j_eff, u_eff)
     cem = jax.vmap(pb.model.capacity)(ys, pts.mvc)
     mvc_series = pts.mvc
@@ -395,19 +345,15 @@ def _simulate(
         mvc_series = check(
             "Γ_MVC (Chaffin capacity along the path)", mvc_series, positive, "> 0 N·m"
         )
-    problem = jnp.where(
-        pb.problem > 0,
-        pb.problem,
-        _first_problem(
-            (PROBLEM_MVC_PATH, ~jnp.all(jnp.where(valid[:, None, None], pts.mvc, 1.0) > 0)),
-            (PROBLEM_SOLVE, ~solved),
-        ),
-    )
-    problem = jnp.where(problem > 0, problem, engine_problem)
+    path_ok = jnp.all(jnp.where(valid[:, None, None], pts.mvc, 1.0) > 0)
+    result = first_result((RESULTS.mvc_path, ~path_ok), (RESULTS.max_steps_reached, ~solved))
+    result = either(either(pb.result, result), engine_result)
 
     mask = pts.active & valid[:, None, None]
+    works = jnp.any(mask, axis=0)
     peak = jnp.max(jnp.where(mask, pts.load, -jnp.inf), axis=0)
-    peak = jnp.where(jnp.any(mask, axis=0), peak, 0.0)  # a group that never works: 0
+    peak = jnp.where(works, peak, 0.0)  # a group that never works: 0
+    peak_rel = jnp.max(jnp.where(mask, pts.load / pts.mvc, -jnp.inf), axis=0)
     risk = jax.vmap(jax.vmap(lambda m, a: _risk_time(t_grid, m, a, spp), in_axes=1), in_axes=1)(
         cem - pts.load, mask
     )
@@ -420,6 +366,10 @@ def _simulate(
         risk_time=risk,
         elbow_displacement=elbow_position(qf, arm) - elbow_position(q0, arm),
         least_margin=jnp.min(jnp.where(loaded, ratio, jnp.inf), axis=0),
+        peak_load=jnp.where(works, peak_rel, 0.0),
+        cycle_integral=jnp.full((2, 2), jnp.nan),  # the periodic path's only
+        risk_cycles=jnp.full((2, 2), jnp.nan),
+        result=result,
     )
     if method == "ode" and getattr(pb.model, "exact_periodic", False):
         summary = exact_derivatives(summary, (task, operator, pb.model, strength), mode, mvc_mode)
@@ -438,7 +388,7 @@ def _simulate(
         cem=cem,
         remaining=cem / cem[0],
         summary=summary,
-    ), problem
+    )
 
 
 #: The summary's fields whose derivatives `exact_derivatives` takes from the periodic path.
@@ -498,6 +448,7 @@ def simulate(
     in_graph_checks: bool | None = None,
     adjoint: diffrax.AbstractAdjoint | None = None,
     method: Literal["auto", "ode", "piecewise"] = "auto",
+    throw: bool = True,
 ) -> Simulation:
     """Simulate a repetitive push/pull task: hand path → inverse kinematics → Lagrangian
     torques → Chaffin capacities → Ma's fatigue ODE per joint and muscle group, integrated with
@@ -567,8 +518,15 @@ def simulate(
       located (agrees with a tight diffrax solve to ~1e-9 relative; an 8-h shift in well
       under a second instead of minutes; `rtol`, `atol`, `max_steps`, `adjoint` are then
       unused). Default `"auto"`: `"piecewise"` where it applies, else `"ode"`.
+    - `throw`: whether a problem found inside the engine (Γ_MVC ≤ 0 on the path, a failed
+      solve, a case beyond the piecewise engine) raises (default), or is returned in
+      `summary.result` (a [`jaxfatigue.RESULTS`][] item) for the caller to handle, as a
+      batch over many cases does (the series are then not to be used). The input checks
+      raise either way.
 
-    **Returns:** a [`jaxfatigue.Simulation`][] with the time series and its `summary`.
+    **Returns:** a [`jaxfatigue.Simulation`][] with the time series and its `summary` (a
+    [`jaxfatigue.Summary`][]; its `cycle_integral` and `risk_cycles` are the periodic
+    path's and NaN here).
 
     **Raises:** `ValueError` (at once, for concrete inputs) naming the parameter: unreachable
     `p0`/`pf`, non-positive durations, negative forces or tool mass, `k ≤ 0`, unknown `mode` or
@@ -588,7 +546,7 @@ def simulate(
     ):
         raise ValueError(f"samples_per_phase must be >= 2 (an int), got {samples_per_phase!r}")
     method = resolve_method(o.model, method, o.task)
-    sim, problem = _simulate(
+    sim = _simulate(
         o.task,
         o.operator,
         o.model,
@@ -603,8 +561,9 @@ def simulate(
         o.traced if in_graph_checks is None else bool(in_graph_checks),
         adjoint,
         method,
+        bool(throw),
     )
-    return raise_problem(sim, problem)
+    return raise_result(sim, sim.summary.result) if throw else sim
 
 
 def check_inputs(

@@ -26,8 +26,8 @@ from .._body._range_of_motion import (
 from .._body._range_of_motion import resolve as resolve_range_of_motion
 from .._fatigue._models import get_model
 from .._io import atomic_write, write_csv_units
-from .._solve._periodic import FLAG_MVC
 from .._solve._simulate import GROUPS, JOINTS, piecewise_applies
+from .._solve._summary import FLAG_MVC
 from .._task._groups import end_margin, limiting_groups
 from .._validation import check_choice
 

@@ -133,10 +133,8 @@ def _summary_arrays(cfg: dict, options: dict):
                 task, operator, model, jf.ChaffinStrength(operator.sex), mode=cfg["mode"],
                 mvc=cfg["mvc"], range_of_motion=False,
             )  # fmt: skip
-            q0 = jf.inverse_kinematics(task.p0, operator.arm, check=False)
-            qf = jf.inverse_kinematics(task.pf, operator.arm, check=False)
-            moved = jf.elbow_position(qf, operator.arm) - jf.elbow_position(q0, operator.arm)
-            return (s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time, moved, s.least_margin)
+            arrays = (s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time)
+            return (*arrays, s.elbow_displacement, s.least_margin)
 
         return periodic
 
