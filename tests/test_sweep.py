@@ -441,3 +441,22 @@ def test_three_compartment_lunch_takes_the_ode(operator):
         task = jf.Task(p0=(x, 0.1), duration=360.0, lunch_after=12, lunch_duration=60.0)
         ref = jf.simulate(task, operator, jf.ThreeCompartment(), rtol=1e-10, atol=1e-10)
         np.testing.assert_allclose(res.cem_final[i], ref.summary.cem_final, rtol=1e-8)
+
+
+def test_cases_are_grouped_by_their_static_options_in_order_of_appearance():
+    from jaxfatigue._sweep._sweep import group_cases
+
+    rng = np.random.default_rng(3)
+    n = 500
+    sex = rng.choice(np.array(["male", "female"], dtype=object), n)
+    mode = rng.choice(np.array(["phase", "torque_direction"], dtype=object), n)
+    every = rng.choice([0, 3, 12], n)
+    lunch = rng.choice([0, 1], n)
+    groups = group_cases((sex, mode, every, lunch))
+    expected = {}  # a plain loop over the cases
+    for i in range(n):
+        expected.setdefault((sex[i], mode[i], int(every[i]), int(lunch[i])), []).append(i)
+    assert list(groups) == list(expected)
+    for key, idx in expected.items():
+        np.testing.assert_array_equal(groups[key], idx)
+        assert all(type(v) in (str, int) for v in key)

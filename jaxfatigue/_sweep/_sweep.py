@@ -334,6 +334,25 @@ def _csv_texts(column) -> list[str]:
     return [_csv_text(v) for v in column]
 
 
+def group_cases(columns) -> dict[tuple, np.ndarray]:
+    """The cases (indices) of each distinct row of the static `columns` (equal-length 1-D
+    arrays: what one compiled program needs fixed), keyed by the row's values as Python
+    scalars, in order of first appearance."""
+    codes, values = [], []
+    for col in columns:
+        uniq, inverse = np.unique(np.asarray(col), return_inverse=True)
+        codes.append(inverse.reshape(-1))
+        values.append(uniq.tolist())
+    rows, first, inverse = np.unique(
+        np.stack(codes, axis=1), axis=0, return_index=True, return_inverse=True
+    )
+    inverse = inverse.reshape(-1)
+    return {
+        tuple(v[i] for v, i in zip(values, rows[j], strict=True)): np.flatnonzero(inverse == j)
+        for j in np.argsort(first, kind="stable")
+    }
+
+
 def sweep(
     axes: Mapping[str, object] | None = None,
     *,
@@ -481,26 +500,15 @@ def sweep(
         param_keys = (*param_keys, "lunch_cycles")
         lunch_group = np.minimum(num["lunch_after"], 1)
 
-    keys = np.array(
-        [
-            f"{a}|{b}|{c}|{d}|{e}"
-            for a, b, c, d, e in zip(
-                table["sex"],
-                table["mode"],
-                table["mvc"],
-                num["rest_every"],
-                lunch_group,
-                strict=True,
-            )
-        ]
+    groups = group_cases(
+        (table["sex"], table["mode"], table["mvc"], num["rest_every"], lunch_group)
     )
-    groups = {k: np.flatnonzero(keys == k) for k in dict.fromkeys(keys.tolist())}
     n_phases, max_steps = ode_budget(num, model) if method != "periodic" else (0, 1024)
     matrix = np.stack([np.asarray(num[k], dtype=float) for k in param_keys])  # (K, n)
 
     statics = {}
     for gkey in groups:
-        sex, mode, mvc, every, lunch = gkey.split("|")
+        sex, mode, mvc, every, lunch = gkey
         statics[gkey] = Static(
             model,
             method,
