@@ -220,14 +220,14 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
             operator,
             model,
             strength,
-            st.mode,
-            st.mvc,
-            st.samples_per_phase,
-            st.n_phases,
-            st.rtol,
-            st.atol,
-            st.max_steps,
-            False,  # no case may abort the others: a failed solve is flagged instead
+            mode=st.mode,
+            mvc_mode=st.mvc,
+            spp=st.samples_per_phase,
+            n=st.n_phases,
+            rtol=st.rtol,
+            atol=st.atol,
+            max_steps=st.max_steps,
+            throw=False,  # no case may abort the others: a failed solve is flagged instead
         ).summary
         flags |= jnp.where(good, result_flag(s.result), 0)
     valid = flags == 0

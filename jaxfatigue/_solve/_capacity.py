@@ -24,7 +24,7 @@ from ._summary import RESULTS, either, first_result, raise_result
 
 @eqx.filter_jit
 def _capacity_at(
-    task, operator, model, strength, t, mode, mvc, n, rtol, atol, steps, adjoint, throw=True
+    task, operator, model, strength, t, *, mode, mvc, n, rtol, atol, steps, adjoint, throw=True
 ):
     pb = _problem(task, operator, model, strength, mode, mvc, n, throw)
     if throw:
@@ -97,13 +97,13 @@ def capacity_at(
         o.model,
         o.strength,
         t,
-        mode,
-        mvc,
-        o.n,
-        o.rtol,
-        o.atol,
-        o.max_steps,
-        adjoint,
-        traced,
+        mode=mode,
+        mvc=mvc,
+        n=o.n,
+        rtol=o.rtol,
+        atol=o.atol,
+        steps=o.max_steps,
+        adjoint=adjoint,
+        throw=traced,
     )
     return raise_result(cem, problem)
