@@ -17,46 +17,29 @@ fast path, 8-hour shift, Ma2009, float64, measured in one process on the public 
 - XLA's cost analysis of the compiled kernel: floating-point operations and bytes per case,
   and the rate achieved.
 
-The cases are seeded random layouts generated here (as in `sweep.py`). Timings: best of 3.
+The cases are `sweep.py`'s seeded random layouts. Timings: best of 3.
 Run: `python experiments/benchmarks/sweep_stages.py`; writes
 experiments/SWEEP_STAGES_BENCHMARK.md.
 """
 
 import argparse
 import tempfile
-import time
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+# The cases, the fitted k and the timer of the main sweep benchmark (this script's folder).
+from sweep import K, cases
+from sweep import timed as best
+
 import jaxfatigue as jf
 
 jax.config.update("jax_enable_x64", True)
 
-K = (1.191, 0.705)  # min⁻¹, as in sweep.py (experiments/IDENTIFY_K.md)
 N = 40_960  # cases (20 chunks of 2,048)
 CHUNK = 2048
-
-
-def cases(n, seed=0):
-    rng = np.random.default_rng(seed)
-    return {
-        "p0_x": rng.uniform(0.25, 0.45, n),
-        "p0_z": rng.uniform(-0.2, 0.2, n),
-        "amplitude": rng.uniform(0.1, 0.2, n),
-        "push_force": rng.uniform(10, 30, n),
-    }
-
-
-def best(f, repeat=3):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = f()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
 
 
 def kernel(**options):

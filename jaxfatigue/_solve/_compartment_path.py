@@ -45,9 +45,7 @@ from .._task._trajectory import PULL, PUSH, REST, phase_durations, phase_kind, p
 from ._engine import elbow_displacement
 from ._phase_samples import locate, peaks, phase_samples
 from ._quadrature import horner, lobatto_tables, secant_point
-from ._summary import FLAG_ENGINE as FLAG_ENGINE
-from ._summary import FLAG_SWITCHES as FLAG_SWITCHES
-from ._summary import Summary, result_from_flags
+from ._summary import FLAG_ENGINE, FLAG_SWITCHES, Summary, result_from_flags
 
 #: Regime switches located per piece and group (a third one raises `FLAG_SWITCHES`).
 SLOTS = 2

@@ -14,7 +14,6 @@ from .._body._anthropometry import Operator
 from .._body._dynamics import inverse_dynamics
 from .._body._kinematics import (
     check_path_reachable,
-    elbow_position,
     inverse_kinematics,
     joint_motion,
 )
@@ -47,7 +46,7 @@ from ._engine import MAX_PHASES as MAX_PHASES
 from ._engine import METHODS as METHODS
 from ._engine import check_phase_count as check_phase_count
 from ._engine import constant_mvc as constant_mvc
-from ._engine import default_inputs
+from ._engine import default_inputs, elbow_displacement
 from ._engine import piecewise_applies as piecewise_applies
 from ._engine import resolve_method as resolve_method
 from ._periodic import _periodic_summary
@@ -320,10 +319,8 @@ def _simulate(
     `solve_throw=False`: a failed solve is reported in `result` even when checks are
     compiled in."""
     pb = _problem(task, operator, model, strength, mode, mvc_mode, n, throw)
-    task, arm, n, last_j, s_end = pb.task, operator.arm, pb.n, pb.last_j, pb.s_end
+    task, n, last_j, s_end = pb.task, pb.n, pb.last_j, pb.s_end
     starts, durations, state_at = pb.starts, pb.durations, pb.state_at
-    q0 = inverse_kinematics(task.p0, arm, name="p0", check=throw)
-    qf = inverse_kinematics(task.pf, arm, name="pf", check=throw)
 
     # Save grid: `spp` points per phase, both ends included, clipped to the end of work.
     u_grid = jnp.linspace(0.0, 1.0, spp)
@@ -365,7 +362,7 @@ def _simulate(
         cem_final=cem[-1],
         torque_peak=peak,
         risk_time=risk,
-        elbow_displacement=elbow_position(qf, arm) - elbow_position(q0, arm),
+        elbow_displacement=elbow_displacement(task, operator, check=throw),
         least_margin=jnp.min(jnp.where(loaded, ratio, jnp.inf), axis=0),
         peak_load=jnp.where(works, peak_rel, 0.0),
         cycle_integral=jnp.full((2, 2), jnp.nan),  # the periodic path's only
