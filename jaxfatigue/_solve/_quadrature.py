@@ -66,41 +66,53 @@ def cumulative_integral(values, half, nodes: int):
 def torque_zeros(task, operator, kind, max_roots):
     """Up to `max_roots` zeros in (0, 1) of each joint torque in a phase (padded with 1), and
     whether there were more sign changes than that."""
+    # As a float: `implicit_root` hoists the float values its function closes over, and a
+    # traced integer `kind` (under `vmap` over the phases) would escape it.
+    kind = jnp.asarray(kind, dtype=jnp.result_type(float))
+    # The sign scan and the secant steps see constant inputs: their derivatives are not the
+    # root's (that comes from `implicit_root`), and in reverse mode they would be
+    # linearised, stored and transposed for nothing.
+    task_c, operator_c = stop_gradients(task), stop_gradients(operator)
     u = jnp.linspace(0.0, 1.0, COARSE)
-    tau = jax.vmap(lambda ui: phase_torque(task, operator, kind, ui)[0])(u)  # (G, 2)
+    tau = jax.vmap(lambda ui: phase_torque(task_c, operator_c, kind, ui)[0])(u)  # (G, 2)
     change = tau[:-1] * tau[1:] < 0  # (G-1, 2)
     too_many = jnp.any(jnp.sum(change, axis=0) > max_roots)
 
     rank = jnp.cumsum(change, axis=0)  # (G-1, 2): sign changes up to each interval
+    if not max_roots:
+        return jnp.zeros((0,)), too_many
+    # Both joints' zeros at once, `(2, max_roots)` (joint-major): one copy of the torque in
+    # the program for the steps and one for the root's derivative.
+    r = np.arange(1, max_roots + 1)
+    # The intervals of the first `max_roots` sign changes (argmax, not a sort: cheaper).
+    order = jnp.argmax(change.T[:, None, :] & (rank.T[:, None, :] == r[None, :, None]), axis=2)
+    lo, hi = u[order], u[order + 1]
+    joint = np.arange(2)[:, None]
+    flo, fhi = tau[order, joint], tau[order + 1, joint]
 
-    def refine(j):
-        # The intervals of the first `max_roots` sign changes (argmax, not a sort: cheaper).
-        order = jnp.stack(
-            [jnp.argmax(change[:, j] & (rank[:, j] == r)) for r in range(1, max_roots + 1)]
-        )
-        lo, hi = u[order], u[order + 1]
-        flo, fhi = tau[order, j], tau[order + 1, j]
+    def torque(x, task, operator):  # each joint's torque at its own points x (2, R)
+        t = jax.vmap(lambda v: phase_torque(task, operator, kind, v)[0])(x.reshape(-1))
+        t = t.reshape(*x.shape, 2)
+        return jnp.where(joint == 0, t[..., 0], t[..., 1])
 
-        def illinois(c, _):  # bracketed secant (Illinois variant), one torque per step
-            lo, hi, flo, fhi, side = c
-            x = secant_point(lo, hi, flo, fhi)
-            fx = jax.vmap(lambda v: phase_torque(task, operator, kind, v)[0][j])(x)
-            left = fx * flo > 0  # root in [x, hi]
-            lo2, flo2 = jnp.where(left, x, lo), jnp.where(left, fx, flo)
-            hi2, fhi2 = jnp.where(left, hi, x), jnp.where(left, fhi, fx)
-            # Illinois: halve the kept end's value when the same end is kept twice.
-            fhi2 = jnp.where(left & (side == 1), fhi2 / 2, fhi2)
-            flo2 = jnp.where(~left & (side == -1), flo2 / 2, flo2)
-            return (lo2, hi2, flo2, fhi2, jnp.where(left, 1, -1)), None
+    def illinois(c, _):  # bracketed secant (Illinois variant), one torque per step
+        lo, hi, flo, fhi, side = c
+        x = secant_point(lo, hi, flo, fhi)
+        fx = torque(x, task_c, operator_c)
+        left = fx * flo > 0  # root in [x, hi]
+        lo2, flo2 = jnp.where(left, x, lo), jnp.where(left, fx, flo)
+        hi2, fhi2 = jnp.where(left, hi, x), jnp.where(left, fhi, fx)
+        # Illinois: halve the kept end's value when the same end is kept twice.
+        fhi2 = jnp.where(left & (side == 1), fhi2 / 2, fhi2)
+        flo2 = jnp.where(~left & (side == -1), flo2 / 2, flo2)
+        return (lo2, hi2, flo2, fhi2, jnp.where(left, 1, -1)), None
 
-        stop = jax.lax.stop_gradient
-        init = (stop(lo), stop(hi), stop(flo), stop(fhi), jnp.zeros_like(order))
-        (lo, hi, flo, fhi, _), _ = jax.lax.scan(illinois, init, None, length=SECANT)
-        has = rank[-1, j] >= jnp.arange(1, max_roots + 1)
-        torque = jax.vmap(lambda v: phase_torque(task, operator, kind, v)[0][j])
-        return jnp.where(has, implicit_root(torque, secant_point(lo, hi, flo, fhi)), 1.0)
-
-    roots = jnp.concatenate([refine(0), refine(1)]) if max_roots else jnp.zeros((0,))
+    stop = jax.lax.stop_gradient
+    init = (stop(lo), stop(hi), stop(flo), stop(fhi), jnp.zeros_like(order))
+    (lo, hi, flo, fhi, _), _ = jax.lax.scan(illinois, init, None, length=SECANT)
+    has = rank[-1][:, None] >= r[None, :]
+    root = implicit_root(lambda x: torque(x, task, operator), secant_point(lo, hi, flo, fhi))
+    roots = jnp.where(has, root, 1.0).reshape(-1)
     return roots, too_many
 
 
@@ -157,11 +169,14 @@ def first_fall(margin, lo, hi, steps: int, *, unroll: bool = True):
     an expensive margin inside a loop). Its derivatives are the root's
     ([`implicit_root`][]), not those of the steps."""
     lo0 = lo
+    # The steps see the margin's inputs as constants (see `torque_zeros`).
+    conv, consts = jax.closure_convert(margin, lo)
+    consts = stop_gradients(consts)
 
     def illinois(c, _):
         lo_, hi_, m_lo, m_hi, side = c
         x = secant_point(lo_, hi_, m_lo, m_hi)
-        m_x = margin(x)
+        m_x = conv(x, *consts)
         left = m_x > 0  # crossing in [x, hi]
         lo2, m_lo2 = jnp.where(left, x, lo_), jnp.where(left, m_x, m_lo)
         hi2, m_hi2 = jnp.where(left, hi_, x), jnp.where(left, m_hi, m_x)
@@ -171,10 +186,17 @@ def first_fall(margin, lo, hi, steps: int, *, unroll: bool = True):
         return (lo2, hi2, m_lo2, m_hi2, jnp.where(left, 1, -1)), None
 
     stop = jax.lax.stop_gradient
-    init = (stop(lo), stop(hi), stop(margin(lo)), stop(margin(hi)), jnp.asarray(0))
+    init = (stop(lo), stop(hi), conv(stop(lo), *consts), conv(stop(hi), *consts), jnp.asarray(0))
     (lo, hi, m_lo, m_hi, _), _ = jax.lax.scan(illinois, init, None, length=steps, unroll=unroll)
     root = implicit_root(margin, secant_point(lo, hi, m_lo, m_hi))
     return jnp.where(init[2] > 0, root, lo0)
+
+
+def stop_gradients(tree):
+    """`tree` with `jax.lax.stop_gradient` on its array leaves (others kept)."""
+    return jax.tree_util.tree_map(
+        lambda leaf: jax.lax.stop_gradient(leaf) if isinstance(leaf, jax.Array) else leaf, tree
+    )
 
 
 def secant_point(lo, hi, f_lo, f_hi):
