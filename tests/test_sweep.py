@@ -460,3 +460,48 @@ def test_cases_are_grouped_by_their_static_options_in_order_of_appearance():
     for key, idx in expected.items():
         np.testing.assert_array_equal(groups[key], idx)
         assert all(type(v) in (str, int) for v in key)
+
+
+def test_cases_with_more_torque_zeros_take_a_second_pass(monkeypatch):
+    # Case 0: the push phase's elbow torque changes sign twice (found by a sign scan of
+    # random layouts, ≈ 0.3 % of them); case 1: no torque zero at all.
+    cases = {
+        "p0_x": [0.42, 0.35],
+        "p0_z": [-0.03, 0.1],
+        "pf_x": [0.62, 0.5],
+        "pf_z": [0.13, 0.1],
+        "push_force": [32.24, 25.0],
+        "pull_force": [4.17, 10.0],
+        "t_push": [2.99, 5.0],
+        "t_pull": [2.99, 5.0],
+        "tool_mass": [2.71, 2.0],
+    }
+    passes = []
+    inner = _sweep_engine._run_chunks
+
+    def spy(matrix, keys, st, *a, **k):
+        passes.append((st.max_roots, matrix.shape[1]))
+        return inner(matrix, keys, st, *a, **k)
+
+    monkeypatch.setattr(_sweep_engine, "_run_chunks", spy)
+    r = jf.sweep(cases, grid=False, fixed=FIXED, range_of_motion=False)
+    # All cases with one zero per joint and phase, then the one with two again.
+    assert passes == [
+        (_sweep_engine.FIRST_PASS_ROOTS, 2),
+        (_sweep_engine.MAX_ROOTS, 1),  # periodic_summary's default
+    ]
+    assert r.valid.all(), r.reason
+    for i in range(2):
+        task = jf.Task(
+            p0=np.array([cases["p0_x"][i], cases["p0_z"][i]]),
+            pf=np.array([cases["pf_x"][i], cases["pf_z"][i]]),
+            push_force=cases["push_force"][i],
+            pull_force=cases["pull_force"][i],
+            t_push=cases["t_push"][i],
+            t_pull=cases["t_pull"][i],
+            tool_mass=cases["tool_mass"][i],
+            duration=120.0,
+        )
+        s = jf.periodic_summary(task, range_of_motion=False)  # one pass, default zeros
+        for name in ("cem_final", "risk_time", "least_margin", "peak_load", "torque_peak"):
+            np.testing.assert_allclose(getattr(r, name)[i], getattr(s, name), rtol=1e-13)

@@ -1,6 +1,7 @@
 """One sweep case, checked and evaluated inside `jit`: invalid inputs are flagged and replaced
 by a safe case, so that they can never abort the batch or put NaN into the other cases."""
 
+import dataclasses
 import functools
 from collections.abc import Callable
 
@@ -14,7 +15,7 @@ from .._body._anthropometry import winter_operator
 from .._body._kinematics import inverse_kinematics, reach_bounds
 from .._body._strength import ChaffinStrength, ScaledStrength
 from .._fatigue._models import get_model
-from .._solve._periodic import _periodic_summary, path_reachable
+from .._solve._periodic import MAX_ROOTS, _periodic_summary, path_reachable
 from .._solve._simulate import _simulate, constant_mvc
 from .._solve._summary import FLAG_ENGINE, FLAG_MVC, FLAG_ROOTS, FLAG_SWITCHES, RESULTS
 from .._task._trajectory import Task, lunch_start_time
@@ -36,6 +37,12 @@ RESULT_FLAGS = (
     ("max_phases_short", FLAG_PHASES),
 )
 ROM_SAMPLES = 33  # postures checked along the straight hand path
+#: Torque zeros per joint and phase that the fast engines' first pass refines. A case with
+#: more (≈ 0.6 % of random layouts, none in the paper's family of tasks) is flagged
+#: `FLAG_ROOTS` by that pass and run again with the engines' default, `MAX_ROOTS`: a padded
+#: zero slot costs its quadrature piece in every case of a vectorised batch (see
+#: experiments/SWEEP_STAGES_BENCHMARK.md).
+FIRST_PASS_ROOTS = 1
 TASK_KEYS = (
     "p0_x",
     "p0_z",
@@ -94,6 +101,8 @@ class Static(eqx.Module):
     #: `lunch_cycles` parameter (the periodic engine) only whether there is a lunch: the
     #: count is then each case's own (traced), and one program serves every lunch.
     lunch_after: int = eqx.field(static=True, default=0)
+    #: Torque zeros per joint and phase refined by the fast engines (see `FIRST_PASS_ROOTS`).
+    max_roots: int = eqx.field(static=True, default=MAX_ROOTS)
 
 
 def _rom_flag(task, operator, rom):
@@ -204,7 +213,10 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
         extra = {"max_phases": st.n_phases, "loop": "while"} if st.method == "piecewise" else {}
         if st.lunch_after and "lunch_cycles" in safe_p:
             extra["lunch_cycles"] = safe_p["lunch_cycles"]
-        s = _periodic_summary(task, operator, model, strength, mode=st.mode, mvc=st.mvc, **extra)
+        s = _periodic_summary(
+            task, operator, model, strength, mode=st.mode, mvc=st.mvc, max_roots=st.max_roots,
+            **extra,
+        )  # fmt: skip
         flags |= jnp.where(ok, result_flag(s.result), 0)
     else:
         flags |= jnp.where(ok, _mvc_flag(task, operator), 0)
@@ -279,7 +291,33 @@ def run_cases(
     options: compiled batches of `chunk` cases sharded over the local devices, the next
     chunk dispatched before the previous one is fetched. `on_chunk(m)` after each chunk of
     `m` cases. Returns NumPy arrays with a leading axis `n` (outputs `(n, 2, 2)`, `flags`,
-    `r_min`, `r_max`)."""
+    `r_min`, `r_max`).
+
+    The fast engines run in two passes: all cases refining `FIRST_PASS_ROOTS` torque zeros
+    per joint and phase, then the few that have more (flagged `FLAG_ROOTS` alone) with
+    `st.max_roots`. A case's outputs do not depend on the pass (a zero slot left empty is a
+    piece of zero width, which adds nothing to a sum and repeats a sample)."""
+    if st.method == "ode" or st.max_roots <= FIRST_PASS_ROOTS:
+        return _run_chunks(matrix, keys, st, model_keys, chunk, on_chunk)
+    first = dataclasses.replace(st, max_roots=FIRST_PASS_ROOTS)
+    out = _run_chunks(matrix, keys, first, model_keys, chunk, on_chunk)
+    again = np.flatnonzero(out["flags"] == FLAG_ROOTS)
+    if len(again):
+        res = _run_chunks(matrix[:, again], keys, st, model_keys, chunk)
+        for k in out:
+            out[k][again] = res[k]
+    return out
+
+
+def _run_chunks(
+    matrix: np.ndarray,
+    keys: tuple[str, ...],
+    st: Static,
+    model_keys: tuple[str, ...],
+    chunk: int,
+    on_chunk: Callable[[int], None] | None = None,
+) -> dict[str, np.ndarray]:
+    """[`run_cases`][] for one pass."""
     devices = jax.local_devices()
     chunk = -(-int(chunk) // len(devices)) * len(devices)
     mesh = Mesh(np.array(devices), ("cases",))
