@@ -99,3 +99,25 @@ def test_vmap_ik_equals_loop(operator):
     batched = jax.vmap(lambda p: jf.inverse_kinematics(p, operator.arm))(ps)
     loop = np.stack([jf.inverse_kinematics(p, operator.arm) for p in ps])
     np.testing.assert_allclose(batched, loop, atol=1e-14)
+
+
+def test_shoulder_angle_is_phi_minus_beta_in_every_direction(operator):
+    # IK forms θs with one atan2 and a branch choice; the textbook form is φ − β with φ the
+    # hand's direction from the downward vertical in (−π/2, 3π/2] and β the elbow
+    # triangle's angle at the shoulder (NumPy, two atan2), here on directions all round
+    # the shoulder, the branch cut (straight back, φ = 3π/2) and the axes included.
+    arm = operator.arm
+    lu, lf = float(arm.upper_length), float(arm.fore_length)
+    rmin, rmax = (float(v) for v in jf.reach_bounds(arm))
+    a = np.concatenate([np.linspace(-np.pi, np.pi, 721), [-np.pi / 2 + 1e-9, -np.pi / 2 - 1e-9]])
+    # Not on the cut itself within rounding (there the two branches are one posture).
+    a = a[np.abs(a + np.pi / 2) > 1e-12]
+    for r in (rmin + 1e-3, 0.5 * (rmin + rmax), rmax - 1e-3):
+        p = np.stack([r * np.sin(a), -r * np.cos(a)], axis=1)
+        phi = np.arctan2(p[:, 0], -p[:, 1])
+        phi = np.where(phi <= -np.pi / 2, phi + 2 * np.pi, phi)
+        c = (r * r - lu * lu - lf * lf) / (2 * lu * lf)
+        beta = np.arctan2(lf * np.sqrt(1 - c * c), lu + lf * c)
+        q = np.asarray(jax.vmap(lambda x: jf.inverse_kinematics(x, arm))(jnp.asarray(p)))
+        np.testing.assert_allclose(q[:, 0], phi - beta, atol=1e-12)
+        np.testing.assert_allclose(q[:, 1], np.arccos(c), atol=1e-12)

@@ -79,6 +79,7 @@ def main(n=N):
 
     programs = {
         "default": kernel(),
+        "one_root": kernel(max_roots=1),
         "no_roots": kernel(max_roots=0),
         "pieces2": kernel(pieces=2),
         "pieces8": kernel(pieces=8),
@@ -123,6 +124,7 @@ def main(n=N):
         row("`jf.sweep`, end to end", t_sweep),
         row("the sweep beyond the kernel: end to end − kernel", t_sweep - t_k),
         row("kernel (`periodic_summary`, vmapped, chunks of 2,048)", t_k),
+        row("kernel, `max_roots=1` (the sweep's first pass)", times["one_root"]),
         row("kernel, `max_roots=0` (no torque zero refined)", times["no_roots"]),
         row("kernel, `pieces=2`", times["pieces2"]),
         row("kernel, `pieces=8`", times["pieces8"]),

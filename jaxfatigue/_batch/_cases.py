@@ -199,6 +199,19 @@ def build_cases(
     return table, shape
 
 
+def unique(a) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`np.unique(a, return_index=True, return_inverse=True)` of a 1-D array, or of the
+    rows of a 2-D one (`axis=0`), with a flat `inverse`; without the sort when every
+    element (row) is the same, as in a sweep whose options are fixed for all its cases
+    (sorting 10⁵ strings costs a sizeable part of a sweep)."""
+    a = np.asarray(a)
+    if len(a) and bool(np.all(a == a[:1])):
+        return a[:1], np.zeros(1, dtype=np.intp), np.zeros(len(a), dtype=np.intp)
+    axis = {} if a.ndim == 1 else {"axis": 0}
+    uniq, first, inverse = np.unique(a, return_index=True, return_inverse=True, **axis)
+    return uniq, first, inverse.reshape(-1)
+
+
 def derived(table: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Numeric arrays the engines need: `pf_x`/`pf_z` from amplitude and direction where
     given, `duration` in s, the rest schedule as `rest_duration` (s) and `rest_every`
@@ -216,10 +229,8 @@ def derived(table: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     for spec in dict.fromkeys(specs.tolist()):
         in_spec = specs == spec
         # One schedule per distinct (push, pull) duration pair of this spec.
-        pairs, inverse = np.unique(
-            np.stack([out["t_push"][in_spec], out["t_pull"][in_spec]], axis=1),
-            axis=0,
-            return_inverse=True,
+        pairs, _, inverse = unique(
+            np.stack([out["t_push"][in_spec], out["t_pull"][in_spec]], axis=1)
         )
         for j, (tp, tl) in enumerate(pairs):
             period_ok = tp > 0 and tl > 0
@@ -228,7 +239,7 @@ def derived(table: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
                 sched = rest_schedule(spec, task)
             except ValueError as e:
                 raise ValueError(f"rest: {e}") from None
-            sel = np.flatnonzero(in_spec)[inverse.reshape(-1) == j]
+            sel = np.flatnonzero(in_spec)[inverse == j]
             rest_d[sel] = sched["rest_duration"]
             rest_m[sel] = sched["rest_every"]
     out["rest_duration"] = rest_d
@@ -250,7 +261,7 @@ def _lunches(table, out):
         if str(spec).strip().lower() in ("", "none", "0"):
             continue
         in_spec = specs == spec
-        rows, inverse = np.unique(key[in_spec], axis=0, return_inverse=True)
+        rows, _, inverse = unique(key[in_spec])
         for j, (tp, tl, rd, every) in enumerate(rows):
             ok = tp > 0 and tl > 0 and rd >= 0
             task = (
@@ -260,7 +271,7 @@ def _lunches(table, out):
                 lunch = lunch_break(spec, task)
             except ValueError as e:
                 raise ValueError(f"lunch: {e}") from None
-            sel = np.flatnonzero(in_spec)[inverse.reshape(-1) == j]
+            sel = np.flatnonzero(in_spec)[inverse == j]
             lunch_d[sel] = lunch["lunch_duration"]
             lunch_m[sel] = lunch["lunch_after"]
     return lunch_d, lunch_m

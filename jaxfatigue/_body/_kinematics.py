@@ -92,6 +92,24 @@ def _cos_elbow(p, arm):
     return (r2 - lu**2 - lf**2) / (2 * lu * lf)
 
 
+def shoulder_angle(px, pz, s1, c1):
+    """`θs` (rad) in [`inverse_kinematics`][]'s branch, `(−π/2 − β, 3π/2 − β]`, from its sine
+    and cosine `s1`, `c1` and the hand position `(px, pz)` (m): one `atan2` instead of the
+    two of `φ − β` (φ the hand's direction from the downward vertical, in `(−π/2, 3π/2]`;
+    β ∈ [0, π] the elbow triangle's angle at the shoulder).
+
+    `a = atan2(s1, c1)` is `θs` up to a turn. For `φ ∈ (−π/2, 0]` (`px ≤ 0`, `pz < 0`),
+    `θs ∈ (−3π/2, 0]`, so `a > 0` means `θs = a − 2π`; for `φ ∈ (π, 3π/2]` (`px < 0`,
+    `pz ≥ 0`), `θs ∈ (0, 3π/2]`, so `a < 0` means `θs = a + 2π`; otherwise `θs = a`. On
+    the branch cut (the hand straight behind the shoulder at its height, `pz = 0 > px`)
+    that is `3π/2 − β`; a hand below it by rounding (`|pz| ≲ 1e-16 |px|`) may get the
+    other branch's `−π/2 − β`, the same posture."""
+    a = jnp.arctan2(s1, c1)
+    low = (px <= 0) & (pz < 0) & (a > 0)
+    high = (px < 0) & (pz >= 0) & (a < 0)
+    return a + 2 * jnp.pi * (high.astype(a.dtype) - low.astype(a.dtype))
+
+
 def is_reachable(p: Float[ArrayLike, "2"], arm: Arm) -> Array:
     """Whether the hand point `p = [x, z]` (m) is strictly inside the arm's reach."""
     c = _cos_elbow(jnp.asarray(p), arm)
@@ -163,14 +181,19 @@ def inverse_kinematics(
     else:  # NumPy: also inside a caller's jit (closed-over values)
         check_reachable(p, arm, name=name)
     c = jnp.clip(c, -1.0 + 1e-15, 1.0 - 1e-15)  # keeps a NaN-free graph if errors are off
-    theta_e = jnp.arctan2(jnp.sqrt(1.0 - c * c), c)  # arccos(c), at half the cost
+    s = jnp.sqrt(1.0 - c * c)
+    theta_e = jnp.arctan2(s, c)  # arccos(c), at half the cost
     lu, lf = arm.upper_length, arm.fore_length
-    # Direction of the hand from the downward vertical, in (−π/2, 3π/2]: continuous over the
-    # whole front and overhead workspace (the branch cut lies horizontally behind the back).
-    phi = jnp.arctan2(p[0], -p[1])
-    phi = jnp.where(phi <= -jnp.pi / 2, phi + 2 * jnp.pi, phi)
-    theta_s = phi - jnp.arctan2(lf * jnp.sin(theta_e), lu + lf * jnp.cos(theta_e))
-    return jnp.stack([theta_s, theta_e])
+    # θs = φ − β: φ the direction of the hand from the downward vertical, in (−π/2, 3π/2]
+    # (continuous over the whole front and overhead workspace: the branch cut lies
+    # horizontally behind the back), β the elbow triangle's angle at the shoulder. Their
+    # difference's sine and cosine are ratios of lengths (sin φ = px/r, cos φ = −pz/r,
+    # sin β = lf s/r, cos β = (lu + lf c)/r), so one atan2 gives it.
+    px, pz = p[0], p[1]
+    r2, kb = px * px + pz * pz, lu + lf * c
+    s1 = (px * kb + pz * lf * s) / r2
+    c1 = (px * lf * s - pz * kb) / r2
+    return jnp.stack([shoulder_angle(px, pz, s1, c1), theta_e])
 
 
 class JointState(eqx.Module):

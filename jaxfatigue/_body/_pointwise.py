@@ -9,7 +9,8 @@ whose sines and cosines are ratios of known lengths over `r`. `sin`/`cos` of `θ
 `θs + θe` follow from the angle-addition formulas, the Jacobian's determinant is
 `h_u h_f sin θe`, and the dynamics are the textbook two-link terms of
 [`jaxfatigue.closed_form_dynamics`][] (the same function, `two_link_torques`). The angles
-themselves (three `atan2`) are formed only where the strength model needs them.
+themselves (two `atan2`, see [`shoulder_angle`][]) are formed only where the strength model
+needs them.
 
 The tests check every output against `hand_state` → `joint_motion` → `closed_form_dynamics`
 (which are checked against the autodiff Lagrangian) to 1e-12.
@@ -20,6 +21,7 @@ import jax.numpy as jnp
 from .._task._trajectory import PUSH, Task, cubic_time_law
 from ._anthropometry import Operator
 from ._dynamics import two_link_torques
+from ._kinematics import shoulder_angle
 
 
 def phase_torque(task: Task, operator: Operator, kind, u, *, angles: bool = False):
@@ -66,7 +68,4 @@ def phase_torque(task: Task, operator: Operator, kind, u, *, angles: bool = Fals
     tau = two_link_torques(trig, qd, qdd, arm, task.tool_mass, (fx, 0.0))
     if not angles:
         return tau, None
-    phi = jnp.arctan2(px, -pz)
-    phi = jnp.where(phi <= -jnp.pi / 2, phi + 2 * jnp.pi, phi)
-    theta_s = phi - jnp.arctan2(lf * s2, kb)
-    return tau, jnp.stack([theta_s, jnp.arctan2(s2, c2)])
+    return tau, jnp.stack([shoulder_angle(px, pz, s1, c1), jnp.arctan2(s2, c2)])

@@ -5,7 +5,7 @@ from collections.abc import Callable, Mapping
 import equinox as eqx
 import numpy as np
 
-from .._batch._cases import CHOICES, NUMERIC, build_cases, derived, model_parameters
+from .._batch._cases import CHOICES, NUMERIC, build_cases, derived, model_parameters, unique
 from .._batch._engine import (
     BODY_KEYS,
     FLAG_P0,
@@ -340,13 +340,10 @@ def group_cases(columns) -> dict[tuple, np.ndarray]:
     scalars, in order of first appearance."""
     codes, values = [], []
     for col in columns:
-        uniq, inverse = np.unique(np.asarray(col), return_inverse=True)
-        codes.append(inverse.reshape(-1))
+        uniq, _, inverse = unique(col)
+        codes.append(inverse)
         values.append(uniq.tolist())
-    rows, first, inverse = np.unique(
-        np.stack(codes, axis=1), axis=0, return_index=True, return_inverse=True
-    )
-    inverse = inverse.reshape(-1)
+    rows, first, inverse = unique(np.stack(codes, axis=1))
     return {
         tuple(v[i] for v, i in zip(values, rows[j], strict=True)): np.flatnonzero(inverse == j)
         for j in np.argsort(first, kind="stable")
