@@ -109,7 +109,7 @@ def _zeros_inside(xs, rest=False):
     for v in np.asarray(xs):
         task, op, _ = build(v, rest)
         for kind in (0, 1):
-            inside += int(np.any(np.asarray(torque_zeros(task, op, kind, 2)[0]) < 1.0))
+            inside += int(np.any(np.asarray(torque_zeros(task, op, kind, 4)[0]) < 1.0))
     return inside
 
 

@@ -61,7 +61,7 @@ def test_torque_zeros_match_brentq(operator):
     """The phase is cut where a joint torque changes sign: the zeros found by the sign scan
     and secant steps agree with scipy's brentq on the same torque to 1e-10."""
     torque = jax.jit(lambda t, u, kind: phase_torque(t, operator, kind, u)[0], static_argnums=2)
-    zeros = jax.jit(lambda t, kind: torque_zeros(t, operator, kind, 2), static_argnums=1)
+    zeros = jax.jit(lambda t, kind: torque_zeros(t, operator, kind, 4), static_argnums=1)
     rng = np.random.default_rng(11)
     found = 0
     for _ in range(20):
@@ -70,6 +70,7 @@ def test_torque_zeros_match_brentq(operator):
         for kind in (0, 1):
             roots, too_many = zeros(task, kind)
             assert not too_many
+            ref = []
             for j in (0, 1):
 
                 def tau(u, j=j, kind=kind, task=task):
@@ -77,15 +78,15 @@ def test_torque_zeros_match_brentq(operator):
 
                 grid = np.linspace(0.0, 1.0, 17)
                 vals = [tau(u) for u in grid]
-                ref = [
+                ref += [
                     brentq(tau, grid[i], grid[i + 1], xtol=1e-14)
                     for i in range(16)
                     if vals[i] * vals[i + 1] < 0
                 ]
-                got = sorted(r for r in np.asarray(roots[2 * j : 2 * j + 2]) if r < 1.0)
-                assert len(got) == len(ref)
-                np.testing.assert_allclose(got, ref, atol=1e-10)
-                found += len(ref)
+            got = sorted(r for r in np.asarray(roots) if r < 1.0)  # both joints together
+            assert len(got) == len(ref)
+            np.testing.assert_allclose(got, sorted(ref), atol=1e-10)
+            found += len(ref)
     assert found >= 5  # the cases do cross zero
 
 

@@ -7,19 +7,23 @@
 - (b) a hand-vectorised NumPy implementation of the same periodic method (chunks of cases:
   sign scan and secant steps for the torque zeros, Gauss-Lobatto pieces split at them, the
   same trigonometry-free kinematics and dynamics, the cycle count and secant steps for the
-  risk crossing), computing Γcem at the end and the risk times (not the peaks).
+  risk crossing), computing Γcem at the end and the risk times (not the peaks), in the
+  sweep's two passes (one torque zero per phase, then the cases with more again).
 
 Also: the largest relative differences of their Γcem at the end of the shift, and of
 Γcem(end) and the risk times against diffrax (`jaxfatigue.simulate` at rtol 1e-12), peak
-memory (resident set), the cost of a 10-minute against an 8-hour shift, and 1,000,000 cases.
+memory (resident set), the cost of a 10-minute against an 8-hour shift, the cold start of a
+fresh process with and without JAX's persistent compilation cache, and 1,000,000 cases.
 The NumPy and scipy models are written here from MODEL.md (Winter arm, male Chaffin), not
 taken from the library.
-All measured in this one process. The cases are random layouts (seeded) generated here.
+All measured in this one process (the cold starts in child processes). The cases are random layouts (seeded) generated here.
 Run: `python experiments/benchmarks/sweep.py [--million]`; writes experiments/SWEEP_BENCHMARK.md.
 """
 
 import argparse
 import resource
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -90,9 +94,10 @@ def point(px, pz, vx, vz, ax, az, fx, mt=2.0, angles=False):
     tau_s, tau_e = tau_s - pz * fx, tau_e + j12 * fx
     if not angles:
         return tau_s, tau_e
-    phi = np.arctan2(px, -pz)
-    phi = np.where(phi <= -np.pi / 2, phi + 2 * np.pi, phi)
-    ds = np.degrees(phi - np.arctan2(lf * s2, kb))
+    # θs = φ − β from its sine and cosine (one atan2), on IK's branch (−π/2 − β, 3π/2 − β].
+    a = np.arctan2(s1, c1)
+    turn = ((px < 0) & (pz >= 0) & (a < 0)).astype(float) - ((px <= 0) & (pz < 0) & (a > 0))
+    ds = np.degrees(a + 2 * np.pi * turn)
     de = np.degrees(np.arctan2(s2, c2))
     return tau_s, tau_e, ds, de
 
@@ -125,35 +130,36 @@ def hand(c, phase, u, tp=5.0, fpull=10.0):
     )
 
 
-def torque_zeros(c, phase, coarse=17, steps=8, max_roots=2):
-    """Up to `max_roots` zeros of each joint torque in (0, 1), padded with 1: a sign scan on
-    `coarse` points, then `steps` bracketed secant (Illinois) steps. Shape (2 max_roots, n)."""
+def torque_zeros(c, phase, max_roots, coarse=17, steps=8):
+    """Up to `max_roots` zeros in (0, 1) of the joint torques, both joints together (padded
+    with 1), and whether a case has more: a sign scan on `coarse` points, then `steps`
+    bracketed secant (Illinois) steps. Shapes (max_roots, n) and (n,)."""
     u = np.linspace(0, 1, coarse)[:, None]
-    taus = point(*hand(c, phase, u))
+    taus = np.stack(point(*hand(c, phase, u)), axis=1)  # (coarse, 2, n)
+    n = taus.shape[2]
+    change = (taus[:-1] * taus[1:] < 0).reshape(-1, n)  # interval-major, then joint
+    rank = np.cumsum(change, axis=0)
+    cols = np.arange(n)
     roots = []
-    for j in (0, 1):
-        tau = taus[j]
-        change = tau[:-1] * tau[1:] < 0  # (coarse-1, n)
-        rank = np.cumsum(change, axis=0)
-        for r in range(1, max_roots + 1):
-            has = rank[-1] >= r
-            i = np.argmax(change & (rank == r), axis=0)
-            cols = np.arange(tau.shape[1])
-            lo, hi = u[i, 0], u[i + 1, 0]
-            flo, fhi = tau[i, cols], tau[i + 1, cols]
-            side = np.zeros_like(lo)
-            for _ in range(steps):
-                x = np.clip((lo * fhi - hi * flo) / np.where(fhi != flo, fhi - flo, 1.0), 0, 1)
-                fx = point(*hand(c, phase, x))[j]
-                left = fx * flo > 0
-                lo, flo = np.where(left, x, lo), np.where(left, fx, flo)
-                hi, fhi = np.where(left, hi, x), np.where(left, fhi, fx)
-                fhi = np.where(left & (side == 1), fhi / 2, fhi)
-                flo = np.where(~left & (side == -1), flo / 2, flo)
-                side = np.where(left, 1, -1)
+    for r in range(1, max_roots + 1):
+        has = rank[-1] >= r
+        pick = np.argmax(change & (rank == r), axis=0)
+        i, j = pick // 2, pick % 2
+        lo, hi = u[i, 0], u[i + 1, 0]
+        flo, fhi = taus[i, j, cols], taus[i + 1, j, cols]
+        side = np.zeros_like(lo)
+        for _ in range(steps):
             x = np.clip((lo * fhi - hi * flo) / np.where(fhi != flo, fhi - flo, 1.0), 0, 1)
-            roots.append(np.where(has, x, 1.0))
-    return np.stack(roots)
+            fx = np.where(j == 0, *point(*hand(c, phase, x)))
+            left = fx * flo > 0
+            lo, flo = np.where(left, x, lo), np.where(left, fx, flo)
+            hi, fhi = np.where(left, hi, x), np.where(left, fhi, fx)
+            fhi = np.where(left & (side == 1), fhi / 2, fhi)
+            flo = np.where(~left & (side == -1), flo / 2, flo)
+            side = np.where(left, 1, -1)
+        x = np.clip((lo * fhi - hi * flo) / np.where(fhi != flo, fhi - flo, 1.0), 0, 1)
+        roots.append(np.where(has, x, 1.0))
+    return np.stack(roots).reshape(max_roots, n), rank[-1] > max_roots
 
 
 def lobatto(n):
@@ -163,13 +169,14 @@ def lobatto(n):
     return xi, 2.0 / (n * (n - 1) * p(xi) ** 2)
 
 
-def numpy_periodic(c, minutes, pieces=4, nodes=6):
+def numpy_periodic(c, minutes, pieces=4, nodes=6, max_roots=4):
     """The fast path's method for many cases at once (phase mode): per phase, breakpoints at
     `pieces` uniform points and the torque zeros, `nodes`-point Gauss-Lobatto per piece
     (shared ends evaluated once); Γcem(end) = Γcem(0) exp(−k n I) over the n whole cycles of
     the shift (10 s each); and the first risk crossing of each group from the cycle count and
     secant steps on the piece's interpolating polynomial. Returns Γcem(end) and the risk times
-    (s, inf if not reached), each (2, 2, n)."""
+    (s, inf if not reached), each (2, 2, n), and which cases have more torque zeros in a
+    phase than `max_roots` (n,)."""
     xi, wq = lobatto(nodes)
     vinv = np.linalg.inv(np.vander(xi, nodes, increasing=True))
     powers = np.arange(nodes)
@@ -180,9 +187,12 @@ def numpy_periodic(c, minutes, pieces=4, nodes=6):
     log0 = np.log(mvc0(c))
     n_cycles = minutes * 60.0 / 10.0  # whole cycles in these benchmarks
     cem, risk = np.zeros((2, 2, n)), np.full((2, 2, n), np.inf)
+    too_many = np.zeros(n, dtype=bool)
     for phase in (0, 1):
         uniform = np.broadcast_to(np.linspace(0, 1, pieces + 1)[:, None], (pieces + 1, n))
-        b = np.concatenate([uniform, torque_zeros(c, phase)])
+        zeros, more = torque_zeros(c, phase, max_roots)
+        too_many |= more
+        b = np.concatenate([uniform, zeros])
         b.sort(axis=0)
         n_p = b.shape[0] - 1
         half = (b[1:] - b[:-1]) / 2  # (P, n)
@@ -247,18 +257,29 @@ def numpy_periodic(c, minutes, pieces=4, nodes=6):
             t_star = c_star * 10.0 + 5.0 * phase + 5.0 * u_star
             in_time = (t_star < minutes * 60) | ((t_star <= minutes * 60) & (u_star > 0))
             risk[j, phase] = np.where(in_time, t_star, np.inf)
-    return cem, risk
+    return cem, risk, too_many
 
 
 def numpy_chunked(c, minutes, chunk=2048):
     """`numpy_periodic` in chunks of cases (2,048 was the fastest of 512 to 100,000 here:
-    the temporaries stay in cache)."""
+    the temporaries stay in cache), in the sweep's two passes: one torque zero per phase
+    refined, then the cases with more again with four."""
     n = len(c["p0_x"])
-    parts = [
-        numpy_periodic({k: v[s : s + chunk] for k, v in c.items()}, minutes)
-        for s in range(0, n, chunk)
-    ]
-    return tuple(np.concatenate([p[i] for p in parts], axis=-1) for i in range(2))
+    cem, risk = np.zeros((2, 2, n)), np.zeros((2, 2, n))
+    again = []
+    for s in range(0, n, chunk):
+        part = {k: v[s : s + chunk] for k, v in c.items()}
+        cem[..., s : s + chunk], risk[..., s : s + chunk], more = numpy_periodic(
+            part, minutes, max_roots=1
+        )
+        again.append(s + np.flatnonzero(more))
+    again = np.concatenate(again)
+    for s in range(0, len(again), chunk):
+        sel = again[s : s + chunk]
+        cem[..., sel], risk[..., sel], _ = numpy_periodic(
+            {k: v[sel] for k, v in c.items()}, minutes, max_roots=4
+        )
+    return cem, risk
 
 
 def mvc0(c, i=None):
@@ -338,6 +359,37 @@ def timed(f, repeat=3):
     return min(times), out
 
 
+_CHILD = """
+import sys, time
+import jax
+jax.config.update("jax_enable_x64", True)
+jax.config.update("jax_compilation_cache_dir", sys.argv[1])
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+sys.path.insert(0, sys.argv[2])
+from sweep import K, cases
+import jaxfatigue as jf
+c = cases(2048)
+t = time.perf_counter()
+jf.sweep(c, grid=False, fixed={"minutes": 480.0, "k_shoulder": K[0], "k_elbow": K[1]})
+print(time.perf_counter() - t)
+"""
+
+
+def cold_starts():
+    """The first sweep (2,048 cases) of a fresh process, twice, with JAX's persistent
+    compilation cache in a new directory (what the `jaxfatigue` command switches on): the
+    first run compiles and fills the cache, the second loads from it."""
+    with tempfile.TemporaryDirectory() as cache:
+        out = []
+        for _ in range(2):
+            run = subprocess.run(
+                [sys.executable, "-c", _CHILD, cache, str(Path(__file__).parent)],
+                capture_output=True, text=True, check=True,
+            )  # fmt: skip
+            out.append(float(run.stdout.strip().splitlines()[-1]))
+    return out
+
+
 def rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
@@ -348,6 +400,7 @@ def main(million: bool):
     fixed8 = {"minutes": 480.0, "k_shoulder": K[0], "k_elbow": K[1]}
     fixed10 = {"minutes": 10.0, "k_shoulder": K[0], "k_elbow": K[1]}
 
+    fresh, cached = cold_starts()
     t0 = time.perf_counter()
     jf.sweep(c, grid=False, fixed=fixed8)
     cold = time.perf_counter() - t0
@@ -398,7 +451,10 @@ def main(million: bool):
         f"| scipy `solve_ivp` loop ({sub} cases timed) | {per_scipy:.2f} s | "
         f"{1 / per_scipy:.3f} | {per_scipy / per8:,.0f}× slower |",
         "",
-        f"- cold first sweep (trace + compile + run): {cold:.1f} s",
+        f"- cold first sweep (trace + compile + run): {cold:.1f} s here, "
+        f"{cold - t8:.1f} s beyond a warm sweep; the first sweep (2,048 cases) of a fresh "
+        f"process: {fresh:.1f} s, and {cached:.1f} s with JAX's persistent compilation "
+        "cache filled by an earlier process (the `jaxfatigue` command keeps one)",
         f"- 10-minute vs 8-hour shift: {t10 / n * 1e6:.1f} vs {per8 * 1e6:.1f} µs per case "
         f"(ratio {t8 / t10:.3f})",
         "- largest relative difference from the sweep, Γcem at the end of the shift: NumPy "

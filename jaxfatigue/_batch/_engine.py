@@ -37,8 +37,8 @@ RESULT_FLAGS = (
     ("max_phases_short", FLAG_PHASES),
 )
 ROM_SAMPLES = 33  # postures checked along the straight hand path
-#: Torque zeros per joint and phase that the fast engines' first pass refines. A case with
-#: more (≈ 0.6 % of random layouts, none in the paper's family of tasks) is flagged
+#: Torque zeros per phase (both joints together) that the fast engines' first pass refines.
+#: A case with more (≈ 3 % of random reachable layouts) is flagged
 #: `FLAG_ROOTS` by that pass and run again with the engines' default, `MAX_ROOTS`: a padded
 #: zero slot costs its quadrature piece in every case of a vectorised batch (see
 #: experiments/SWEEP_STAGES_BENCHMARK.md).
@@ -101,7 +101,7 @@ class Static(eqx.Module):
     #: `lunch_cycles` parameter (the periodic engine) only whether there is a lunch: the
     #: count is then each case's own (traced), and one program serves every lunch.
     lunch_after: int = eqx.field(static=True, default=0)
-    #: Torque zeros per joint and phase refined by the fast engines (see `FIRST_PASS_ROOTS`).
+    #: Torque zeros per phase refined by the fast engines (see `FIRST_PASS_ROOTS`).
     max_roots: int = eqx.field(static=True, default=MAX_ROOTS)
 
 
@@ -294,7 +294,7 @@ def run_cases(
     `r_min`, `r_max`).
 
     The fast engines run in two passes: all cases refining `FIRST_PASS_ROOTS` torque zeros
-    per joint and phase, then the few that have more (flagged `FLAG_ROOTS` alone) with
+    per phase, then the few that have more (flagged `FLAG_ROOTS` alone) with
     `st.max_roots`. A case's outputs do not depend on the pass (a zero slot left empty is a
     piece of zero width, which adds nothing to a sum and repeats a sample)."""
     if st.method == "ode" or st.max_roots <= FIRST_PASS_ROOTS:

@@ -134,7 +134,7 @@ def periodic_summary(
     - `mode`, `mvc`: as in [`jaxfatigue.simulate`][] (keyword-only, static).
     - `pieces`, `nodes`: uniform pieces per phase (`>= 1`) and Gauss–Lobatto nodes per
       piece (both ends included, `>= 3`); the phase is also cut at every torque zero (up to
-      `max_roots` per joint and phase, `>= 0`) and at the shift's end (static).
+      `max_roots` per phase, both joints together, `>= 0`) and at the shift's end (static).
     - `range_of_motion`: as in [`jaxfatigue.simulate`][] (default: warn outside the AAOS
       ranges; `False`: no check).
     - `max_phases`: for the three-compartment model, the static number of phases to

@@ -19,7 +19,9 @@ from ._summary import FLAG_MVC, FLAG_ROOTS
 #: these the per-cycle integrals agree with a 64-piece, 16-node rule to better than 1e-9
 #: relative on 800 random layouts (6e-10 at worst; tests/test_periodic.py checks 1e-8). Fewer
 #: samples miss 1e-9: 3 pieces of 6 nodes give 1.5e-9 to 2e-8, 4 pieces of 5 nodes 4e-8 to 9e-8.
-PIECES, NODES, MAX_ROOTS = 4, 6, 2
+#: `MAX_ROOTS`: torque zeros per phase, both joints together, that cut it (as many as two
+#: per joint).
+PIECES, NODES, MAX_ROOTS = 4, 6, 4
 
 
 class PhaseSamples(eqx.Module):

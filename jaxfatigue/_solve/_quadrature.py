@@ -64,8 +64,10 @@ def cumulative_integral(values, half, nodes: int):
 
 
 def torque_zeros(task, operator, kind, max_roots):
-    """Up to `max_roots` zeros in (0, 1) of each joint torque in a phase (padded with 1), and
-    whether there were more sign changes than that."""
+    """Up to `max_roots` zeros in (0, 1) of the joint torques in a phase, both joints
+    together, in the order of the sign scan's intervals (padded with 1), and whether there
+    were more sign changes than that. A slot is a quadrature piece in every case of a batch,
+    so the joints share them: a phase has rarely more than one zero of either joint."""
     # As a float: `implicit_root` hoists the float values its function closes over, and a
     # traced integer `kind` (under `vmap` over the phases) would escape it.
     kind = jnp.asarray(kind, dtype=jnp.result_type(float))
@@ -75,25 +77,24 @@ def torque_zeros(task, operator, kind, max_roots):
     task_c, operator_c = stop_gradients(task), stop_gradients(operator)
     u = jnp.linspace(0.0, 1.0, COARSE)
     tau = jax.vmap(lambda ui: phase_torque(task_c, operator_c, kind, ui)[0])(u)  # (G, 2)
-    change = tau[:-1] * tau[1:] < 0  # (G-1, 2)
-    too_many = jnp.any(jnp.sum(change, axis=0) > max_roots)
-
-    rank = jnp.cumsum(change, axis=0)  # (G-1, 2): sign changes up to each interval
+    change = (tau[:-1] * tau[1:] < 0).reshape(-1)  # (2 (G-1),): interval-major, then joint
+    total = jnp.sum(change)
+    too_many = total > max_roots
     if not max_roots:
         return jnp.zeros((0,)), too_many
-    # Both joints' zeros at once, `(2, max_roots)` (joint-major): one copy of the torque in
-    # the program for the steps and one for the root's derivative.
+    # The first `max_roots` sign changes along the phase (argmax, not a sort: cheaper), all
+    # refined at once: one copy of the torque in the program for the steps and one for the
+    # roots' derivatives.
     r = np.arange(1, max_roots + 1)
-    # The intervals of the first `max_roots` sign changes (argmax, not a sort: cheaper).
-    order = jnp.argmax(change.T[:, None, :] & (rank.T[:, None, :] == r[None, :, None]), axis=2)
-    lo, hi = u[order], u[order + 1]
-    joint = np.arange(2)[:, None]
-    flo, fhi = tau[order, joint], tau[order + 1, joint]
+    pick = jnp.argmax(change[None, :] & (jnp.cumsum(change)[None, :] == r[:, None]), axis=1)
+    interval = pick // 2
+    elbow = (pick % 2).astype(kind.dtype)  # (a float: closed over by implicit_root, as kind)
+    lo, hi = u[interval], u[interval + 1]
+    flo, fhi = tau[interval, pick % 2], tau[interval + 1, pick % 2]
 
-    def torque(x, task, operator):  # each joint's torque at its own points x (2, R)
-        t = jax.vmap(lambda v: phase_torque(task, operator, kind, v)[0])(x.reshape(-1))
-        t = t.reshape(*x.shape, 2)
-        return jnp.where(joint == 0, t[..., 0], t[..., 1])
+    def torque(x, task, operator):  # each slot's joint torque at its point x (R,)
+        t = jax.vmap(lambda v: phase_torque(task, operator, kind, v)[0])(x)
+        return jnp.where(elbow > 0, t[:, 1], t[:, 0])
 
     def illinois(c, _):  # bracketed secant (Illinois variant), one torque per step
         lo, hi, flo, fhi, side = c
@@ -108,12 +109,10 @@ def torque_zeros(task, operator, kind, max_roots):
         return (lo2, hi2, flo2, fhi2, jnp.where(left, 1, -1)), None
 
     stop = jax.lax.stop_gradient
-    init = (stop(lo), stop(hi), stop(flo), stop(fhi), jnp.zeros_like(order))
+    init = (stop(lo), stop(hi), stop(flo), stop(fhi), jnp.zeros_like(pick))
     (lo, hi, flo, fhi, _), _ = jax.lax.scan(illinois, init, None, length=SECANT)
-    has = rank[-1][:, None] >= r[None, :]
     root = implicit_root(lambda x: torque(x, task, operator), secant_point(lo, hi, flo, fhi))
-    roots = jnp.where(has, root, 1.0).reshape(-1)
-    return roots, too_many
+    return jnp.where(total >= r, root, 1.0), too_many
 
 
 def sorted_small(v):

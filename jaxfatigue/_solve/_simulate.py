@@ -245,7 +245,7 @@ class _Problem(eqx.Module):
         return sol.ys, sol.result == diffrax.RESULTS.successful
 
 
-_MAX_ROOTS = 2  # torque zeros per joint and phase given to the solver as jump times
+_MAX_ROOTS = 4  # torque zeros per phase (both joints) given to the solver as jump times
 
 
 def _problem(task, operator, model, strength, mode, mvc_mode, n, throw=True) -> _Problem:

@@ -21,8 +21,9 @@ class RESULTS(eqx.Enumeration):
     mvc_path = "Γ_MVC (Chaffin capacity along the path) must be > 0 N·m"
     max_phases_short = "max_phases is smaller than the number of phases the work needs"
     torque_zeros = (
-        "a joint torque changes sign in a phase more often than max_roots allows (the "
-        "periodic quadrature's cuts): raise max_roots or use simulate"
+        "a joint torque changes sign in a phase more often than max_roots allows (the zeros "
+        "of both joints together; the periodic quadrature's cuts): raise max_roots or use "
+        "simulate"
     )
     max_steps_reached = (
         "the ODE solve failed (maximum number of solver steps reached): pass max_steps= or a "
