@@ -1,5 +1,7 @@
 """Input checks that work both eagerly (clear `ValueError`) and inside `jit` (`eqx.error_if`)."""
 
+import contextlib
+import threading
 from collections.abc import Callable
 
 import equinox as eqx
@@ -40,6 +42,24 @@ def _fmt(value) -> str:
     return np.array2string(arr, precision=6, separator=", ")
 
 
+_TRACED_CHECKS = threading.local()
+
+
+@contextlib.contextmanager
+def traced_checks_off():
+    """Within this context (a trace-time choice, per thread), [`check`][] compiles no check
+    into a traced computation: for callers that mask invalid inputs themselves before
+    building Modules from them (the sweep, whose compiled checks could never fire, and would
+    keep its programs out of JAX's persistent cache, which refuses host callbacks).
+    Concrete values are still checked."""
+    before = getattr(_TRACED_CHECKS, "off", False)
+    _TRACED_CHECKS.off = True
+    try:
+        yield
+    finally:
+        _TRACED_CHECKS.off = before
+
+
 def check(name: str, value, predicate: Callable, requirement: str, *, allow_inf: bool = False):
     """Check `predicate(value)` for every element of `value` (and, unless `allow_inf`, that
     it is finite: an infinite duration, force or rate is a typo, never a model input).
@@ -57,12 +77,15 @@ def check(name: str, value, predicate: Callable, requirement: str, *, allow_inf:
     - `requirement`: human-readable requirement, e.g. `"> 0"`.
     - `allow_inf`: keyword-only; whether ±inf passes (NaN never does).
 
-    **Returns:** `value` (wrapped in `eqx.error_if` when traced).
+    **Returns:** `value` (wrapped in `eqx.error_if` when traced, unless inside
+    [`traced_checks_off`][]).
 
     **Raises:** `ValueError` when concrete and the predicate fails (NaN always fails, because
     comparisons with NaN are false).
     """
     if is_traced(value):
+        if getattr(_TRACED_CHECKS, "off", False):
+            return value
         value = eqx.error_if(value, ~jnp.all(predicate(value)), f"{name} must be {requirement}")
         if not allow_inf:
             value = eqx.error_if(value, ~jnp.all(finite(value)), f"{name} must be finite")

@@ -172,7 +172,12 @@ def main():
         "risk crossings) are differentiated by the implicit function theorem "
         "(`_solve/_quadrature.py::implicit_root`), not through their secant steps; before "
         "that change (value, then grad, traced and compiled in one process) "
-        "the grad compiled in 7.1 s against 1.6 s, and after it in 4.9 s against 1.7 s.",
+        "the grad compiled in 7.1 s against 1.6 s, and after it in 4.9 s against 1.7 s. "
+        "Refining both joints' torque zeros in one computation, with the secant steps on "
+        "gradient-stopped inputs (reverse mode had linearised and transposed them for "
+        "nothing), then took the grad from 3.9–6.1 s trace and 5.9–6.6 s compile to "
+        "3.1–3.7 s and 5.5–5.7 s (the value: 1.45 / 2.06 s to 1.4 / 2.0 s; fresh processes, "
+        "same machine and session).",
     ]
     OUT.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -16,7 +16,8 @@ memory (resident set), the cost of a 10-minute against an 8-hour shift, the cold
 fresh process with and without JAX's persistent compilation cache, and 1,000,000 cases.
 The NumPy and scipy models are written here from MODEL.md (Winter arm, male Chaffin), not
 taken from the library.
-All measured in this one process (the cold starts in child processes). The cases are random layouts (seeded) generated here.
+All measured in this one process (the cold starts in child processes). The cases are random
+layouts (seeded) generated here.
 Run: `python experiments/benchmarks/sweep.py [--million]`; writes experiments/SWEEP_BENCHMARK.md.
 """
 
@@ -469,16 +470,20 @@ def main(million: bool):
     ]
     if million:
         big = cases(1_000_000, seed=1)
-        t0 = time.perf_counter()
-        rb = jf.sweep(big, grid=False, fixed=fixed8)
-        tb = time.perf_counter() - t0
+        runs = []
+        for _ in range(2):  # the first may compile a program the 100,000 cases did not need
+            t0 = time.perf_counter()
+            rb = jf.sweep(big, grid=False, fixed=fixed8)
+            runs.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         rb.to_csv(out_csv)
         tc = time.perf_counter() - t0
         lines.append(
-            f"- 1,000,000 cases, 8-hour shift: {tb:.1f} s ({rb.valid.sum():,} valid), "
-            f"peak resident memory {rss_mb():.0f} MB; writing their CSV "
-            f"({out_csv.stat().st_size / 1e6:.0f} MB): {tc:.1f} s"
+            f"- 1,000,000 cases, 8-hour shift: {runs[1]:.1f} s warm ({rb.valid.sum():,} "
+            f"valid; the first run {runs[0]:.1f} s, with the compilation of any program the "
+            f"100,000 cases had not needed, e.g. the second pass's), peak resident memory "
+            f"{rss_mb():.0f} MB; writing their CSV ({out_csv.stat().st_size / 1e6:.0f} MB): "
+            f"{tc:.1f} s"
         )
     text = "\n".join(lines) + "\n"
     print(text)

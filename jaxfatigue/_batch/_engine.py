@@ -19,6 +19,7 @@ from .._solve._periodic import MAX_ROOTS, _periodic_summary, path_reachable
 from .._solve._simulate import _simulate, constant_mvc
 from .._solve._summary import FLAG_ENGINE, FLAG_MVC, FLAG_ROOTS, FLAG_SWITCHES, RESULTS
 from .._task._trajectory import Task, lunch_start_time
+from .._validation import traced_checks_off
 
 FLAG_P0, FLAG_PF, FLAG_PATH = 1, 2, 4
 FLAG_DURATION, FLAG_FORCE, FLAG_MODEL, FLAG_BODY, FLAG_FINITE = 8, 16, 32, 64, 512
@@ -272,9 +273,12 @@ def batch_program(keys: tuple[str, ...], st: Static, model_keys: tuple[str, ...]
         return evaluate_case(dict(zip(keys, col, strict=True)), st, model_keys)
 
     def batch(params):
-        if st.method == "piecewise":
-            return jax.lax.map(one, params.T)
-        return jax.vmap(one, in_axes=1)(params)
+        # Bad inputs are flagged and replaced by a safe case before any Module is built, so
+        # the Modules' own compiled checks could never fire: none are traced in.
+        with traced_checks_off():
+            if st.method == "piecewise":
+                return jax.lax.map(one, params.T)
+            return jax.vmap(one, in_axes=1)(params)
 
     return jax.jit(batch)
 
@@ -377,6 +381,10 @@ def run_groups(
         if progress is not None:
             progress(done, n)
 
+    if len(groups) == 1:
+        ((g, idx),) = groups.items()
+        if len(idx) == n and np.array_equal(idx, np.arange(n)):  # all cases, in order
+            return run_cases(matrix, keys, statics[g], model_keys, chunk, on_chunk)
     out = {k: np.full((n, 2, 2), np.nan) for k in OUTPUTS}
     out["flags"] = np.zeros(n, dtype=np.int64)
     out["r_min"], out["r_max"] = np.zeros(n), np.zeros(n)
