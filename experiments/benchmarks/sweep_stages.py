@@ -3,11 +3,14 @@ fast path, 8-hour shift, Ma2009, float64, measured in one process on the public 
 
 - **end to end**: `jf.sweep` (case table, checks, compiled chunks, reasons, result).
 - **kernel**: the physics alone, `jf.periodic_summary` under `jax.jit(jax.vmap(...))` over
-  the same cases in the sweep's chunks of 2,048 (`throw=False`, no range-of-motion check).
+  the same cases in the sweep's chunks of 2,048 (`throw=False`, no range-of-motion check),
+  with one torque-zero slot per phase (`max_roots=1`), as the sweep's first pass runs every
+  case (the few cases with more zeros run again with the default 4; none of these do).
   End to end − kernel is what the sweep adds: its case table and grouping (Python), the
   per-case input checks and range-of-motion postures inside its compiled program, the
   reasons and the result.
-- **ablations of the kernel** (static options of `periodic_summary`): `max_roots=0` (no
+- **ablations of the kernel** (static options of `periodic_summary`): `max_roots=4` (the
+  default's four zero slots per phase), `max_roots=0` (no
   torque zero refined: the coarse sign scan stays; the summaries then flag the cases with a
   zero, the cost is what counts), and `pieces=2` / `pieces=8` uniform pieces per phase
   instead of 4 (each piece: 5 Gauss-Lobatto nodes per phase with kinematics, dynamics,
@@ -78,11 +81,11 @@ def main(n=N):
     t_sweep, res = best(lambda: jf.sweep(c, grid=False, fixed=fixed))
 
     programs = {
+        "first": kernel(max_roots=1),  # what the sweep runs for all but a few cases
         "default": kernel(),
-        "one_root": kernel(max_roots=1),
         "no_roots": kernel(max_roots=0),
-        "pieces2": kernel(pieces=2),
-        "pieces8": kernel(pieces=8),
+        "pieces2": kernel(max_roots=1, pieces=2),
+        "pieces8": kernel(max_roots=1, pieces=8),
     }
     chunk0 = columns[:, :CHUNK]
     compiled = {}
@@ -90,7 +93,7 @@ def main(n=N):
         compiled[name] = p.lower(chunk0).compile()
         run_kernel(p, columns)  # warm
     times = {name: best(lambda p=p: run_kernel(p, columns))[0] for name, p in programs.items()}
-    outs = run_kernel(programs["default"], columns)
+    outs = run_kernel(programs["first"], columns)
 
     # The kernel reproduces the sweep's numbers (same engine, same cases).
     cem = np.concatenate([np.asarray(o[0]) for o in outs])
@@ -100,12 +103,12 @@ def main(n=N):
     out_csv = Path(tempfile.mkdtemp()) / "sweep.csv"
     t_csv, _ = best(lambda: res.to_csv(out_csv))
 
-    cost = compiled["default"].cost_analysis()
+    cost = compiled["first"].cost_analysis()
     cost = cost[0] if isinstance(cost, list) else cost
     flops = float(cost.get("flops", float("nan"))) / CHUNK
     bytes_ = float(cost.get("bytes accessed", float("nan"))) / CHUNK
 
-    t_k = times["default"]
+    t_k = times["first"]
     us = 1e6 / n
 
     def row(name, t, of=t_sweep):
@@ -123,11 +126,13 @@ def main(n=N):
         "|---|---:|---:|",
         row("`jf.sweep`, end to end", t_sweep),
         row("the sweep beyond the kernel: end to end − kernel", t_sweep - t_k),
-        row("kernel (`periodic_summary`, vmapped, chunks of 2,048)", t_k),
-        row("kernel, `max_roots=1` (the sweep's first pass)", times["one_root"]),
+        row("kernel as the sweep runs it (`max_roots=1`: its first pass), chunks of 2,048", t_k),
+        row(
+            "kernel, `max_roots=4` (`periodic_summary`'s default: 4 zero slots)", times["default"]
+        ),
         row("kernel, `max_roots=0` (no torque zero refined)", times["no_roots"]),
-        row("kernel, `pieces=2`", times["pieces2"]),
-        row("kernel, `pieces=8`", times["pieces8"]),
+        row("kernel, `max_roots=1`, `pieces=2`", times["pieces2"]),
+        row("kernel, `max_roots=1`, `pieces=8`", times["pieces8"]),
         row("transfer of the kernel's outputs (`device_get`)", t_get),
         row("CSV writing (`to_csv`, not part of `sweep`)", t_csv),
         "",
