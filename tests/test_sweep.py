@@ -505,3 +505,33 @@ def test_cases_with_more_torque_zeros_take_a_second_pass(monkeypatch):
         s = jf.periodic_summary(task, range_of_motion=False)  # one pass, default zeros
         for name in ("cem_final", "risk_time", "least_margin", "peak_load", "torque_peak"):
             np.testing.assert_allclose(getattr(r, name)[i], getattr(s, name), rtol=1e-13)
+
+
+def test_reasons_are_a_tuple_and_one_pytree_leaf():
+    import jax
+
+    r = jf.sweep({"p0_x": [0.4, 0.9, 0.35]}, grid=False)
+    assert r.reason == ("", r.reason[1], "") and "out of reach" in r.reason[1]
+    assert isinstance(r.reason, tuple) and list(r.reason) == [r.reason[i] for i in range(3)]
+    # One leaf, not one per case: building the result walks its leaves.
+    assert sum(leaf is r.reason for leaf in jax.tree_util.tree_leaves(r)) == 1
+
+
+def test_case_table_helpers_equal_numpy():
+    from jaxfatigue._batch._cases import filled, unique
+
+    for a in (
+        np.array(["phase", "phase", "phase"], dtype=object),
+        np.array(["b", "a", "b", "c"], dtype=object),
+        np.array([[1.0, 2.0], [1.0, 2.0]]),
+        np.array([[1.0, 2.0], [0.5, 2.0], [1.0, 2.0]]),
+    ):
+        axis = {} if a.ndim == 1 else {"axis": 0}
+        ref = np.unique(a, return_index=True, return_inverse=True, **axis)
+        got = unique(a)
+        np.testing.assert_array_equal(got[0], ref[0])
+        np.testing.assert_array_equal(got[1], ref[1])
+        np.testing.assert_array_equal(got[2], ref[2].reshape(-1))
+    np.testing.assert_array_equal(filled(3, "male"), np.full(3, "male", dtype=object))
+    assert filled(3, "male").dtype == object and filled(2, 1.5).dtype == float
+    np.testing.assert_array_equal(filled(2, 1.5), [1.5, 1.5])

@@ -127,7 +127,15 @@ def max_phases(p: dict) -> int:
     return int(np.max(n))
 
 
-def case_reasons(flags, matrix, keys, rmin, rmax, model_keys, rom, lunch_start=None) -> list[str]:
+class Reasons(tuple):
+    """The cases' reasons, a `tuple` of strings that is one pytree leaf: as a plain tuple, a
+    result Module holding a million of them would walk a million leaves when it is built
+    (1.2 s of a 10⁶-case sweep)."""
+
+    __slots__ = ()
+
+
+def case_reasons(flags, matrix, keys, rmin, rmax, model_keys, rom, lunch_start=None) -> Reasons:
     """The reason of every flagged case (the columns of `matrix`, one row per parameter in
     `keys`); `""` where the case is valid. `lunch_start`: each case's lunch start (s)."""
     reasons = [""] * len(flags)
@@ -136,7 +144,7 @@ def case_reasons(flags, matrix, keys, rmin, rmax, model_keys, rom, lunch_start=N
         if lunch_start is not None:
             case["lunch_start"] = float(lunch_start[i])
         reasons[i] = reason(int(flags[i]), case, rmin[i], rmax[i], model_keys, rom)
-    return reasons
+    return Reasons(reasons)
 
 
 def ode_budget(p: dict, model: str) -> tuple[int, int]:

@@ -361,7 +361,7 @@ def population_risk(
         sex=sex,
         samples={k: samples[k] for k in names},
         valid=valid,
-        reason=tuple(reasons),
+        reason=reasons,
         at_risk_fraction=at_risk,
         at_risk_se=at_se,
         any_at_risk_fraction=any_frac,

@@ -96,22 +96,11 @@ def torque_zeros(task, operator, kind, max_roots):
         t = jax.vmap(lambda v: phase_torque(task, operator, kind, v)[0])(x)
         return jnp.where(elbow > 0, t[:, 1], t[:, 0])
 
-    def illinois(c, _):  # bracketed secant (Illinois variant), one torque per step
-        lo, hi, flo, fhi, side = c
-        x = secant_point(lo, hi, flo, fhi)
-        fx = torque(x, task_c, operator_c)
-        left = fx * flo > 0  # root in [x, hi]
-        lo2, flo2 = jnp.where(left, x, lo), jnp.where(left, fx, flo)
-        hi2, fhi2 = jnp.where(left, hi, x), jnp.where(left, fhi, fx)
-        # Illinois: halve the kept end's value when the same end is kept twice.
-        fhi2 = jnp.where(left & (side == 1), fhi2 / 2, fhi2)
-        flo2 = jnp.where(~left & (side == -1), flo2 / 2, flo2)
-        return (lo2, hi2, flo2, fhi2, jnp.where(left, 1, -1)), None
-
     stop = jax.lax.stop_gradient
-    init = (stop(lo), stop(hi), stop(flo), stop(fhi), jnp.zeros_like(pick))
-    (lo, hi, flo, fhi, _), _ = jax.lax.scan(illinois, init, None, length=SECANT)
-    root = implicit_root(lambda x: torque(x, task, operator), secant_point(lo, hi, flo, fhi))
+    guess = bracketed_secant(
+        lambda x: torque(x, task_c, operator_c), stop(lo), stop(hi), stop(flo), stop(fhi), SECANT
+    )
+    root = implicit_root(lambda x: torque(x, task, operator), guess)
     return jnp.where(total >= r, root, 1.0), too_many
 
 
@@ -172,23 +161,38 @@ def first_fall(margin, lo, hi, steps: int, *, unroll: bool = True):
     conv, consts = jax.closure_convert(margin, lo)
     consts = stop_gradients(consts)
 
-    def illinois(c, _):
-        lo_, hi_, m_lo, m_hi, side = c
-        x = secant_point(lo_, hi_, m_lo, m_hi)
-        m_x = conv(x, *consts)
-        left = m_x > 0  # crossing in [x, hi]
-        lo2, m_lo2 = jnp.where(left, x, lo_), jnp.where(left, m_x, m_lo)
-        hi2, m_hi2 = jnp.where(left, hi_, x), jnp.where(left, m_hi, m_x)
-        # Illinois: halve the kept end's value when the same end is kept twice.
-        m_hi2 = jnp.where(left & (side == 1), m_hi2 / 2, m_hi2)
-        m_lo2 = jnp.where(~left & (side == -1), m_lo2 / 2, m_lo2)
-        return (lo2, hi2, m_lo2, m_hi2, jnp.where(left, 1, -1)), None
-
     stop = jax.lax.stop_gradient
-    init = (stop(lo), stop(hi), conv(stop(lo), *consts), conv(stop(hi), *consts), jnp.asarray(0))
-    (lo, hi, m_lo, m_hi, _), _ = jax.lax.scan(illinois, init, None, length=steps, unroll=unroll)
-    root = implicit_root(margin, secant_point(lo, hi, m_lo, m_hi))
-    return jnp.where(init[2] > 0, root, lo0)
+    m_lo = conv(stop(lo), *consts)
+    guess = bracketed_secant(
+        lambda x: conv(x, *consts), stop(lo), stop(hi), m_lo, conv(stop(hi), *consts), steps,
+        unroll=unroll,
+    )  # fmt: skip
+    root = implicit_root(margin, guess)
+    return jnp.where(m_lo > 0, root, lo0)
+
+
+def bracketed_secant(f, lo, hi, f_lo, f_hi, steps: int, *, unroll: bool | int = 1):
+    """The secant point of the bracket left by `steps` bracketed secant steps (Illinois
+    variant) on `f`, elementwise: `[lo, hi]` with values `f_lo`, `f_hi` of opposite signs.
+    Each step keeps the sub-bracket that still changes sign, and halves the value at the end
+    kept twice running (Illinois), so that the bracket closes from both sides. Not meant to
+    be differentiated: pass gradient-stopped inputs, and return the root through
+    [`implicit_root`][]."""
+
+    def step(c, _):
+        lo, hi, f_lo, f_hi, side = c
+        x = secant_point(lo, hi, f_lo, f_hi)
+        f_x = f(x)
+        left = jnp.where(f_lo > 0, f_x > 0, f_x < 0)  # same sign as at lo: root in [x, hi]
+        lo2, f_lo2 = jnp.where(left, x, lo), jnp.where(left, f_x, f_lo)
+        hi2, f_hi2 = jnp.where(left, hi, x), jnp.where(left, f_hi, f_x)
+        f_hi2 = jnp.where(left & (side == 1), f_hi2 / 2, f_hi2)
+        f_lo2 = jnp.where(~left & (side == -1), f_lo2 / 2, f_lo2)
+        return (lo2, hi2, f_lo2, f_hi2, jnp.where(left, 1, -1)), None
+
+    init = (lo, hi, f_lo, f_hi, jnp.zeros(jnp.shape(lo), dtype=int))
+    (lo, hi, f_lo, f_hi, _), _ = jax.lax.scan(step, init, None, length=steps, unroll=unroll)
+    return secant_point(lo, hi, f_lo, f_hi)
 
 
 def stop_gradients(tree):

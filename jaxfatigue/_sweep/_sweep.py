@@ -552,7 +552,7 @@ def sweep(
         values=values,
         shape=shape,
         valid=flags == 0,
-        reason=tuple(reasons),
+        reason=reasons,
         flags=flags,
         method=method,
         model=model,
