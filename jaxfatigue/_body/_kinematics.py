@@ -92,6 +92,15 @@ def _cos_elbow(p, arm):
     return (r2 - lu**2 - lf**2) / (2 * lu * lf)
 
 
+def shoulder_trig(px, pz, lu, lf, s2, c2):
+    """`(sin θs, cos θs)` of the natural branch from the hand position `(px, pz)` (m), the
+    link lengths and the elbow's `sin θe`, `cos θe`, with no trigonometric function:
+    `θs = φ − β` with `sin φ = px/r`, `cos φ = −pz/r`, `sin β = lf s2/r` and
+    `cos β = (lu + lf c2)/r`."""
+    r2, kb = px * px + pz * pz, lu + lf * c2
+    return (px * kb + pz * lf * s2) / r2, (px * lf * s2 - pz * kb) / r2
+
+
 def shoulder_angle(px, pz, s1, c1):
     """`θs` (rad) in [`inverse_kinematics`][]'s branch, `(−π/2 − β, 3π/2 − β]`, from its sine
     and cosine `s1`, `c1` and the hand position `(px, pz)` (m): one `atan2` instead of the
@@ -190,9 +199,7 @@ def inverse_kinematics(
     # difference's sine and cosine are ratios of lengths (sin φ = px/r, cos φ = −pz/r,
     # sin β = lf s/r, cos β = (lu + lf c)/r), so one atan2 gives it.
     px, pz = p[0], p[1]
-    r2, kb = px * px + pz * pz, lu + lf * c
-    s1 = (px * kb + pz * lf * s) / r2
-    c1 = (px * lf * s - pz * kb) / r2
+    s1, c1 = shoulder_trig(px, pz, lu, lf, s, c)
     return jnp.stack([shoulder_angle(px, pz, s1, c1), theta_e])
 
 

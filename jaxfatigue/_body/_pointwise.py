@@ -21,7 +21,7 @@ import jax.numpy as jnp
 from .._task._trajectory import PUSH, Task, cubic_time_law
 from ._anthropometry import Operator
 from ._dynamics import two_link_torques
-from ._kinematics import shoulder_angle
+from ._kinematics import shoulder_angle, shoulder_trig
 
 
 def phase_torque(task: Task, operator: Operator, kind, u, *, angles: bool = False):
@@ -44,9 +44,7 @@ def phase_torque(task: Task, operator: Operator, kind, u, *, angles: bool = Fals
     c2 = jnp.clip((r2 - lu * lu - lf * lf) / (2 * lu * lf), -1.0 + 1e-15, 1.0 - 1e-15)
     s2 = jnp.sqrt(1.0 - c2 * c2)
     # θs = φ − β: sin φ = px/r, cos φ = −pz/r, sin β = lf s2/r, cos β = (lu + lf c2)/r.
-    kb = lu + lf * c2
-    s1 = (px * kb + pz * lf * s2) / r2
-    c1 = (px * lf * s2 - pz * kb) / r2
+    s1, c1 = shoulder_trig(px, pz, lu, lf, s2, c2)
     s12 = s1 * c2 + c1 * s2
     c12 = c1 * c2 - s1 * s2
 

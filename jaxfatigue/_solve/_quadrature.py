@@ -68,9 +68,6 @@ def torque_zeros(task, operator, kind, max_roots):
     together, in the order of the sign scan's intervals (padded with 1), and whether there
     were more sign changes than that. A slot is a quadrature piece in every case of a batch,
     so the joints share them: a phase has rarely more than one zero of either joint."""
-    # As a float: `implicit_root` hoists the float values its function closes over, and a
-    # traced integer `kind` (under `vmap` over the phases) would escape it.
-    kind = jnp.asarray(kind, dtype=jnp.result_type(float))
     # The sign scan and the secant steps see constant inputs: their derivatives are not the
     # root's (that comes from `implicit_root`), and in reverse mode they would be
     # linearised, stored and transposed for nothing.
@@ -87,10 +84,12 @@ def torque_zeros(task, operator, kind, max_roots):
     # roots' derivatives.
     r = np.arange(1, max_roots + 1)
     pick = jnp.argmax(change[None, :] & (jnp.cumsum(change)[None, :] == r[:, None]), axis=1)
-    interval = pick // 2
-    elbow = (pick % 2).astype(kind.dtype)  # (a float: closed over by implicit_root, as kind)
+    interval, joint = pick // 2, pick % 2
+    # As a float: `implicit_root` hoists the float values its function closes over (a
+    # traced integer would escape it).
+    elbow = joint.astype(jnp.result_type(float))
     lo, hi = u[interval], u[interval + 1]
-    flo, fhi = tau[interval, pick % 2], tau[interval + 1, pick % 2]
+    flo, fhi = tau[interval, joint], tau[interval + 1, joint]
 
     def torque(x, task, operator):  # each slot's joint torque at its point x (R,)
         t = jax.vmap(lambda v: phase_torque(task, operator, kind, v)[0])(x)
