@@ -40,7 +40,8 @@ def _same_rows(a, b):
         assert ra.keys() == rb.keys()
         for k in ra:
             try:
-                assert float(ra[k]) == pytest.approx(float(rb[k]), rel=1e-12, abs=0)
+                # 12 significant digits (the CSV's default): one unit of the last is 1e-11
+                assert float(ra[k]) == pytest.approx(float(rb[k]), rel=2e-11, abs=0)
             except ValueError:
                 assert ra[k] == rb[k]
 

@@ -94,6 +94,25 @@ def test_existing_out_needs_force_and_is_checked_first(tmp_path, capsys):
     assert out.read_text().startswith("p0_x,p0_z,valid,reason,")
 
 
+def test_digits_sets_the_csv_floats_and_is_checked_first(tmp_path, capsys):
+    out = tmp_path / "r.csv"
+    cfg = _write(tmp_path, CONFIG)
+    assert main(["sweep", "--config", cfg, "--out", str(out), "--digits", "16"]) == 2
+    err = capsys.readouterr().err
+    assert "--digits must be an int in 1..15 or `repr`, got '16'" in err
+    assert "sweep [" not in err and not out.exists()  # refused before any case was computed
+    texts = {}
+    for digits in ("3", "repr", "12"):
+        args = ["--out", str(out), "--force", "--digits", digits]
+        assert main(["sweep", "--config", cfg, *args]) == 0
+        rows = list(csv.DictReader(out.open()))
+        texts[digits] = [r["shoulder_push_cem_final"] for r in rows if r["valid"] == "True"]
+    values = [float(t) for t in texts["repr"]]
+    assert texts["3"] == [format(v, ".3g") for v in values]
+    assert texts["12"] == [format(v, ".12g") for v in values]
+    assert [repr(v) for v in values] == texts["repr"] != texts["12"]
+
+
 def test_plot_axes_are_checked_before_the_computation(tmp_path, capsys):
     cfg = _write(tmp_path, CONFIG + '\n[plot]\nx = "p0_y"\n')
     assert main(["sweep", "--config", cfg, "--out", str(tmp_path / "r.csv")]) == 2
@@ -114,7 +133,7 @@ def test_non_finite_minutes_are_flagged_not_fatal(tmp_path, capsys):
     for r in rows:
         by_minutes.setdefault(r["minutes"], []).append(r["valid"])
     assert set(by_minutes["nan"]) == {"False"} and set(by_minutes["inf"]) == {"False"}
-    assert "True" in by_minutes["10.0"]
+    assert "True" in by_minutes["10"]  # floats as %.12g writes them
 
 
 _INTERRUPT = r"""
@@ -132,7 +151,7 @@ real = jf.SweepResult.to_csv
 import time
 from jaxfatigue.cli._common import raise_if_interrupted
 
-def slow_to_csv(self, path):  # the write takes long enough to be interrupted midway
+def slow_to_csv(self, path, **options):  # the write takes long enough to be interrupted midway
     def writer(tmp):
         with open(tmp, "w") as f:
             f.write("partial,rows\n")

@@ -349,15 +349,28 @@ def test_csv_is_what_the_csv_module_writes_and_limiting_group_follows_its_rule(t
 
     r = jf.sweep({"p0_x": [0.3, 0.9], "sex": ["male", "female"]}, fixed={"minutes": 90})
     assert not r.valid.all() and any("," in x for x in r.reason)
-    path = tmp_path / "r.csv"
-    r.to_csv(path)
     rows = r.rows()
-    buf = io.StringIO(newline="")
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: "" if v is None else v for k, v in row.items()})
-    assert path.read_bytes() == buf.getvalue().encode("utf-8")
+
+    def dict_writer(floats):  # what the csv module writes, floats formatted by `floats`
+        buf = io.StringIO(newline="")
+        writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
+        writer.writeheader()
+        for row in rows:
+            fields = {k: floats(v) if type(v) is float else v for k, v in row.items()}
+            writer.writerow({k: "" if v is None else v for k, v in fields.items()})
+        return buf.getvalue().encode("utf-8")
+
+    path = tmp_path / "r.csv"
+    r.to_csv(path, digits=None)  # repr: the shortest text that reads back to the same float
+    assert path.read_bytes() == dict_writer(repr)
+    r.to_csv(path)  # default: 12 significant digits
+    assert path.read_bytes() == dict_writer(lambda v: format(v, ".12g"))
+    r.to_csv(path, digits=4)
+    assert path.read_bytes() == dict_writer(lambda v: format(v, ".4g"))
+    assert any(len(t) > 6 for t in dict_writer(repr).decode().replace("\r\n", ",").split(","))
+    with pytest.raises(ValueError, match=r"digits must be None or an int in 1\.\.15, got 16"):
+        r.to_csv(tmp_path / "never.csv", digits=16)
+    assert not (tmp_path / "never.csv").exists()
 
     rng = np.random.default_rng(3)
     n = 400

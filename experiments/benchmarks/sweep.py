@@ -431,6 +431,7 @@ def main(million: bool):
 
     # Writing the results: the CSV of all 100,000 rows (and its units file).
     out_csv = Path(tempfile.mkdtemp()) / "sweep.csv"
+    t_csv_repr, _ = timed(lambda: res8.to_csv(out_csv, digits=None), repeat=3)
     t_csv, _ = timed(lambda: res8.to_csv(out_csv), repeat=3)
     csv_mb = out_csv.stat().st_size / 1e6
 
@@ -465,8 +466,10 @@ def main(million: bool):
         f"1 h); risk times against diffrax (1 h, 1,025 samples per phase): {ode_risk60:.1e}",
         f"- peak resident memory: {rss_sweep:.0f} MB after the sweeps, {rss_np:.0f} MB after "
         "NumPy (chunks of 2,048 cases bound the sweep's share)",
-        f"- writing the CSV of the {n:,} cases ({csv_mb:.0f} MB, 37 columns, floats by `repr`, "
-        f"best of 3): {t_csv:.2f} s, {t_csv / t8:.2f}× the sweep itself",
+        f"- writing the CSV of the {n:,} cases ({csv_mb:.0f} MB, 37 columns, floats as "
+        f"`%.12g`, the default; best of 3): {t_csv:.2f} s, {t_csv / t8:.2f}× the sweep "
+        f"itself; with `digits=None` (floats by `repr`): {t_csv_repr:.2f} s, "
+        f"{t_csv_repr / t8:.2f}× the sweep",
     ]
     if million:
         big = cases(1_000_000, seed=1)

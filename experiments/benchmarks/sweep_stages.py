@@ -16,7 +16,8 @@ fast path, 8-hour shift, Ma2009, float64, measured in one process on the public 
   instead of 4 (each piece: 5 Gauss-Lobatto nodes per phase with kinematics, dynamics,
   strength, the integrand and its interpolant). The cost is not additive over them (XLA
   fuses across), so they are reported as they are, not as shares.
-- **transfer**: `jax.device_get` of the kernel's outputs; **CSV**: `SweepResult.to_csv`.
+- **transfer**: `jax.device_get` of the kernel's outputs; **CSV**: `SweepResult.to_csv`, by
+  default and with `digits=None` (floats by `repr`).
 - XLA's cost analysis of the compiled kernel: floating-point operations and bytes per case,
   and the rate achieved.
 
@@ -102,6 +103,7 @@ def main(n=N):
     t_get, _ = best(lambda: [jax.device_get(o) for o in outs])
     out_csv = Path(tempfile.mkdtemp()) / "sweep.csv"
     t_csv, _ = best(lambda: res.to_csv(out_csv))
+    t_csv_repr, _ = best(lambda: res.to_csv(out_csv, digits=None))
 
     cost = compiled["first"].cost_analysis()
     cost = cost[0] if isinstance(cost, list) else cost
@@ -134,7 +136,8 @@ def main(n=N):
         row("kernel, `max_roots=1`, `pieces=2`", times["pieces2"]),
         row("kernel, `max_roots=1`, `pieces=8`", times["pieces8"]),
         row("transfer of the kernel's outputs (`device_get`)", t_get),
-        row("CSV writing (`to_csv`, not part of `sweep`)", t_csv),
+        row("CSV writing (`to_csv`, floats as `%.12g`, not part of `sweep`)", t_csv),
+        row("CSV writing, `digits=None` (floats by `repr`)", t_csv_repr),
         "",
         f"- the kernel's Γcem at the end equals the sweep's to {diff:.1e} (relative)",
         f"- XLA's cost analysis of the kernel: {flops:,.0f} floating-point operations and "

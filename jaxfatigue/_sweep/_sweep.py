@@ -24,6 +24,7 @@ from .._body._range_of_motion import (
     RangeOfMotion,
 )
 from .._body._range_of_motion import resolve as resolve_range_of_motion
+from .._csv import check_digits, write_csv
 from .._fatigue._models import get_model
 from .._io import atomic_write, write_csv_units
 from .._solve._simulate import GROUPS, JOINTS, piecewise_applies
@@ -177,7 +178,10 @@ class SweepResult(eqx.Module):
         cols = {}
         for n in self.names:
             v = np.asarray(self.values[n])
-            cols[n] = v.tolist() if v.dtype != object else [_py(x) for x in v]
+            if v.dtype.kind == "f" and np.isfinite(v).all():
+                cols[n] = v  # written as the other floats are
+            else:
+                cols[n] = v.tolist() if v.dtype != object else [_py(x) for x in v]
         cols["valid"] = np.asarray(self.valid, dtype=bool).tolist()
         cols["reason"] = list(self.reason)
         cols["limiting_group"] = list(self.limiting_group)
@@ -209,7 +213,7 @@ class SweepResult(eqx.Module):
         names = list(cols)
         return [dict(zip(names, vals, strict=True)) for vals in zip(*cols.values(), strict=True)]
 
-    def to_csv(self, path, *, units: bool = True) -> None:
+    def to_csv(self, path, *, units: bool = True, digits: int | None = 12) -> None:
         """Write one row per case: the swept parameters, `valid`, `reason`,
         `limiting_group`, `earliest_risk_time_min`, then `<joint>_<group>_risk_time_min`,
         `<joint>_<group>_cem_final` (N·m), `<joint>_<group>_peak_load` (Γ_joint/Γ_MVC) and
@@ -218,21 +222,26 @@ class SweepResult(eqx.Module):
         empty from the three-compartment engine for a group past its risk), empty where not
         reached or invalid.
 
+        Floats are written as `"%.12g"` writes them: 12 significant digits, four orders
+        finer than the fast path's agreement with an ODE solver at tight tolerance (≈ 1e-8
+        relative). `digits` (1 to 15) sets another precision, and `digits=None` writes
+        every float by `repr`, the shortest text that reads back to the same float (about
+        3.5× slower to write: a million rows in ≈ 20 s against ≈ 5.7 s, on a 2-core CPU).
+
         With `units=True` (default) every column's unit
         ([`column_units`][jaxfatigue.SweepResult.column_units]) is also written next to the
         CSV, as `<path>.units.json` (`{"columns": {column: unit}}`, in the CSV's order).
-        Both files are written atomically, the units after the CSV."""
+        Both files are written atomically, the units after the CSV.
+
+        **Raises:** `ValueError` for a `digits` that is not `None` or an int in 1..15,
+        before anything is written."""
+        digits = check_digits(digits)
         cols = self._columns()
         fields = list(cols)
 
         def write(tmp):
-            with open(tmp, "w", newline="", encoding="utf-8") as f:
-                f.write(",".join(_csv_text(c) for c in fields) + "\r\n")
-                # Column by column (no per-row dicts), in blocks of rows (bounded memory for
-                # a million rows).
-                for start in range(0, len(self), 32768):
-                    part = [_csv_texts(c[start : start + 32768]) for c in cols.values()]
-                    f.write("".join(",".join(r) + "\r\n" for r in zip(*part, strict=True)))
+            with open(tmp, "wb") as f:
+                write_csv(f, fields, list(cols.values()), digits=digits)
 
         atomic_write(path, write)  # an interrupted write leaves the previous file intact
         if units:  # after the CSV: an interrupted CSV keeps its previous units beside it
@@ -307,31 +316,6 @@ def _finite_or_none(a: np.ndarray) -> list:
     for i in np.flatnonzero(~np.isfinite(a)).tolist():
         out[i] = None
     return out
-
-
-def _csv_text(v) -> str:
-    """One CSV field as the `csv` module writes it (excel dialect): `None` empty, floats
-    by `repr`, text quoted where it holds a comma, quote or line break."""
-    if v is None:
-        return ""
-    if isinstance(v, str):
-        if any(ch in v for ch in ',"\r\n'):
-            return '"' + v.replace('"', '""') + '"'
-        return v
-    return repr(v) if isinstance(v, float) else str(v)
-
-
-def _csv_texts(column) -> list[str]:
-    """A whole column's fields ([`_csv_text`][]): a float array formatted by one `map` of
-    `float.__repr__` (what the `csv` module writes), empty where not finite."""
-    if isinstance(column, np.ndarray):
-        a = np.asarray(column, dtype=float)
-        bad = ~np.isfinite(a)
-        out = list(map(float.__repr__, np.where(bad, 0.0, a).tolist()))
-        for i in np.flatnonzero(bad).tolist():
-            out[i] = ""
-        return out
-    return [_csv_text(v) for v in column]
 
 
 def group_cases(columns) -> dict[tuple, np.ndarray]:

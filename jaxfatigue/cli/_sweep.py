@@ -52,6 +52,13 @@ def add_sweep_parser(sub) -> None:
     )
     s.add_argument("--force", action="store_true", help="replace an existing --out file")
     s.add_argument(
+        "--digits",
+        default="12",
+        metavar="N",
+        help="significant digits of the CSV's floats, 1 to 15 (default 12), or `repr` for "
+        "the shortest text that reads back to the same float (slower to write)",
+    )
+    s.add_argument(
         "--plot",
         metavar="DIR",
         help="write the risk-time heatmap PNG into DIR (replacing sweep_heatmap.png)",
@@ -186,6 +193,19 @@ def summary_dict(res, seconds: float) -> dict:
     return out
 
 
+def csv_digits(text: str) -> int | None:
+    """`--digits`: an int in 1..15, or `repr` (`None`: floats by `repr`)."""
+    if text.strip().lower() == "repr":
+        return None
+    try:
+        digits = int(text)
+    except ValueError:
+        digits = text
+    if not isinstance(digits, int) or not 1 <= digits <= 15:
+        raise CliError(f"--digits must be an int in 1..15 or `repr`, got {text!r}")
+    return digits
+
+
 def run_sweep(args) -> int:
     from ._parts import distributed_part, parse_part, part_out, write_sidecar
 
@@ -209,6 +229,7 @@ def run_sweep(args) -> int:
         args.out = part_out(args.out, part[0])
     # Every output setting is checked before the computation, not after it.
     out_path = check_output_file(args.out, "--out", force=args.force)
+    digits = csv_digits(args.digits)
     if args.plot:
         check_output_dir(args.plot, "--plot")
         if cfg["sweep"].get("grid", True) is False:
@@ -220,7 +241,7 @@ def run_sweep(args) -> int:
     print(file=sys.stderr)
     seconds = time.perf_counter() - t0
     replaced = out_path.exists()
-    res.to_csv(out_path)  # atomic: a temporary file renamed into place
+    res.to_csv(out_path, digits=digits)  # atomic: a temporary file renamed into place
     if part is not None:
         with open(out_path, encoding="utf-8") as f:
             columns = f.readline().rstrip("\r\n").split(",")
