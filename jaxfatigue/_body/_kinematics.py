@@ -13,6 +13,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from .._validation import is_traced
 from ._anthropometry import Arm
+from ._atan2 import atan2
 
 
 def elbow_position(q: Float[ArrayLike, "2"], arm: Arm) -> Float[Array, "2"]:
@@ -113,7 +114,7 @@ def shoulder_angle(px, pz, s1, c1):
     the branch cut (the hand straight behind the shoulder at its height, `pz = 0 > px`)
     that is `3π/2 − β`; a hand below it by rounding (`|pz| ≲ 1e-16 |px|`) may get the
     other branch's `−π/2 − β`, the same posture."""
-    a = jnp.arctan2(s1, c1)
+    a = atan2(s1, c1)
     low = (px <= 0) & (pz < 0) & (a > 0)
     high = (px < 0) & (pz >= 0) & (a < 0)
     return a + 2 * jnp.pi * (high.astype(a.dtype) - low.astype(a.dtype))
@@ -191,7 +192,7 @@ def inverse_kinematics(
         check_reachable(p, arm, name=name)
     c = jnp.clip(c, -1.0 + 1e-15, 1.0 - 1e-15)  # keeps a NaN-free graph if errors are off
     s = jnp.sqrt(1.0 - c * c)
-    theta_e = jnp.arctan2(s, c)  # arccos(c), at half the cost
+    theta_e = atan2(s, c)  # arccos(c), at half the cost
     lu, lf = arm.upper_length, arm.fore_length
     # θs = φ − β: φ the direction of the hand from the downward vertical, in (−π/2, 3π/2]
     # (continuous over the whole front and overhead workspace: the branch cut lies

@@ -20,6 +20,7 @@ import jax.numpy as jnp
 
 from .._task._trajectory import PUSH, Task, cubic_time_law
 from ._anthropometry import Operator
+from ._atan2 import atan2
 from ._dynamics import two_link_torques
 from ._kinematics import shoulder_angle, shoulder_trig
 
@@ -66,4 +67,4 @@ def phase_torque(task: Task, operator: Operator, kind, u, *, angles: bool = Fals
     tau = two_link_torques(trig, qd, qdd, arm, task.tool_mass, (fx, 0.0))
     if not angles:
         return tau, None
-    return tau, jnp.stack([shoulder_angle(px, pz, s1, c1), jnp.arctan2(s2, c2)])
+    return tau, jnp.stack([shoulder_angle(px, pz, s1, c1), atan2(s2, c2)])

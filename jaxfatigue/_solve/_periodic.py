@@ -64,25 +64,40 @@ def _cycle_start(task: Task, c):
     return c * task.period + rests
 
 
-def _crossing(ph: PhaseSamples, first, level, jg, k, duration, vinv: np.ndarray):
-    """Normalised time of the first risk crossing of group `jg` (0…3, joint-major) in a
-    phase: bracketed secant steps on the margin between sample `first − 1` and the first
-    sample past the level, with the load and `g` interpolated by the piece's polynomial
-    through its nodes."""
-    nodes = vinv.shape[0]
-    powers = np.arange(nodes)
-    j, gi = jg // 2, jg % 2
-    piece = jnp.clip((first - 1) // (nodes - 1), 0, ph.b.shape[0] - 2)
-    lo, hi = ph.u[jnp.maximum(first - 1, 0)], ph.u[first]
-    a_p, b_p = ph.b[piece], ph.b[piece + 1]
-    half = jnp.maximum((b_p - a_p) / 2, 1e-300)
-    cg = jnp.asarray(vinv) @ ph.g_nodes[piece, :, j, gi]
-    cl = jnp.asarray(vinv) @ ph.load_nodes[piece, :, j, gi]
-    cum_a = ph.cum[piece * (nodes - 1), j, gi]
-    prim_c = cg / (powers + 1)  # ∫_{-1}^{s} Σ c_k x^k dx = Σ c_k (s^{k+1} − (−1)^{k+1})/(k+1)
-    prim_0 = jnp.sum(prim_c * (-1.0) ** (powers + 1))
+def _crossings(ph: PhaseSamples, first, level, cols, k, duration, vinv: np.ndarray):
+    """Normalised time of the first risk crossing in a phase of every group (shape
+    `(2, nc)`: joints, then the phase's columns `cols`): bracketed secant steps on the
+    margin between sample `first − 1` and the first sample past the level, with the load
+    and `g` interpolated by the piece's polynomial through its nodes.
 
-    rate = k[j, 0] * duration  # (outside `margin`: it closes over floats only)
+    The groups' pieces and samples are picked by one-hot sums over the few pieces and
+    samples, not gathers: under `vmap` XLA's CPU gathers cost more than the sums."""
+    nodes = vinv.shape[0]
+    n_p = ph.b.shape[0] - 1
+    powers = np.arange(nodes).reshape(-1, 1, 1)
+    piece = jnp.clip((first - 1) // (nodes - 1), 0, n_p - 1)  # (2, nc)
+
+    def pick(values, index):  # values (n, ...) → values[index] per group, (..., 2, nc)
+        hot = np.arange(values.shape[0]).reshape((-1,) + (1,) * (values.ndim - 1)) == index
+        return jnp.sum(jnp.where(hot, values, 0.0), axis=0)
+
+    col = np.asarray(cols)
+    lo = pick(ph.u[:, None, None], jnp.maximum(first - 1, 0))
+    hi = pick(ph.u[:, None, None], first)
+    a_p = pick(ph.b[:-1, None, None], piece)
+    b_p = pick(ph.b[1:, None, None], piece)
+    half = jnp.maximum((b_p - a_p) / 2, 1e-300)
+    g_n = pick(ph.g_nodes[..., col], piece[None])  # (N, 2, nc)
+    l_n = pick(ph.load_nodes[..., col], piece[None])
+    cum_a = pick(ph.cum[..., col], piece * (nodes - 1))
+    # Monomial coefficients, the matrix product unrolled (a small contraction under `vmap`
+    # would cost XLA transposes of the batch).
+    cg = jnp.stack([sum(float(v) * g_n[n] for n, v in enumerate(row)) for row in vinv])
+    cl = jnp.stack([sum(float(v) * l_n[n] for n, v in enumerate(row)) for row in vinv])
+    prim_c = cg / (powers + 1)  # ∫_{-1}^{s} Σ c_k x^k dx = Σ c_k (s^{k+1} − (−1)^{k+1})/(k+1)
+    prim_0 = jnp.sum(prim_c * (-1.0) ** (powers + 1), axis=0)
+
+    rate = k * duration  # (2, 1): outside `margin`, which closes over floats only
 
     def margin(uu):
         s = jnp.clip((uu - a_p) / half - 1.0, -1.0, 1.0)
@@ -316,7 +331,6 @@ def _periodic_summary(
     vinv = lobatto_tables(nodes)[2]
     for kind, ph, dur, off in zip((PUSH, PULL), phases, durations, offsets, strict=True):
         cols = _columns(kind, mode)
-        nc = len(cols)
         load, active = ph.load[:, :, cols], ph.active[:, :, cols]
         works = active & (load > 0)
 
@@ -339,10 +353,7 @@ def _periodic_summary(
         hit = jnp.where(jnp.any(hit, axis=0), hit, phi == psi)  # rounding at the maximum
         first = jnp.argmax(hit, axis=0)  # (2, nc)
 
-        jg = (2 * np.arange(2)[:, None] + np.asarray(cols)[None, :]).reshape(-1)
-        u_star = jax.vmap(_crossing, in_axes=(None, 0, 0, 0, None, None, None))(
-            ph, first.reshape(-1), level.reshape(-1), jnp.asarray(jg), k, dur, vinv
-        ).reshape(2, nc)
+        u_star = _crossings(ph, first, level, cols, k, dur, vinv)
         t_star = (
             _cycle_start(task, c_star) + jnp.where(kind == PULL, task.t_push, 0.0) + (u_star * dur)
         )
