@@ -5,7 +5,6 @@ time falls in the shift, and the groups' peak loads."""
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
 from .._body._pointwise import phase_torque
@@ -60,15 +59,23 @@ def phase_samples(task, operator, strength, kind, u_end, mode, mvc_c, pieces, no
 
     load, mvc, active = jax.vmap(at)(u)
     g = jnp.where(active, load / mvc, 0.0)
-    node_idx = (np.arange(n_p)[:, None] * (nodes - 1) + np.arange(nodes)[None, :]).reshape(-1)
-    g_nodes = g[node_idx].reshape(n_p, nodes, 2, 2)
-    load_nodes = load[node_idx].reshape(n_p, nodes, 2, 2)
+    g_nodes, load_nodes = piece_nodes(g, n_p, nodes), piece_nodes(load, n_p, nodes)
     cum_b, cum = cumulative_integral(g_nodes, half, nodes)
     end_idx = jnp.clip(jnp.searchsorted(b, 1.0 if u_end is None else u_end, side="left"), 0, n_p)
     flags = jnp.where(too_many, FLAG_ROOTS, 0) | jnp.where(jnp.any(mvc <= 0), FLAG_MVC, 0)
     return PhaseSamples(
         b, u, load, mvc, active, g_nodes, load_nodes, cum, cum_b[-1], cum_b[end_idx], flags
     )
+
+
+def piece_nodes(samples, n_p: int, nodes: int):
+    """The samples `(S, ...)` (each piece's nodes but its last, then the last breakpoint)
+    as each piece's nodes `(n_p, nodes, ...)`, its last node the next piece's first. By
+    reshape and slices: an indexing by a constant array is a gather, which XLA's CPU backend
+    follows with a transposed copy of the batch."""
+    inner = samples[:-1].reshape(n_p, nodes - 1, *samples.shape[1:])
+    ends = samples[nodes - 1 :: nodes - 1][:, None]
+    return jnp.concatenate([inner, ends], axis=1)
 
 
 def locate(task: Task, t):
