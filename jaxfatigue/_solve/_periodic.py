@@ -105,8 +105,10 @@ def _crossings(ph: PhaseSamples, first, level, cols, k, duration, vinv: np.ndarr
         load = jnp.maximum(horner(cl, s), 1e-300)
         return level - jnp.log(load) - rate * integral
 
-    # Bracketed secant (Illinois) on the margin, which is smooth within the piece.
-    u_star = first_fall(margin, lo, hi, _CROSSING_STEPS)
+    # Bracketed secant (Illinois) on the margin, which is smooth within the piece. As a
+    # loop, not unrolled: the sweep's kernel ran 4 % faster so (alternating runs, 40,960
+    # layouts: 5.69–5.78 against 5.91–6.01 µs per case), with the same outputs.
+    u_star = first_fall(margin, lo, hi, _CROSSING_STEPS, unroll=False)
     return jnp.where(first == 0, 0.0, u_star)
 
 
