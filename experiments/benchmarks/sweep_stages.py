@@ -43,6 +43,7 @@ import jaxfatigue as jf
 jax.config.update("jax_enable_x64", True)
 
 N = 40_960  # cases (20 chunks of 2,048)
+READING = "## Reading (written by hand"
 CHUNK = 2048
 
 
@@ -146,7 +147,12 @@ def main(n=N):
     ]
     text = "\n".join(lines) + "\n"
     print(text)
-    Path(__file__).resolve().parents[1].joinpath("SWEEP_STAGES_BENCHMARK.md").write_text(text)
+    out = Path(__file__).resolve().parents[1].joinpath("SWEEP_STAGES_BENCHMARK.md")
+    # The hand-written reading below the tables is kept (rewrite it when the numbers move).
+    old = out.read_text(encoding="utf-8") if out.exists() else ""
+    if READING in old:
+        text += "\n" + old[old.index(READING) :]
+    out.write_text(text, encoding="utf-8")
 
 
 if __name__ == "__main__":
