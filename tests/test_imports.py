@@ -82,7 +82,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 #: from lower layers only, so data flows one way, body → task → model → engines → fit and
 #: design → figures, report, CLI. Top-level modules are their own "folder".
 LAYERS = [
-    {"_validation", "_io", "_repr"},
+    {"_validation", "_io", "_csv", "_repr"},
     {"_programs"},
     {"_task"},
     {"_body"},
