@@ -214,7 +214,8 @@ def test_the_issues_case_p0_x_gradient():
 @pytest.mark.slow
 def test_three_compartment_ode_gradient_matches_the_exact_engine():
     """The 3CC through diffrax (jump times at the torque zeros) against the exact piecewise
-    engine's gradient, on layouts with a torque zero inside a phase; the docstring's ~1e-4."""
+    engine's gradient, on layouts with a torque zero inside a phase; the docstring's 1e-4
+    to 2e-4."""
     model = jf.get_model("3cc").preset()
 
     def f(v, method):
@@ -229,7 +230,10 @@ def test_three_compartment_ode_gradient_matches_the_exact_engine():
     for v in jnp.asarray(xs):
         exact = np.asarray(grad(v, "piecewise"))
         ode = np.asarray(grad(v, "ode"))
-        np.testing.assert_allclose(ode, exact, rtol=0, atol=1e-4 * np.max(np.abs(exact)))
+        # 2e-4: the adaptive steps, and this error with them, move with last-bit changes of
+        # the inputs. On the first layout: 4.4e-5 with XLA's atan2 for the joint angles,
+        # 5.8e-5 with it one ulp up, 1.3e-4 with `_body/_atan2.py`'s (within 4 eps).
+        np.testing.assert_allclose(ode, exact, rtol=0, atol=2e-4 * np.max(np.abs(exact)))
 
 
 @pytest.mark.slow

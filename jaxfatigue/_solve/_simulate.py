@@ -465,9 +465,10 @@ def simulate(
     time series keep the solver's derivatives. The three-compartment models' default engine
     (`method="piecewise"`) is exact and so are its derivatives; through diffrax
     (`method="ode"`, needed for `LD ≠ LR` or `r_rule="recovering"`) the solver steps onto the
-    torque zeros (`jump_ts`) and the summary keeps the solver's derivatives, within ~1e-4
-    (relative to the gradient's largest component) of the exact engine's where a zero lies
-    inside a phase. A risk time that is not reached (`inf`) has
+    torque zeros (`jump_ts`) and the summary keeps the solver's derivatives, within 1e-4 to
+    2e-4 (relative to the gradient's largest component) of the exact engine's where a zero
+    lies inside a phase (the adaptive steps, and this error with them, move with last-bit
+    changes of the inputs). A risk time that is not reached (`inf`) has
     derivative 0 by definition; a finite one has its exact, non-zero derivative. Supported:
     `jax.grad`/`jax.jacrev`, and `jax.jacrev(jax.jacrev(...))` for second order with the
     default adjoint; `jax.jvp`, `jax.jacfwd`, `jax.hessian` and `jax.jacfwd(jax.jacfwd(...))`
