@@ -113,6 +113,7 @@ def _zeros_inside(xs, rest=False):
     return inside
 
 
+@pytest.mark.slow  # compile-heavy (≈ 70–80 s): with the slow set (default suite < 5 min)
 def test_simulate_gradients_across_torque_zeros_match_the_periodic_path():
     xs = check_battery(12)
     # The battery includes layouts where a joint torque changes sign inside a phase.

@@ -401,6 +401,7 @@ def test_csv_is_what_the_csv_module_writes_and_limiting_group_follows_its_rule(t
     assert "" in want[:5] and len(set(want)) == 5  # all four groups, and none
 
 
+@pytest.mark.slow  # compile-heavy (≈ 70–80 s): with the slow set (default suite < 5 min)
 def test_lunch_per_case(operator):
     """A `lunch` axis: each case equals the periodic path of the Task with that lunch (parsed
     with that case's cycle), and a lunch that does not end before the shift is flagged for
