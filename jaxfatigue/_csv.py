@@ -27,9 +27,8 @@ def check_digits(digits) -> int | None:
     same float) or an int in 1..15 (significant digits), else a `ValueError` naming it."""
     if digits is None:
         return None
-    if isinstance(digits, bool) or not isinstance(digits, (int, np.integer)):
-        raise ValueError(f"digits must be None or an int in 1..{_MAX_DIGITS}, got {digits!r}")
-    if not 1 <= digits <= _MAX_DIGITS:
+    is_int = isinstance(digits, (int, np.integer)) and not isinstance(digits, bool)
+    if not is_int or not 1 <= digits <= _MAX_DIGITS:
         raise ValueError(f"digits must be None or an int in 1..{_MAX_DIGITS}, got {digits!r}")
     return int(digits)
 

@@ -194,16 +194,14 @@ def summary_dict(res, seconds: float) -> dict:
 
 
 def csv_digits(text: str) -> int | None:
-    """`--digits`: an int in 1..15, or `repr` (`None`: floats by `repr`)."""
-    if text.strip().lower() == "repr":
-        return None
+    """`--digits`: an int in 1..15, or `repr` (`None`: floats by `repr`), as
+    `SweepResult.to_csv` checks it."""
+    from jaxfatigue._csv import check_digits
+
     try:
-        digits = int(text)
+        return check_digits(None if text.strip().lower() == "repr" else int(text))
     except ValueError:
-        digits = text
-    if not isinstance(digits, int) or not 1 <= digits <= 15:
-        raise CliError(f"--digits must be an int in 1..15 or `repr`, got {text!r}")
-    return digits
+        raise CliError(f"--digits must be an int in 1..15 or `repr`, got {text!r}") from None
 
 
 def run_sweep(args) -> int:
