@@ -503,7 +503,7 @@ def tables(task, operator, model, strength, *, mode, mvc_c, pieces, nodes, max_r
     breakpoints `b` `(3, P+1)`, the `Piece`s `(3, 4, P)` (push, pull, rest of
     `task.rest_duration`), the groups `(4,)`, and the push and pull phases' samples."""
     push, pull = (
-        phase_samples(task, operator, strength, kind, None, mode, mvc_c, pieces, nodes, max_roots)
+        phase_samples(task, operator, strength, kind, mode, mvc_c, pieces, nodes, max_roots)
         for kind in (PUSH, PULL)
     )
     n_p = push.b.shape[0] - 1

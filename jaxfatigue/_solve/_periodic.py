@@ -7,11 +7,12 @@ otherwise), and `g` repeats every cycle (rests add nothing). One cycle's integra
 
 Per phase (push, pull) the integrand is analytic except where a joint torque changes sign
 (`|Γ|` has a kink there, and in `torque_direction` mode the working group switches). The
-phase is cut at those zeros (found by bracketed secant steps from a coarse sign scan), at
-`pieces` uniform breakpoints and at the end of the shift, and each piece is integrated by
-`nodes`-point Gauss–Lobatto (ends included and shared by neighbouring pieces). The same
-nodes carry a polynomial interpolant per piece, on which the first risk crossing is located
-by bracketed secant steps, to well below a microsecond.
+phase is cut at those zeros (found by bracketed secant steps from a coarse sign scan) and
+at `pieces` uniform breakpoints, and each piece is integrated by `nodes`-point Gauss–Lobatto
+(ends included and shared by neighbouring pieces). The shift's last phase, up to the end of
+the shift, adds one piece of its own: from the phase's last breakpoint before the end, so
+that it too is smooth. The same nodes carry a polynomial interpolant per piece, on which
+the first risk crossing is located by bracketed secant steps, to well below a microsecond.
 """
 
 import equinox as eqx
@@ -45,6 +46,7 @@ from ._phase_samples import NODES as NODES
 from ._phase_samples import PIECES as PIECES
 from ._phase_samples import PhaseSamples, in_last_cycle
 from ._phase_samples import columns as _columns
+from ._phase_samples import end_piece as _end_piece
 from ._phase_samples import locate as _locate
 from ._phase_samples import peaks as _peaks
 from ._phase_samples import phase_samples as _phase
@@ -293,28 +295,20 @@ def _periodic_summary(
     k = model.k_per_second  # (2, 1)
     c_end, kind_end, u_end = _locate(task, task.duration)
     phases = [
-        _phase(
-            task,
-            operator,
-            strength,
-            kind,
-            jnp.where(kind_end == kind, u_end, 1.0),
-            mode,
-            mvc_c,
-            pieces,
-            nodes,
-            max_roots,
-        )
+        _phase(task, operator, strength, kind, mode, mvc_c, pieces, nodes, max_roots)
         for kind in (PUSH, PULL)
     ]
     push, pull = phases
+    # The last phase to the shift's end: one piece of the phase that holds it, rather than a
+    # breakpoint at the end in both phases.
+    end = _end_piece(task, operator, strength, phases, kind_end, u_end, mode, mvc_c, nodes)
     durations = (task.t_push, task.t_pull)
     per_cycle = task.t_push * push.total + task.t_pull * pull.total  # s
     offsets = (jnp.zeros((2, 2)), task.t_push * push.total)
     partial = jnp.where(
         kind_end == PUSH,
-        task.t_push * push.at_end,
-        jnp.where(kind_end == PULL, offsets[1] + task.t_pull * pull.at_end, per_cycle),
+        task.t_push * end.at_end,
+        jnp.where(kind_end == PULL, offsets[1] + task.t_pull * end.at_end, per_cycle),
     )
     total = c_end * per_cycle + jnp.where(kind_end == REST, 0.0, partial)
     if mvc_c is None:
@@ -326,7 +320,7 @@ def _periodic_summary(
     log_mvc0 = jnp.log(jnp.maximum(mvc0 if cem0 is None else cem0, 1e-300))
     cem_final = jnp.exp(log_mvc0 - k * total)
 
-    peak, peak_torque = _peaks(phases, c_end, kind_end, u_end, mode)
+    peak, peak_torque = _peaks(phases, c_end, kind_end, u_end, mode, end)
     risk = jnp.full((2, 2), jnp.inf)
     risk_cycles = jnp.full((2, 2), jnp.inf)
     least = jnp.full((2, 2), jnp.inf)
@@ -377,6 +371,20 @@ def _periodic_summary(
         low = jnp.min(log_m, axis=0)
         fin = jnp.isfinite(low)
         least = least.at[:, cols].min(jnp.where(fin, jnp.expm1(jnp.where(fin, low, 0.0)), jnp.inf))
+    # The end piece's samples, in the cycle under way at the end (every group: the mask
+    # keeps those that work in that phase; none in a rest).
+    end_pull = kind_end == PULL
+    works = end.active & (end.load > 0)
+    phi = jnp.where(
+        works,
+        jnp.log(jnp.where(works, end.load, 1.0))
+        + k * jnp.where(end_pull, task.t_pull, task.t_push) * end.cum,
+        -jnp.inf,
+    )
+    level = log_mvc0 - k * jnp.where(end_pull, offsets[1], 0.0) - c_end * k * per_cycle
+    low = jnp.min(jnp.where(works, level - phi, jnp.inf), axis=0)
+    fin = jnp.isfinite(low)
+    least = jnp.minimum(least, jnp.where(fin, jnp.expm1(jnp.where(fin, low, 0.0)), jnp.inf))
     return Summary(
         mvc_initial=mvc0,
         cem_final=cem_final,
@@ -406,7 +414,7 @@ def recovery_cycle(
     the rest schedule does not change, and the two phases' samples."""
     mvc_c = _initial_mvc(task, operator, strength, mvc)
     push, pull = (
-        _phase(task, operator, strength, kind, None, mode, mvc_c, pieces, nodes, max_roots)
+        _phase(task, operator, strength, kind, mode, mvc_c, pieces, nodes, max_roots)
         for kind in (PUSH, PULL)
     )
     if mvc_c is None:

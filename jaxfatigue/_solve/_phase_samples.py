@@ -5,6 +5,7 @@ time falls in the shift, and the groups' peak loads."""
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
 from .._body._pointwise import phase_torque
@@ -37,35 +38,77 @@ class PhaseSamples(eqx.Module):
     load_nodes: Float[Array, "P N 2 2"]
     cum: Float[Array, "S 2 2"]  # ∫₀^u g du at every sample
     total: Float[Array, "2 2"]  # ∫₀¹ g du
-    at_end: Float[Array, "2 2"]  # ∫₀^u_end g du
     flags: Int[Array, ""]
 
 
-def phase_samples(task, operator, strength, kind, u_end, mode, mvc_c, pieces, nodes, max_roots):
+def phase_samples(task, operator, strength, kind, mode, mvc_c, pieces, nodes, max_roots):
     xi = lobatto_tables(nodes)[0]
     roots, too_many = torque_zeros(task, operator, kind, max_roots)
-    ends = [] if u_end is None else [u_end[None]]  # None: no breakpoint at the shift's end
-    b = sorted_small(jnp.concatenate([jnp.linspace(0.0, 1.0, pieces + 1), roots, *ends]))
+    b = sorted_small(jnp.concatenate([jnp.linspace(0.0, 1.0, pieces + 1), roots]))
     a_, b_ = b[:-1], b[1:]
     half = (b_ - a_) / 2
     x = a_[:, None] + half[:, None] * (jnp.asarray(xi)[None, :] + 1.0)  # (P, N), x[:, 0] = a_
     n_p = b.shape[0] - 1
     u = jnp.concatenate([x[:, :-1].reshape(-1), b[-1:]])  # each piece's nodes but its last
 
-    def at(ui):
-        tau, q = phase_torque(task, operator, kind, ui, angles=True)
-        mvc = strength(q) if mvc_c is None else mvc_c
-        return group_loads(tau, mode=mode), mvc, working_groups(tau, kind, mode=mode)
-
-    load, mvc, active = jax.vmap(at)(u)
+    load, mvc, active = jax.vmap(
+        lambda ui: sample(task, operator, strength, kind, ui, mode, mvc_c)
+    )(u)
     g = jnp.where(active, load / mvc, 0.0)
     g_nodes, load_nodes = piece_nodes(g, n_p, nodes), piece_nodes(load, n_p, nodes)
     cum_b, cum = cumulative_integral(g_nodes, half, nodes)
-    end_idx = jnp.clip(jnp.searchsorted(b, 1.0 if u_end is None else u_end, side="left"), 0, n_p)
     flags = jnp.where(too_many, FLAG_ROOTS, 0) | jnp.where(jnp.any(mvc <= 0), FLAG_MVC, 0)
-    return PhaseSamples(
-        b, u, load, mvc, active, g_nodes, load_nodes, cum, cum_b[-1], cum_b[end_idx], flags
-    )
+    return PhaseSamples(b, u, load, mvc, active, g_nodes, load_nodes, cum, cum_b[-1], flags)
+
+
+def sample(task, operator, strength, kind, u, mode, mvc_c):
+    """The groups' loads (N·m), Γ_MVC (N·m) and working mask (`(2, 2)` each) at normalised
+    time `u` of a phase of `kind` (static or traced)."""
+    tau, q = phase_torque(task, operator, kind, u, angles=True)
+    mvc = strength(q) if mvc_c is None else mvc_c
+    return group_loads(tau, mode=mode), mvc, working_groups(tau, kind, mode=mode)
+
+
+class EndPiece(eqx.Module):
+    """The shift's last phase from its last breakpoint at or before the shift's end to the
+    end (`kind_end`, `u_end` from [`locate`][]): at that piece's Gauss–Lobatto nodes `u`
+    (N), the loads, Γ_MVC and working mask, and `cum`, the phase's ∫₀^u g du."""
+
+    u: Float[Array, " N"]
+    load: Float[Array, "N 2 2"]
+    mvc: Float[Array, "N 2 2"]
+    active: Bool[Array, "N 2 2"]
+    cum: Float[Array, "N 2 2"]
+
+    @property
+    def at_end(self) -> Float[Array, "2 2"]:
+        """∫₀^u_end g du of the shift's last phase."""
+        return self.cum[-1]
+
+
+def end_piece(task, operator, strength, phases, kind_end, u_end, mode, mvc_c, nodes):
+    """The [`EndPiece`][] of `phases` (push, pull; their samples cut at the torque zeros
+    only). The phase's integral to `u_end` is its integral to the piece's start plus a
+    Gauss–Lobatto rule on the rest: the integrand is smooth there, so this is as exact as
+    a breakpoint at `u_end` in both phases' samples, for a third of their cost (those
+    samples are paid by both phases of every case of a batch). A shift that ends in a rest
+    gives a piece of zero width at the phase's start, where no group works."""
+    push, pull = phases
+    is_push = kind_end == PUSH
+    b = jnp.where(is_push, push.b, pull.b)
+    cum_b = jnp.where(is_push, push.cum[:: nodes - 1], pull.cum[:: nodes - 1])  # (P+1, 2, 2)
+    # The piece [b_p, b_p+1] that holds u_end, picked by one-hot sums (see `_crossings`).
+    hot = np.arange(b.shape[0] - 1) == jnp.sum(b[1:-1] <= u_end)
+    a = jnp.sum(jnp.where(hot, b[:-1], 0.0))
+    cum_a = jnp.sum(jnp.where(hot[:, None, None], cum_b[:-1], 0.0), axis=0)
+    half = (u_end - a) / 2
+    x = a + half * (jnp.asarray(lobatto_tables(nodes)[0]) + 1.0)
+    load, mvc, active = jax.vmap(
+        lambda ui: sample(task, operator, strength, kind_end, ui, mode, mvc_c)
+    )(x)
+    g = jnp.where(active, load / mvc, 0.0)
+    _, cum = cumulative_integral(g[None], half[None], nodes)
+    return EndPiece(x, load, mvc, active, cum_a + cum)
 
 
 def piece_nodes(samples, n_p: int, nodes: int):
@@ -114,11 +157,15 @@ def in_last_cycle(kind, kind_end, u, u_end):
     return (kind_end != REST) & ((kind < kind_end) | ((kind_end == kind) & (u <= u_end)))
 
 
-def peaks(phases, c_end, kind_end, u_end, mode):
+def peaks(phases, c_end, kind_end, u_end, mode, end: EndPiece | None = None):
     """The largest relative load and torque (N·m) of each group while it works within the
-    shift (`(2, 2)` each, 0 for a group that never works)."""
+    shift (`(2, 2)` each, 0 for a group that never works), over the phases' samples and
+    those of the `end` piece, if given."""
     peak = jnp.full((2, 2), -jnp.inf)
     peak_torque = jnp.full((2, 2), -jnp.inf)
+    if end is not None:
+        peak = jnp.max(jnp.where(end.active, end.load / end.mvc, -jnp.inf), axis=0)
+        peak_torque = jnp.max(jnp.where(end.active, end.load, -jnp.inf), axis=0)
     for kind, ph in zip((PUSH, PULL), phases, strict=True):
         cols = columns(kind, mode)
         # Samples inside the shift (matters only for a shift shorter than a cycle; a shift
