@@ -30,6 +30,7 @@ def _write(tmp_path, text, name="pop.toml"):
     return str(path)
 
 
+@pytest.mark.slow  # ≈ 25 s: with the slow set (default suite < 5 min)
 def test_population_cli_json_matches_the_library(tmp_path, capsys):
     out = tmp_path / "ops.csv"
     code = main(

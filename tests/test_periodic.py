@@ -269,7 +269,11 @@ _LIGHT = {"p0": (0.3, 0.1), "pf": (0.4, 0.1), "push_force": 10.0, "pull_force": 
 
 @pytest.mark.parametrize(
     ("rest", "replaced"),
-    [({}, 0.0), ({"rest_every": 100, "rest_duration": 120.0}, 120.0)],
+    [
+        ({}, 0.0),
+        # ≈ 20 s more: with the slow set (default suite < 5 min)
+        pytest.param({"rest_every": 100, "rest_duration": 120.0}, 120.0, marks=pytest.mark.slow),
+    ],
 )
 def test_ma2009_lunch_only_pauses_the_shift(operator, rest, replaced):
     """Ma2009 does not recover, and a lunch at the end of a cycle (or of a block, where it

@@ -181,6 +181,7 @@ def test_schedule_with_a_lunch_is_safe_and_tight_in_the_ode_engine(operator):
     assert d.task.lunch_after == 90 and float(d.task.lunch_duration) == 600.0
 
 
+@pytest.mark.slow  # ≈ 32–48 s of compiles: with the slow set (default suite < 5 min)
 def test_fast_schedule_outcome_with_a_lunch_equals_the_periodic_path(operator):
     """`outcome_with_lunch` (the search's closed forms, the lunch start from its own
     formula) against `periodic_summary` of the Task with that schedule and lunch, mid-block."""

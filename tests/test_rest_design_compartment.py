@@ -52,6 +52,7 @@ def test_phase_sequence_equals_the_tasks(every, rest):
     np.testing.assert_allclose(starts, phase_starts(plain, n), rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow  # ≈ 22–32 s: with the slow set (default suite < 5 min)
 def test_least_rest_is_the_engines_bound(operator, task, model):
     d = jf.design_rest(task, operator, model, every_cycles=3, verify=False)
     assert d.every_cycles == 3 and d.rest_s == pytest.approx(np.ceil(d.rest_bound_s), abs=1.0)
@@ -66,7 +67,7 @@ def test_least_rest_is_the_engines_bound(operator, task, model):
     assert d.total_rest_s == pytest.approx(float(np.sum(in_shift[kinds == 2])), abs=1e-9)
 
 
-@pytest.mark.slow  # 21 s: the default suite's budget (the least-rest test stays in it)
+@pytest.mark.slow  # 21 s: the default suite's budget
 def test_fixed_rest_gives_the_most_cycles(operator, task, model):
     d = jf.design_rest(task, operator, model, rest_s=40.0, verify=False)
     c = d.every_cycles

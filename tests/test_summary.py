@@ -61,6 +61,7 @@ def test_periodic_problem_is_raised_or_returned(operator):
     assert "raise max_roots" in jf.RESULTS[s.result]
 
 
+@pytest.mark.slow  # ≈ 22–29 s, two ODE programs: with the slow set (default suite < 5 min)
 def test_ode_problem_is_raised_or_returned(operator):
     with pytest.raises(ValueError, match="maximum number of solver steps"):
         jf.simulate(SHORT, operator, method="ode", max_steps=4)

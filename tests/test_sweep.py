@@ -476,6 +476,7 @@ def test_cases_are_grouped_by_their_static_options_in_order_of_appearance():
         assert all(type(v) in (str, int) for v in key)
 
 
+@pytest.mark.slow  # ≈ 25–30 s, the second pass's program: with the slow set (default < 5 min)
 def test_cases_with_more_torque_zeros_take_a_second_pass(monkeypatch):
     # Case 0: the push phase's elbow torque changes sign twice (found by a sign scan of
     # random layouts, ≈ 0.3 % of them); case 1: no torque zero at all.
