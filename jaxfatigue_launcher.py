@@ -36,6 +36,33 @@ def _cache_wanted(argv: list[str]) -> bool:
     return False
 
 
+#: Host devices a `sweep` shards its chunks over on a CPU (at most; one per usable core).
+SWEEP_HOST_DEVICES = 2
+_DEVICE_FLAG = "--xla_force_host_platform_device_count"
+
+
+def _subcommand(argv: list[str]) -> str | None:
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def _host_devices(environ) -> None:
+    """For `sweep`: split the CPU into one JAX device per usable core (at most
+    `SWEEP_HOST_DEVICES`), over which the sweep shards each chunk of cases. On 2 cores this
+    took 10–25 % less time per case than one device whose kernels use both cores
+    (experiments/SWEEP_BENCHMARK.md). Only the CPU platform is split; a flag of the user's
+    own in `XLA_FLAGS` wins."""
+    flags = environ.get("XLA_FLAGS", "")
+    if _DEVICE_FLAG in flags:
+        return
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        cores = os.cpu_count() or 1
+    n = min(cores, SWEEP_HOST_DEVICES)
+    if n > 1:
+        environ["XLA_FLAGS"] = f"{flags} {_DEVICE_FLAG}={n}".strip()
+
+
 def _help(argv: list[str]) -> int | None:
     """`--help` (of the command or a subcommand) without importing the library and JAX:
     the CLI's parser modules import nothing heavy at their top, so they are loaded under a
@@ -88,6 +115,8 @@ def main(argv: list[str] | None = None) -> int:
         os.environ.setdefault("EQX_ON_ERROR", "nan")
         if os.environ["EQX_ON_ERROR"] != "nan":
             cache = None  # the user's own Equinox mode wins; programs then are not kept
+    if _subcommand(argv) == "sweep" and "jax" not in sys.modules:
+        _host_devices(os.environ)
     if "--population" in argv and "jax" not in sys.modules:
         # The hierarchical fit adapts a dense mass matrix (LAPACK Cholesky): rule out the
         # XLA CPU deadlock of concurrent LAPACK calls (MODEL.md, numerical notes).

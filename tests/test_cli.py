@@ -3,6 +3,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from jaxfatigue.cli import main
@@ -316,3 +317,62 @@ def test_lunch_with_a_model_that_does_not_recover_warns():
     cfg = {**defaults(), "lunch": "30min after 4h"}
     with pytest.warns(UserWarning, match="model ma2009 does not recover: a lunch only pauses"):
         finish_settings(dict(cfg))
+
+
+@pytest.mark.parametrize(
+    "cores, flags, want",
+    [
+        (2, "", "--xla_force_host_platform_device_count=2"),
+        (16, "--xla_cpu_foo=1", "--xla_cpu_foo=1 --xla_force_host_platform_device_count=2"),
+        (1, "", None),  # one core: one device
+        (
+            4,
+            "--xla_force_host_platform_device_count=3",
+            "--xla_force_host_platform_device_count=3",
+        ),
+    ],
+)
+def test_launcher_splits_the_cpu_for_a_sweep_only(monkeypatch, cores, flags, want):
+    """The console script gives `sweep` one host device per usable core (at most 2), keeps
+    the user's own device count and other flags, and leaves other subcommands alone."""
+    import jaxfatigue_launcher as launcher
+
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(range(cores)), raising=False)
+    env = {"XLA_FLAGS": flags} if flags else {}
+    launcher._host_devices(env)
+    assert env.get("XLA_FLAGS") == want
+    assert launcher._subcommand(["--no-cache", "sweep", "--config", "s.toml"]) == "sweep"
+    assert launcher._subcommand(["simulate", "--minutes", "1"]) == "simulate"
+
+
+@pytest.mark.slow
+def test_console_sweep_shards_over_two_host_devices(tmp_path):
+    """End to end: `jaxfatigue sweep` on this (multi-core) machine runs on 2 host devices,
+    with the numbers of one device (the library's `sweep`, in this process)."""
+    import jaxfatigue as jf
+
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("one core: one device")
+    cfg = tmp_path / "s.toml"
+    cfg.write_text("[axes]\np0_x = [0.3, 0.35, 0.4]\n[fixed]\nminutes = 30\n")
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    env["JAXFATIGUE_NO_CACHE"] = "1"
+    probe = (  # the devices JAX was started with, by the launcher, for the sweep
+        "import sys, jaxfatigue_launcher as l\nrc = l.main(sys.argv[1:])\nimport jax\n"
+        "print('DEVICES', len(jax.local_devices()))\nsys.exit(rc)"
+    )
+    out_csv = tmp_path / "out.csv"
+    run = subprocess.run(
+        [sys.executable, "-c", probe, "sweep", "--config", str(cfg), "--out", str(out_csv)],
+        env=env, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    assert "DEVICES 2" in run.stdout
+    import csv
+
+    rows = list(csv.DictReader(out_csv.open()))
+    r = jf.sweep({"p0_x": [0.3, 0.35, 0.4]}, fixed={"minutes": 30})
+    for j, joint in enumerate(("shoulder", "elbow")):
+        for g, group in enumerate(("push", "pull")):
+            got = [float(row[f"{joint}_{group}_cem_final"]) for row in rows]
+            np.testing.assert_allclose(got, r.cem_final[:, j, g], rtol=2e-11)  # 12 digits

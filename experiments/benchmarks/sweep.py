@@ -13,7 +13,9 @@
 Also: the largest relative differences of their Γcem at the end of the shift, and of
 Γcem(end) and the risk times against diffrax (`jaxfatigue.simulate` at rtol 1e-12), peak
 memory (resident set), the cost of a 10-minute against an 8-hour shift, the cold start of a
-fresh process with and without JAX's persistent compilation cache, and 1,000,000 cases.
+fresh process with and without JAX's persistent compilation cache, and 1,000,000 cases;
+then the sweep and NumPy timings again in a child process whose CPU is split into one JAX
+host device per core (2), as the `jaxfatigue sweep` command runs.
 The NumPy and scipy models are written here from MODEL.md (Winter arm, male Chaffin), not
 taken from the library.
 All measured in this one process (the cold starts in child processes). The cases are random
@@ -391,6 +393,52 @@ def cold_starts():
     return out
 
 
+_DEVICES_CHILD = """
+import json, sys, time
+import jax, numpy as np
+jax.config.update("jax_enable_x64", True)
+sys.path.insert(0, sys.argv[1])
+from sweep import K, cases, numpy_chunked, rss_mb, timed
+import jaxfatigue as jf
+c = cases(100_000)
+fixed = {"minutes": 480.0, "k_shoulder": K[0], "k_elbow": K[1]}
+jf.sweep(c, grid=False, fixed=fixed)
+t8, res = timed(lambda: jf.sweep(c, grid=False, fixed=fixed), repeat=5)
+tn, _ = timed(lambda: numpy_chunked(c, 480.0))
+np.save(sys.argv[2], res.cem_final)
+out = {"devices": len(jax.local_devices()), "sweep": t8, "numpy": tn}
+if sys.argv[3] == "1":
+    big = cases(1_000_000, seed=1)
+    runs = []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        jf.sweep(big, grid=False, fixed=fixed)
+        runs.append(time.perf_counter() - t0)
+    out["million"], out["rss"] = runs[1], rss_mb()
+print(json.dumps(out))
+"""
+
+
+def host_devices(million: bool, n_devices: int = 2):
+    """The sweep and NumPy timings of `main` (100,000 cases; 1,000,000 with `million`) in a
+    child process whose CPU is split into `n_devices` JAX host devices (one per core: what
+    the `jaxfatigue sweep` command sets up), and its Γcem at the end."""
+    import json
+    import os
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cem_file = str(Path(tmp) / "cem.npy")
+        flag = f"--xla_force_host_platform_device_count={n_devices}"
+        env = {**os.environ, "XLA_FLAGS": f"{os.environ.get('XLA_FLAGS', '')} {flag}".strip()}
+        args = [str(Path(__file__).parent), cem_file, "1" if million else "0"]
+        out = subprocess.run(
+            [sys.executable, "-c", _DEVICES_CHILD, *args], env=env, capture_output=True,
+            text=True, check=True,
+        )  # fmt: skip
+        res = json.loads(out.stdout.strip().splitlines()[-1])
+        return res, np.load(cem_file)
+
+
 def rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
@@ -436,6 +484,9 @@ def main(million: bool):
     csv_mb = out_csv.stat().st_size / 1e6
 
     per8 = t8 / n
+    dev, cem_dev = host_devices(million)
+    diff_dev = float(np.max(np.abs(cem_dev / jax_cem - 1)))
+    per_dev = dev["sweep"] / n
     lines = [
         "# Sweep benchmark",
         "",
@@ -453,6 +504,20 @@ def main(million: bool):
         f"| scipy `solve_ivp` loop ({sub} cases timed) | {per_scipy:.2f} s | "
         f"{1 / per_scipy:.3f} | {per_scipy / per8:,.0f}× slower |",
         "",
+        f"**On {dev['devices']} host devices** (one per core, "
+        "`XLA_FLAGS=--xla_force_host_platform_device_count=2`: what the `jaxfatigue sweep` "
+        "command sets up; a child process, each chunk sharded over the devices), with the "
+        "NumPy baseline timed again in that process:",
+        "",
+        "| | per case | cases/s | vs sweep |",
+        "|---|---|---|---|",
+        f"| `jaxfatigue.sweep`, {dev['devices']} host devices (best of 5) | "
+        f"{per_dev * 1e6:.1f} µs | {1 / per_dev:,.0f} | 1 |",
+        f"| hand-vectorised NumPy, as above (best of 3) | {dev['numpy'] / n * 1e6:.1f} µs | "
+        f"{n / dev['numpy']:,.0f} | {dev['numpy'] / dev['sweep']:.2f}× slower |",
+        "",
+        f"- Γcem at the end on {dev['devices']} devices against one: largest relative "
+        f"difference {diff_dev:.1e}",
         f"- cold first sweep (trace + compile + run): {cold:.1f} s here, "
         f"{cold - t8:.1f} s beyond a warm sweep; the first sweep (2,048 cases) of a fresh "
         f"process: {fresh:.1f} s, and {cached:.1f} s with JAX's persistent compilation "
@@ -487,6 +552,11 @@ def main(million: bool):
             f"100,000 cases had not needed, e.g. the second pass's), peak resident memory "
             f"{rss_mb():.0f} MB; writing their CSV ({out_csv.stat().st_size / 1e6:.0f} MB): "
             f"{tc:.1f} s"
+        )
+    if million:
+        lines.append(
+            f"- 1,000,000 cases on {dev['devices']} host devices: {dev['million']:.1f} s warm, "
+            f"peak resident memory of that process {dev['rss']:.0f} MB"
         )
     text = "\n".join(lines) + "\n"
     print(text)

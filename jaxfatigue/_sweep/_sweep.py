@@ -359,7 +359,8 @@ def sweep(
     Each group of cases with the same options (`sex`, `mode`, `mvc`, rest schedule; with
     the ODE engine also the lunch's cycle count, which the periodic engine takes per case) is
     one jit-compiled, vmapped computation, run in chunks of `chunk` cases so that memory stays
-    bounded, with the chunks sharded across all local JAX devices (`jax.local_devices()`).
+    bounded, with the chunks sharded across all local JAX devices (`jax.local_devices()`;
+    on a CPU, one host device per core is faster: see the README).
     Computed in float64 (scoped; the global JAX config is left alone).
 
     **Arguments:**
