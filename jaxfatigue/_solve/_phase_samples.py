@@ -90,9 +90,9 @@ def end_piece(task, operator, strength, phases, kind_end, u_end, mode, mvc_c, no
     """The [`EndPiece`][] of `phases` (push, pull; their samples cut at the torque zeros
     only). The phase's integral to `u_end` is its integral to the piece's start plus a
     Gauss–Lobatto rule on the rest: the integrand is smooth there, so this is as exact as
-    a breakpoint at `u_end` in both phases' samples, for a third of their cost (those
-    samples are paid by both phases of every case of a batch). A shift that ends in a rest
-    gives a piece of zero width at the phase's start, where no group works."""
+    a breakpoint at `u_end` in both phases' samples, for 6 samples of one phase instead of 5
+    in each phase (under `vmap` every case pays for every phase). A shift that ends in a
+    rest gives a piece of zero width at the phase's start, where no group works."""
     push, pull = phases
     is_push = kind_end == PUSH
     b = jnp.where(is_push, push.b, pull.b)
