@@ -28,12 +28,9 @@ def _cache_wanted(argv: list[str]) -> bool:
         return False
     if "jax" in sys.modules or "equinox" in sys.modules:
         return False  # imported already: their options can no longer be set
-    for arg in argv:
-        if arg == "--no-cache":
-            return False
-        if not arg.startswith("-"):
-            return arg != "cache"  # the subcommand
-    return False
+    sub = _subcommand(argv)
+    before = argv if sub is None else argv[: argv.index(sub)]  # the command's own options
+    return sub not in (None, "cache") and "--no-cache" not in before
 
 
 #: Host devices a `sweep` shards its chunks over on a CPU (at most; one per usable core).
@@ -51,8 +48,7 @@ def _host_devices(environ) -> None:
     took 10–25 % less time per case than one device whose kernels use both cores
     (experiments/SWEEP_BENCHMARK.md). Only the CPU platform is split; a flag of the user's
     own in `XLA_FLAGS` wins."""
-    flags = environ.get("XLA_FLAGS", "")
-    if _DEVICE_FLAG in flags:
+    if _DEVICE_FLAG in environ.get("XLA_FLAGS", ""):
         return
     try:
         cores = len(os.sched_getaffinity(0))
@@ -60,7 +56,14 @@ def _host_devices(environ) -> None:
         cores = os.cpu_count() or 1
     n = min(cores, SWEEP_HOST_DEVICES)
     if n > 1:
-        environ["XLA_FLAGS"] = f"{flags} {_DEVICE_FLAG}={n}".strip()
+        _add_xla_flag(environ, f"{_DEVICE_FLAG}={n}")
+
+
+def _add_xla_flag(environ, flag: str) -> None:
+    """Append `flag` (`--name=value`) to `XLA_FLAGS` unless the user's flags name it."""
+    flags = environ.get("XLA_FLAGS", "")
+    if flag.split("=")[0] not in flags:
+        environ["XLA_FLAGS"] = f"{flags} {flag}".strip()
 
 
 def _help(argv: list[str]) -> int | None:
@@ -120,10 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     if "--population" in argv and "jax" not in sys.modules:
         # The hierarchical fit adapts a dense mass matrix (LAPACK Cholesky): rule out the
         # XLA CPU deadlock of concurrent LAPACK calls (MODEL.md, numerical notes).
-        flag = "--xla_cpu_enable_concurrency_optimized_scheduler=false"
-        flags = os.environ.get("XLA_FLAGS", "")
-        if flag.split("=")[0] not in flags:
-            os.environ["XLA_FLAGS"] = f"{flags} {flag}".strip()
+        _add_xla_flag(os.environ, "--xla_cpu_enable_concurrency_optimized_scheduler=false")
     from jaxfatigue.cli import console_main
 
     return console_main(argv, programs=None if cache is None else cache / "programs")

@@ -332,9 +332,7 @@ def _periodic_summary(
 
         # Margin in cycle c at sample s: h = A − k c I − φ(s), φ = log Γ_joint + k T ∫₀^u g.
         a_level = (log_mvc0 - k * off)[:, cols]
-        phi = jnp.where(
-            works, jnp.log(jnp.where(works, load, 1.0)) + k * dur * ph.cum[:, :, cols], -jnp.inf
-        )
+        phi = _log_phi(load, works, k * dur * ph.cum[:, :, cols])
         psi = jnp.max(phi, axis=0)
         decay = (k * per_cycle)[:, cols]
         # (Guarded so that a group that never works, ψ = −inf, gives no NaN gradient.)
@@ -368,23 +366,14 @@ def _periodic_summary(
         c_s = jnp.where(last, c_end, c_end - 1.0)[:, None, None]  # (S, 1, 1)
         seen = works & (c_s >= 0)
         log_m = jnp.where(seen, a_level[None] - c_s * decay[None] - phi, jnp.inf)
-        low = jnp.min(log_m, axis=0)
-        fin = jnp.isfinite(low)
-        least = least.at[:, cols].min(jnp.where(fin, jnp.expm1(jnp.where(fin, low, 0.0)), jnp.inf))
+        least = least.at[:, cols].min(_margin(jnp.min(log_m, axis=0)))
     # The end piece's samples, in the cycle under way at the end (every group: the mask
     # keeps those that work in that phase; none in a rest).
     end_pull = kind_end == PULL
     works = end.active & (end.load > 0)
-    phi = jnp.where(
-        works,
-        jnp.log(jnp.where(works, end.load, 1.0))
-        + k * jnp.where(end_pull, task.t_pull, task.t_push) * end.cum,
-        -jnp.inf,
-    )
+    phi = _log_phi(end.load, works, k * jnp.where(end_pull, task.t_pull, task.t_push) * end.cum)
     level = log_mvc0 - k * jnp.where(end_pull, offsets[1], 0.0) - c_end * k * per_cycle
-    low = jnp.min(jnp.where(works, level - phi, jnp.inf), axis=0)
-    fin = jnp.isfinite(low)
-    least = jnp.minimum(least, jnp.where(fin, jnp.expm1(jnp.where(fin, low, 0.0)), jnp.inf))
+    least = jnp.minimum(least, _margin(jnp.min(jnp.where(works, level - phi, jnp.inf), axis=0)))
     return Summary(
         mvc_initial=mvc0,
         cem_final=cem_final,
@@ -397,6 +386,18 @@ def _periodic_summary(
         risk_cycles=risk_cycles,
         result=result_from_flags(push.flags | pull.flags),
     )
+
+
+def _log_phi(load, works, integral):
+    """φ = log Γ_joint + k T ∫₀^u g (`integral`) where a group works, −inf elsewhere (the
+    log guarded, so that a group that does not work gives no NaN gradient)."""
+    return jnp.where(works, jnp.log(jnp.where(works, load, 1.0)) + integral, -jnp.inf)
+
+
+def _margin(low):
+    """Γcem/Γ_joint − 1 from its least log, `low` (inf where no sample was seen)."""
+    fin = jnp.isfinite(low)
+    return jnp.where(fin, jnp.expm1(jnp.where(fin, low, 0.0)), jnp.inf)
 
 
 def _initial_mvc(task, operator, strength, mvc):
