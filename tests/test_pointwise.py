@@ -67,3 +67,23 @@ def test_phase_torque_without_angles_and_under_vmap(operator):
     np.testing.assert_allclose(tau, loop, rtol=1e-14)
     # The paper's push: the shoulder flexes against the load (τs > 0 in MODEL.md's signs).
     assert np.all(np.asarray(tau[:, 0]) > 0)
+
+
+@pytest.mark.parametrize("kind", [PUSH, PULL])
+def test_mirror_is_the_other_phase_at_one_minus_u(operator, kind):
+    """`mirror=True`: the other phase's torques at `1 − u` from this phase's kinematics, on
+    random paths with unequal push and pull durations, forces and a tool; against the
+    general chain evaluated for that phase and time."""
+    other = PULL if kind == PUSH else PUSH
+    us = jnp.linspace(0.0, 1.0, 9)
+    mirror = jax.jit(
+        jax.vmap(lambda t, u: phase_torque(t, operator, kind, u, mirror=True), in_axes=(None, 0))
+    )
+    ref = jax.jit(
+        jax.vmap(lambda t, u, k: _reference(t, operator, k, u)[0], in_axes=(None, 0, None)),
+        static_argnums=2,
+    )
+    for task in _tasks(1, 12):
+        tau, mirrored = mirror(task, us)
+        np.testing.assert_allclose(tau, ref(task, us, kind), rtol=1e-11, atol=1e-11)
+        np.testing.assert_allclose(mirrored, ref(task, 1.0 - us, other), rtol=1e-11, atol=1e-10)

@@ -15,6 +15,7 @@ from jaxfatigue._solve._quadrature import (
     implicit_root,
     lobatto_tables,
     secant_point,
+    sign_scans,
     sorted_small,
     torque_zeros,
 )
@@ -59,17 +60,32 @@ def test_horner_and_secant_point():
 
 def test_torque_zeros_match_brentq(operator):
     """The phase is cut where a joint torque changes sign: the zeros found by the sign scan
-    and secant steps agree with scipy's brentq on the same torque to 1e-10."""
+    and secant steps agree with scipy's brentq on the same torque to 1e-10, with the phase's
+    own scan and with the scan both phases share (`sign_scans`: the pull's from the push's
+    kinematics), here with unequal push and pull durations and forces."""
     torque = jax.jit(lambda t, u, kind: phase_torque(t, operator, kind, u)[0], static_argnums=2)
     zeros = jax.jit(lambda t, kind: torque_zeros(t, operator, kind, 4), static_argnums=1)
+    shared = jax.jit(
+        lambda t, kind: torque_zeros(t, operator, kind, 4, sign_scans(t, operator)[kind]),
+        static_argnums=1,
+    )
     rng = np.random.default_rng(11)
     found = 0
-    for _ in range(20):
+    for _ in range(30):
         x, z, a = rng.uniform(0.3, 0.45), rng.uniform(-0.2, 0.2), rng.uniform(0.1, 0.2)
-        task = jf.Task(p0=(x, z), pf=(x + a, z), push_force=rng.uniform(5, 40))
+        task = jf.Task(
+            p0=(x, z),
+            pf=(x + a, z),
+            push_force=rng.uniform(5, 40),
+            pull_force=rng.uniform(0, 30),
+            t_push=rng.uniform(3, 7),
+            t_pull=rng.uniform(3, 7),
+        )
         for kind in (0, 1):
             roots, too_many = zeros(task, kind)
-            assert not too_many
+            roots_shared, too_many_shared = shared(task, kind)
+            assert not too_many and not too_many_shared
+            np.testing.assert_allclose(roots_shared, roots, rtol=0, atol=1e-14)
             ref = []
             for j in (0, 1):
 

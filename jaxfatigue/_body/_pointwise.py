@@ -25,10 +25,13 @@ from ._dynamics import two_link_torques
 from ._kinematics import shoulder_angle, shoulder_trig
 
 
-def phase_torque(task: Task, operator: Operator, kind, u, *, angles: bool = False):
+def phase_torque(
+    task: Task, operator: Operator, kind, u, *, angles: bool = False, mirror: bool = False
+):
     """Joint torques `[τs, τe]` (N·m) at normalised time `u` of phase `kind` (push or pull),
     and, if `angles`, the joint angles `[θs, θe]` (rad) as [`jaxfatigue.inverse_kinematics`][]
-    defines them (else `None`). No reach check: pass a reachable path."""
+    defines them (else `None`); if `mirror` (instead of `angles`), the other phase's torques
+    at `1 − u`, from the same kinematics. No reach check: pass a reachable path."""
     arm = operator.arm
     lu, lf = arm.upper_length, arm.fore_length
     is_push = kind == PUSH
@@ -65,6 +68,16 @@ def phase_torque(task: Task, operator: Operator, kind, u, *, angles: bool = Fals
     trig = (s1, c1, s2, c2, s12, c12)
     qd, qdd = jnp.stack([qd0, qd1]), jnp.stack([qdd0, qdd1])
     tau = two_link_torques(trig, qd, qdd, arm, task.tool_mass, (fx, 0.0))
+    if mirror:
+        # The other phase at 1 − u: the hand at the same point, its velocity scaled by
+        # −t_this/t_other (the cubic law is symmetric, s(1 − u) = 1 − s(u)), so the velocity-
+        # and acceleration-dependent torques by (t_this/t_other)²; the hand force changes.
+        dur_o = jnp.where(is_push, task.t_pull, task.t_push)
+        fx_o = jnp.where(is_push, -task.pull_force, task.push_force)
+        still = two_link_torques(trig, jnp.zeros(2), jnp.zeros(2), arm, task.tool_mass, (fx, 0.0))
+        jx = jnp.stack([lu * c1 + lf * c12, lf * c12])  # ∂τ/∂Fx
+        other = (tau - still) * (dur / dur_o) ** 2 + still + jx * (fx_o - fx)
+        return tau, other
     if not angles:
         return tau, None
     return tau, jnp.stack([shoulder_angle(px, pz, s1, c1), atan2(s2, c2)])

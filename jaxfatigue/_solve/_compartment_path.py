@@ -43,7 +43,7 @@ from jaxtyping import Array, Bool, Float, Int
 from .._body._pointwise import phase_torque
 from .._task._trajectory import PULL, PUSH, REST, phase_durations, phase_kind, phase_starts
 from ._engine import elbow_displacement
-from ._phase_samples import locate, peaks, phase_samples
+from ._phase_samples import both_phases, locate, peaks
 from ._quadrature import horner, lobatto_tables, secant_point
 from ._summary import FLAG_ENGINE, FLAG_SWITCHES, Summary, result_from_flags
 
@@ -502,10 +502,7 @@ def tables(task, operator, model, strength, *, mode, mvc_c, pieces, nodes, max_r
     """The pieces of the three phase kinds for a [`jaxfatigue.ThreeCompartment`][] model:
     breakpoints `b` `(3, P+1)`, the `Piece`s `(3, 4, P)` (push, pull, rest of
     `task.rest_duration`), the groups `(4,)`, and the push and pull phases' samples."""
-    push, pull = (
-        phase_samples(task, operator, strength, kind, mode, mvc_c, pieces, nodes, max_roots)
-        for kind in (PUSH, PULL)
-    )
+    push, pull = both_phases(task, operator, strength, mode, mvc_c, pieces, nodes, max_roots)
     n_p = push.b.shape[0] - 1
     per_joint = lambda s, e: jnp.stack([s, s, e, e])  # noqa: E731 (groups joint-major)
     f = per_joint(model.F_shoulder, model.F_elbow)

@@ -45,11 +45,11 @@ from ._phase_samples import MAX_ROOTS as MAX_ROOTS
 from ._phase_samples import NODES as NODES
 from ._phase_samples import PIECES as PIECES
 from ._phase_samples import PhaseSamples, in_last_cycle
+from ._phase_samples import both_phases as _both_phases
 from ._phase_samples import columns as _columns
 from ._phase_samples import end_piece as _end_piece
 from ._phase_samples import locate as _locate
 from ._phase_samples import peaks as _peaks
-from ._phase_samples import phase_samples as _phase
 from ._quadrature import (
     first_fall,
     horner,
@@ -294,10 +294,7 @@ def _periodic_summary(
     mvc_c = _initial_mvc(task, operator, strength, mvc)
     k = model.k_per_second  # (2, 1)
     c_end, kind_end, u_end = _locate(task, task.duration)
-    phases = [
-        _phase(task, operator, strength, kind, mode, mvc_c, pieces, nodes, max_roots)
-        for kind in (PUSH, PULL)
-    ]
+    phases = _both_phases(task, operator, strength, mode, mvc_c, pieces, nodes, max_roots)
     push, pull = phases
     # The last phase to the shift's end: one piece of the phase that holds it, rather than a
     # breakpoint at the end in both phases.
@@ -414,10 +411,7 @@ def recovery_cycle(
     """One cycle of a [`jaxfatigue.MaRecovery`][] task (`_recovery_periodic.Cycle`), which
     the rest schedule does not change, and the two phases' samples."""
     mvc_c = _initial_mvc(task, operator, strength, mvc)
-    push, pull = (
-        _phase(task, operator, strength, kind, mode, mvc_c, pieces, nodes, max_roots)
-        for kind in (PUSH, PULL)
-    )
+    push, pull = _both_phases(task, operator, strength, mode, mvc_c, pieces, nodes, max_roots)
     if mvc_c is None:
         mvc0 = jnp.stack([push.mvc[0][:, 0], pull.mvc[0][:, 1]], axis=1)
         mvc_rest = push.mvc[0]  # during a rest the hand is at p0

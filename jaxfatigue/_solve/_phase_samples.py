@@ -11,7 +11,13 @@ from jaxtyping import Array, Bool, Float, Int
 from .._body._pointwise import phase_torque
 from .._task._groups import group_loads, working_groups
 from .._task._trajectory import PULL, PUSH, REST, Task
-from ._quadrature import cumulative_integral, lobatto_tables, sorted_small, torque_zeros
+from ._quadrature import (
+    cumulative_integral,
+    lobatto_tables,
+    sign_scans,
+    sorted_small,
+    torque_zeros,
+)
 from ._summary import FLAG_MVC, FLAG_ROOTS
 
 #: Default quadrature: uniform pieces per phase and Gauss–Lobatto nodes per piece (ends
@@ -41,9 +47,11 @@ class PhaseSamples(eqx.Module):
     flags: Int[Array, ""]
 
 
-def phase_samples(task, operator, strength, kind, mode, mvc_c, pieces, nodes, max_roots):
+def phase_samples(
+    task, operator, strength, kind, mode, mvc_c, pieces, nodes, max_roots, scan=None
+):
     xi = lobatto_tables(nodes)[0]
-    roots, too_many = torque_zeros(task, operator, kind, max_roots)
+    roots, too_many = torque_zeros(task, operator, kind, max_roots, scan)
     b = sorted_small(jnp.concatenate([jnp.linspace(0.0, 1.0, pieces + 1), roots]))
     a_, b_ = b[:-1], b[1:]
     half = (b_ - a_) / 2
@@ -59,6 +67,16 @@ def phase_samples(task, operator, strength, kind, mode, mvc_c, pieces, nodes, ma
     cum_b, cum = cumulative_integral(g_nodes, half, nodes)
     flags = jnp.where(too_many, FLAG_ROOTS, 0) | jnp.where(jnp.any(mvc <= 0), FLAG_MVC, 0)
     return PhaseSamples(b, u, load, mvc, active, g_nodes, load_nodes, cum, cum_b[-1], flags)
+
+
+def both_phases(task, operator, strength, mode, mvc_c, pieces, nodes, max_roots):
+    """The push's and the pull's [`PhaseSamples`][], their sign scans from one evaluation of
+    the kinematics ([`sign_scans`][])."""
+    scans = sign_scans(task, operator)
+    return tuple(
+        phase_samples(task, operator, strength, kind, mode, mvc_c, pieces, nodes, max_roots, scan)
+        for kind, scan in zip((PUSH, PULL), scans, strict=True)
+    )
 
 
 def sample(task, operator, strength, kind, u, mode, mvc_c):

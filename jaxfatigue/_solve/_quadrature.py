@@ -9,6 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._body._pointwise import phase_torque
+from .._task._trajectory import PUSH
 
 COARSE = 17  # sign-scan points per phase for the torque zeros
 SECANT = 8  # bracketed secant steps per torque zero
@@ -63,17 +64,31 @@ def cumulative_integral(values, half, nodes: int):
     return cum_b, jnp.concatenate([cum_x.reshape(-1, *shape), cum_b[-1:]])
 
 
-def torque_zeros(task, operator, kind, max_roots):
+def sign_scans(task, operator):
+    """The joint torques `(COARSE, 2)` of the push and of the pull phase at the sign scan's
+    points (`COARSE` evenly spaced normalised times, ends included), from one evaluation of
+    the kinematics: the pull at `u` puts the hand where the push does at `1 − u`. On
+    gradient-stopped inputs (the scan only brackets the roots)."""
+    task_c, operator_c = stop_gradients(task), stop_gradients(operator)
+    u = jnp.linspace(0.0, 1.0, COARSE)
+    push, pull = jax.vmap(lambda ui: phase_torque(task_c, operator_c, PUSH, ui, mirror=True))(u)
+    return push, pull[::-1]
+
+
+def torque_zeros(task, operator, kind, max_roots, scan=None):
     """Up to `max_roots` zeros in (0, 1) of the joint torques in a phase, both joints
     together, in the order of the sign scan's intervals (padded with 1), and whether there
     were more sign changes than that. A slot is a quadrature piece in every case of a batch,
-    so the joints share them: a phase has rarely more than one zero of either joint."""
+    so the joints share them: a phase has rarely more than one zero of either joint.
+    `scan`: the phase's torques at the scan's points, if known (see [`sign_scans`][])."""
     # The sign scan and the secant steps see constant inputs: their derivatives are not the
     # root's (that comes from `implicit_root`), and in reverse mode they would be
     # linearised, stored and transposed for nothing.
     task_c, operator_c = stop_gradients(task), stop_gradients(operator)
     u = jnp.linspace(0.0, 1.0, COARSE)
-    tau = jax.vmap(lambda ui: phase_torque(task_c, operator_c, kind, ui)[0])(u)  # (G, 2)
+    if scan is None:
+        scan = jax.vmap(lambda ui: phase_torque(task_c, operator_c, kind, ui)[0])(u)
+    tau = scan  # (G, 2)
     change = (tau[:-1] * tau[1:] < 0).reshape(-1)  # (2 (G-1),): interval-major, then joint
     total = jnp.sum(change)
     too_many = total > max_roots

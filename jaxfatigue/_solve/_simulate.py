@@ -51,7 +51,7 @@ from ._engine import piecewise_applies as piecewise_applies
 from ._engine import resolve_method as resolve_method
 from ._periodic import _periodic_summary
 from ._phase_samples import MAX_ROOTS, NODES, PIECES
-from ._quadrature import torque_zeros
+from ._quadrature import sign_scans, torque_zeros
 from ._summary import RESULTS as RESULTS
 from ._summary import Summary as Summary
 from ._summary import either, first_result, raise_result
@@ -187,8 +187,9 @@ class _Problem(eqx.Module):
         the value is accurate there too, and its derivative is that of the integral."""
         n = self.n
         switches = jnp.arange(1.0, n)
-        push = torque_zeros(self.task, self.operator, PUSH, _MAX_ROOTS)[0]
-        pull = torque_zeros(self.task, self.operator, PULL, _MAX_ROOTS)[0]
+        scans = sign_scans(self.task, self.operator)
+        push = torque_zeros(self.task, self.operator, PUSH, _MAX_ROOTS, scans[0])[0]
+        pull = torque_zeros(self.task, self.operator, PULL, _MAX_ROOTS, scans[1])[0]
         kinds = phase_kind(self.task, jnp.arange(n))[:, None]
         # Roots not found are padded with 1 (the phase's end: a switch already).
         u = jnp.where(kinds == PUSH, push[None], jnp.where(kinds == PULL, pull[None], 1.0))
