@@ -362,6 +362,58 @@ def timed(f, repeat=3):
     return min(times), out
 
 
+def cpu_ticks():
+    """(stolen, all) CPU ticks of this machine so far, from /proc/stat (Linux; None
+    elsewhere): the time the hypervisor gave other guests, which slows every timing here."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [int(v) for v in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return fields[7], sum(fields[:8])  # user nice system idle iowait irq softirq steal
+
+
+def stolen_since(start):
+    """Share of the machine's CPU time stolen since `cpu_ticks()` gave `start` (None if
+    unknown)."""
+    end = cpu_ticks()
+    if start is None or end is None or end[1] == start[1]:
+        return None
+    return (end[0] - start[0]) / (end[1] - start[1])
+
+
+def paired(c, fixed, pairs=5):
+    """The sweep and the NumPy baseline timed in alternation, `pairs` times each (the order
+    swapped every pair), so that a change in the machine's speed during the run (another
+    guest's load) falls on both. Returns the best time of each (s), the median and range of
+    the pairs' ratios (NumPy / sweep), the last sweep's result and NumPy's, and the share of
+    CPU stolen meanwhile."""
+    jf.sweep(c, grid=False, fixed=fixed)  # warm
+    start, sweeps, numpys = cpu_ticks(), [], []
+    for i in range(pairs):
+        for which in ("sj", "js")[i % 2]:
+            t0 = time.perf_counter()
+            if which == "j":
+                res = jf.sweep(c, grid=False, fixed=fixed)
+                sweeps.append(time.perf_counter() - t0)
+            else:
+                out_np = numpy_chunked(c, fixed["minutes"])
+                numpys.append(time.perf_counter() - t0)
+    ratios = np.array(numpys) / np.array(sweeps)
+    return (
+        {
+            "sweep": min(sweeps),
+            "numpy": min(numpys),
+            "ratio": float(np.median(ratios)),
+            "ratio_range": (float(ratios.min()), float(ratios.max())),
+            "stolen": stolen_since(start),
+            "pairs": pairs,
+        },
+        res,
+        out_np,
+    )
+
+
 _CHILD = """
 import sys, time
 import jax
@@ -398,15 +450,13 @@ import json, sys, time
 import jax, numpy as np
 jax.config.update("jax_enable_x64", True)
 sys.path.insert(0, sys.argv[1])
-from sweep import K, cases, numpy_chunked, rss_mb, timed
+from sweep import K, cases, paired, rss_mb
 import jaxfatigue as jf
 c = cases(100_000)
 fixed = {"minutes": 480.0, "k_shoulder": K[0], "k_elbow": K[1]}
-jf.sweep(c, grid=False, fixed=fixed)
-t8, res = timed(lambda: jf.sweep(c, grid=False, fixed=fixed), repeat=5)
-tn, _ = timed(lambda: numpy_chunked(c, 480.0))
+out, res, _ = paired(c, fixed)
 np.save(sys.argv[2], res.cem_final)
-out = {"devices": len(jax.local_devices()), "sweep": t8, "numpy": tn}
+out["devices"] = len(jax.local_devices())
 if sys.argv[3] == "1":
     big = cases(1_000_000, seed=1)
     runs = []
@@ -453,10 +503,10 @@ def main(million: bool):
     t0 = time.perf_counter()
     jf.sweep(c, grid=False, fixed=fixed8)
     cold = time.perf_counter() - t0
-    t8, res8 = timed(lambda: jf.sweep(c, grid=False, fixed=fixed8), repeat=5)
     t10, _ = timed(lambda: jf.sweep(c, grid=False, fixed=fixed10), repeat=5)
     rss_sweep = rss_mb()
-    tn, (cem_np, risk_np) = timed(lambda: numpy_chunked(c, 480.0))
+    pair, res8, (cem_np, risk_np) = paired(c, fixed8)
+    t8, tn = pair["sweep"], pair["numpy"]
     rss_np = rss_mb()
     sub = 2
     t_sc, cem_sc = timed(lambda: [scipy_case(c, i, 480.0) for i in range(sub)], repeat=1)
@@ -496,13 +546,15 @@ def main(million: bool):
         "",
         "| | per case | cases/s | vs sweep |",
         "|---|---|---|---|",
-        f"| `jaxfatigue.sweep` (periodic, warm, best of 5) | {per8 * 1e6:.1f} µs | "
-        f"{1 / per8:,.0f} | 1 |",
+        f"| `jaxfatigue.sweep` (periodic, warm, best of {pair['pairs']}) | "
+        f"{per8 * 1e6:.1f} µs | {1 / per8:,.0f} | 1 |",
         "| hand-vectorised NumPy, same method, Γcem and risk times, chunks of 2,048 "
-        f"(best of 3) | {tn / n * 1e6:.1f} µs | "
+        f"(best of {pair['pairs']}) | {tn / n * 1e6:.1f} µs | "
         f"{n / tn:,.0f} | {tn / t8:.2f}× slower |",
         f"| scipy `solve_ivp` loop ({sub} cases timed) | {per_scipy:.2f} s | "
         f"{1 / per_scipy:.3f} | {per_scipy / per8:,.0f}× slower |",
+        "",
+        *timing_notes(pair),
         "",
         f"**On {dev['devices']} host devices** (one per core, "
         "`XLA_FLAGS=--xla_force_host_platform_device_count=2`: what the `jaxfatigue sweep` "
@@ -511,10 +563,13 @@ def main(million: bool):
         "",
         "| | per case | cases/s | vs sweep |",
         "|---|---|---|---|",
-        f"| `jaxfatigue.sweep`, {dev['devices']} host devices (best of 5) | "
+        f"| `jaxfatigue.sweep`, {dev['devices']} host devices (best of {dev['pairs']}) | "
         f"{per_dev * 1e6:.1f} µs | {1 / per_dev:,.0f} | 1 |",
-        f"| hand-vectorised NumPy, as above (best of 3) | {dev['numpy'] / n * 1e6:.1f} µs | "
-        f"{n / dev['numpy']:,.0f} | {dev['numpy'] / dev['sweep']:.2f}× slower |",
+        f"| hand-vectorised NumPy, as above (best of {dev['pairs']}) | "
+        f"{dev['numpy'] / n * 1e6:.1f} µs | {n / dev['numpy']:,.0f} | "
+        f"{dev['numpy'] / dev['sweep']:.2f}× slower |",
+        "",
+        *timing_notes(dev),
         "",
         f"- Γcem at the end on {dev['devices']} devices against one: largest relative "
         f"difference {diff_dev:.1e}",
@@ -560,7 +615,23 @@ def main(million: bool):
         )
     text = "\n".join(lines) + "\n"
     print(text)
-    Path(__file__).resolve().parents[1].joinpath("SWEEP_BENCHMARK.md").write_text(text)
+    out = Path(__file__).resolve().parents[1] / "SWEEP_BENCHMARK.md"
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(out)  # atomic: an interrupted run leaves the previous report
+
+
+def timing_notes(pair):
+    """The lines that say how `paired` timed the sweep and NumPy, and how busy the host was."""
+    lo, hi = pair["ratio_range"]
+    stolen = pair["stolen"]
+    steal = "unknown" if stolen is None else f"{stolen:.0%}"
+    return [
+        f"The sweep and NumPy timed in alternation, {pair['pairs']} runs each: NumPy / sweep "
+        f"per pair, median {pair['ratio']:.2f} (range {lo:.2f}–{hi:.2f}). Share of the "
+        f"machine's CPU time taken by the hypervisor for other guests meanwhile "
+        f"(/proc/stat `steal`): {steal}.",
+    ]
 
 
 if __name__ == "__main__":
