@@ -382,36 +382,43 @@ def stolen_since(start):
     return (end[0] - start[0]) / (end[1] - start[1])
 
 
-def paired(c, fixed, pairs=5):
-    """The sweep and the NumPy baseline timed in alternation, `pairs` times each (the order
-    swapped every pair), so that a change in the machine's speed during the run (another
-    guest's load) falls on both. Returns the best time of each (s), the median and range of
-    the pairs' ratios (NumPy / sweep), the last sweep's result and NumPy's, and the share of
-    CPU stolen meanwhile."""
+def paired(c, fixed, pairs=5, max_pairs=15, max_stolen=0.02):
+    """The sweep and the NumPy baseline timed in alternation (the order swapped every pair),
+    so that a change in the machine's speed during the run falls on both, until `pairs`
+    pairs ran with at most `max_stolen` of the CPU taken by the hypervisor (/proc/stat
+    `steal`: another guest's load), or `max_pairs` ran. Returns the best time of each (s)
+    and the median and range of the pairs' ratios (NumPy / sweep), over the clean pairs (all
+    pairs if fewer than `pairs` were clean), how many pairs ran and how many were clean, the
+    share of CPU stolen over all of them; and the last sweep's result and NumPy's."""
     jf.sweep(c, grid=False, fixed=fixed)  # warm
-    start, sweeps, numpys = cpu_ticks(), [], []
-    for i in range(pairs):
-        for which in ("sj", "js")[i % 2]:
+    first, runs = cpu_ticks(), []
+    while len(runs) < max_pairs and sum(r[2] for r in runs) < pairs:
+        start, t = cpu_ticks(), {}
+        for which in ("nj", "jn")[len(runs) % 2]:
             t0 = time.perf_counter()
             if which == "j":
                 res = jf.sweep(c, grid=False, fixed=fixed)
-                sweeps.append(time.perf_counter() - t0)
             else:
                 out_np = numpy_chunked(c, fixed["minutes"])
-                numpys.append(time.perf_counter() - t0)
-    ratios = np.array(numpys) / np.array(sweeps)
-    return (
-        {
-            "sweep": min(sweeps),
-            "numpy": min(numpys),
-            "ratio": float(np.median(ratios)),
-            "ratio_range": (float(ratios.min()), float(ratios.max())),
-            "stolen": stolen_since(start),
-            "pairs": pairs,
-        },
-        res,
-        out_np,
-    )
+            t[which] = time.perf_counter() - t0
+        stolen = stolen_since(start)
+        runs.append((t["j"], t["n"], stolen is None or stolen <= max_stolen))
+    clean = [r for r in runs if r[2]]
+    use = clean if len(clean) >= pairs else runs
+    sweeps, numpys = np.array([r[0] for r in use]), np.array([r[1] for r in use])
+    ratios = numpys / sweeps
+    summary = {
+        "sweep": float(sweeps.min()),
+        "numpy": float(numpys.min()),
+        "ratio": float(np.median(ratios)),
+        "ratio_range": (float(ratios.min()), float(ratios.max())),
+        "stolen": stolen_since(first),
+        "pairs": len(use),
+        "ran": len(runs),
+        "clean": len(clean),
+        "max_stolen": max_stolen,
+    }
+    return summary, res, out_np
 
 
 _CHILD = """
@@ -626,10 +633,16 @@ def timing_notes(pair):
     lo, hi = pair["ratio_range"]
     stolen = pair["stolen"]
     steal = "unknown" if stolen is None else f"{stolen:.0%}"
+    kept = (
+        f"the {pair['pairs']} pairs with at most {pair['max_stolen']:.0%} of the CPU stolen"
+        if pair["clean"] >= pair["pairs"]
+        else f"all {pair['ran']} pairs (only {pair['clean']} had at most "
+        f"{pair['max_stolen']:.0%} of the CPU stolen)"
+    )
     return [
-        f"The sweep and NumPy timed in alternation, {pair['pairs']} runs each: NumPy / sweep "
-        f"per pair, median {pair['ratio']:.2f} (range {lo:.2f}–{hi:.2f}). Share of the "
-        f"machine's CPU time taken by the hypervisor for other guests meanwhile "
+        f"The sweep and NumPy timed in alternation, {pair['ran']} pairs; used: {kept}. "
+        f"NumPy / sweep per pair: median {pair['ratio']:.2f} (range {lo:.2f}–{hi:.2f}). "
+        "Share of the machine's CPU time the hypervisor gave other guests over all pairs "
         f"(/proc/stat `steal`): {steal}.",
     ]
 
