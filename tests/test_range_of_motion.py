@@ -74,3 +74,45 @@ def test_sweep_flags_postures_outside_the_range():
         range_of_motion=False,
     )
     assert off.valid.tolist() == [True]
+
+
+def test_sweep_flag_is_the_host_posture_check(operator):
+    """The sweep's in-graph flag (`_batch/_engine._rom_flag`: the elbow compared through its
+    cosine) flags exactly the paths that NumPy's `postures_between` (arctan2 angles, the same
+    33 postures) puts outside the limits, on random paths and limits that catch each joint
+    on each side, a clipped limit (elbow −10° … 190°) included."""
+    import jax
+
+    from jaxfatigue._batch._engine import FLAG_ROM, ROM_SAMPLES, _rom_flag, rom_limits
+    from jaxfatigue._body._range_of_motion import postures_between
+
+    arm = operator.arm
+    lu, lf = float(arm.upper_length), float(arm.fore_length)
+    rng = np.random.default_rng(3)
+    roms = [
+        jf.RangeOfMotion(),
+        jf.RangeOfMotion(-20.0, 60.0, 40.0, 100.0),
+        jf.RangeOfMotion(10.0, 120.0, -10.0, 190.0),
+    ]
+    flagged = checked = 0
+    for rom in roms:
+        limits = rom_limits(rom)
+
+        @jax.jit
+        def flag(p0, pf, limits=limits):
+            return _rom_flag(jf.Task(p0=p0, pf=pf), operator, limits)
+
+        for _ in range(40):
+            p0 = rng.uniform([-0.1, -0.5], [0.5, 0.3])
+            pf = p0 + rng.uniform(-0.3, 0.3, 2)
+            q = postures_between(p0, pf, lu, lf, ROM_SAMPLES)
+            r = np.hypot(*(p0 + np.linspace(0, 1, ROM_SAMPLES)[:, None] * (pf - p0)).T)
+            if not np.all((r > abs(lu - lf) + 1e-3) & (r < lu + lf - 1e-3)):
+                continue  # out of reach: flagged before the posture check
+            lo = np.array([limits[0], limits[2]])
+            hi = np.array([limits[1], limits[3]])
+            outside = bool(np.any((q < lo) | (q > hi)))
+            assert bool(flag(p0, pf) == FLAG_ROM) == outside, (rom, p0, pf)
+            flagged += outside
+            checked += 1
+    assert 10 <= flagged <= checked - 10  # both outcomes are exercised

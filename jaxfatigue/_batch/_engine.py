@@ -3,6 +3,7 @@ by a safe case, so that they can never abort the batch or put NaN into the other
 
 import dataclasses
 import functools
+import math
 from collections.abc import Callable
 
 import equinox as eqx
@@ -12,7 +13,7 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from .._body._anthropometry import winter_operator
-from .._body._kinematics import inverse_kinematics, reach_bounds
+from .._body._kinematics import reach_bounds, shoulder_angle, shoulder_trig
 from .._body._strength import ChaffinStrength, ScaledStrength
 from .._fatigue._models import get_model
 from .._solve._periodic import MAX_ROOTS, _periodic_summary, path_reachable
@@ -107,17 +108,25 @@ class Static(eqx.Module):
 
 
 def _rom_flag(task, operator, rom):
-    """`FLAG_ROM` if a posture on the straight hand path leaves the range of motion."""
+    """`FLAG_ROM` if a posture on the straight hand path (`ROM_SAMPLES` of them, as
+    `postures_between` samples it for the case's reason) leaves the range of motion.
+
+    The angles as [`inverse_kinematics`][] gives them, at a third less cost (this check is
+    about a tenth of a sweep case's operations): the elbow's through its cosine, since
+    `θe = arccos(cos θe)` falls as the cosine rises, so `lo ≤ θe ≤ hi` is
+    `cos hi ≤ cos θe ≤ cos lo` (limits clipped to [0°, 180°]), with no `atan2`."""
     if rom is None:
         return 0
     lam = jnp.linspace(0.0, 1.0, ROM_SAMPLES)
-    q = jax.vmap(
-        lambda u: inverse_kinematics(task.p0 + u * (task.pf - task.p0), operator.arm, check=False)
-    )(lam)
-    deg = jnp.rad2deg(q)
-    lo, hi = jnp.asarray([rom[0], rom[2]]), jnp.asarray([rom[1], rom[3]])
-    inside = jnp.all((deg >= lo) & (deg <= hi))
-    return jnp.where(inside, 0, FLAG_ROM)
+    px = task.p0[0] + lam * (task.pf[0] - task.p0[0])
+    pz = task.p0[1] + lam * (task.pf[1] - task.p0[1])
+    lu, lf = operator.arm.upper_length, operator.arm.fore_length
+    c = jnp.clip((px * px + pz * pz - lu**2 - lf**2) / (2 * lu * lf), -1.0 + 1e-15, 1.0 - 1e-15)
+    s1, c1 = shoulder_trig(px, pz, lu, lf, jnp.sqrt(1.0 - c * c), c)
+    theta_s = jnp.rad2deg(shoulder_angle(px, pz, s1, c1))
+    cos_lo, cos_hi = (math.cos(math.radians(min(max(v, 0.0), 180.0))) for v in rom[2:])
+    inside = (theta_s >= rom[0]) & (theta_s <= rom[1]) & (c <= cos_lo) & (c >= cos_hi)
+    return jnp.where(jnp.all(inside), 0, FLAG_ROM)
 
 
 def _build(p, st: Static, model_keys):
