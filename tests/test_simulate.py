@@ -156,15 +156,22 @@ def test_bad_inputs_raise_before_work(kwargs, match):
 
 @pytest.mark.slow
 def test_unreachable_under_jit_raises():
+    """Under `jit` the compiled reach check names the culprit (p0, pf, or the path through
+    the inner disc), not a later posture check the same input trips: the solve waits for it."""
     f = jax.jit(
-        lambda x: (
+        lambda p0, pf: (
             jf.simulate(
-                jf.Task(p0=jnp.stack([x, 0.1]), duration=20.0), max_phases=4, samples_per_phase=5
+                jf.Task(p0=p0, pf=pf, duration=20.0), max_phases=4, samples_per_phase=5
             ).summary.cem_final
         )
     )
-    with pytest.raises(Exception, match="p0 is out of the arm's reach"):
-        jax.block_until_ready(f(1.5))
+    for p0, pf, match in [
+        ((1.5, 0.1), (0.6, 0.1), "p0 is out of the arm's reach"),
+        ((0.4, 0.1), (0.4, 1.5), "pf is out of the arm's reach"),
+        ((-0.3, 0.02), (0.3, 0.02), "passes through the arm's unreachable inner disc"),
+    ]:
+        with pytest.raises(Exception, match=match):
+            jax.block_until_ready(f(jnp.asarray(p0), jnp.asarray(pf)))
 
 
 def _static_ratios(force_push=20.0, force_pull=10.0):

@@ -518,14 +518,22 @@ def _checked_summary(
 ):  # fmt: skip
     """[`periodic_summary`][] for traced inputs: the checks compiled in (`eqx.error_if`)."""
     task, model = task.validated(), model.validated()
-    ok0, okf, ok_path = path_reachable(task, operator)
-    code = jnp.where(~ok0, 1, jnp.where(~okf, 2, jnp.where(~ok_path, 3, 0)))
-    task = eqx.branched_error_if(task, code > 0, code, _REACH_MESSAGES)
+    task = reach_checked(task, operator)
     s = _periodic_summary(
         task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
         max_roots=max_roots, max_phases=max_phases,
     )  # fmt: skip
     return s.result.error_if(s, s.result != RESULTS.successful) if throw else s
+
+
+def reach_checked(task: Task, operator: Operator) -> Task:
+    """`task`, through a compiled check (`eqx.branched_error_if`) that names what is out of
+    reach: p0, pf or the path through the inner disc. Everything computed from the returned
+    task waits for the check, so its message comes before those of later checks that the
+    same bad input would trip (a posture's inverse kinematics)."""
+    ok0, okf, ok_path = path_reachable(task, operator)
+    code = jnp.where(~ok0, 1, jnp.where(~okf, 2, jnp.where(~ok_path, 3, 0)))
+    return eqx.branched_error_if(task, code > 0, code, _REACH_MESSAGES)
 
 
 def path_reachable(task: Task, operator: Operator) -> tuple[Array, Array, Array]:

@@ -49,7 +49,7 @@ from ._engine import constant_mvc as constant_mvc
 from ._engine import default_inputs, elbow_displacement
 from ._engine import piecewise_applies as piecewise_applies
 from ._engine import resolve_method as resolve_method
-from ._periodic import _periodic_summary
+from ._periodic import _periodic_summary, reach_checked
 from ._phase_samples import MAX_ROOTS, NODES, PIECES
 from ._quadrature import sign_scans, torque_zeros
 from ._summary import RESULTS as RESULTS
@@ -251,7 +251,7 @@ _MAX_ROOTS = 4  # torque zeros per phase (both joints) given to the solver as ju
 
 def _problem(task, operator, model, strength, mode, mvc_mode, n, throw=True) -> _Problem:
     if throw:
-        task = task.validated()
+        task = reach_checked(task.validated(), operator)
         model = model.validated()
     arm = operator.arm
     starts = phase_starts(task, n)
