@@ -86,9 +86,9 @@ def torque_zeros(task, operator, kind, max_roots, scan=None):
     # linearised, stored and transposed for nothing.
     task_c, operator_c = stop_gradients(task), stop_gradients(operator)
     u = jnp.linspace(0.0, 1.0, COARSE)
-    if scan is None:
-        scan = jax.vmap(lambda ui: phase_torque(task_c, operator_c, kind, ui)[0])(u)
     tau = scan  # (G, 2)
+    if tau is None:
+        tau = jax.vmap(lambda ui: phase_torque(task_c, operator_c, kind, ui)[0])(u)
     change = (tau[:-1] * tau[1:] < 0).reshape(-1)  # (2 (G-1),): interval-major, then joint
     total = jnp.sum(change)
     too_many = total > max_roots
