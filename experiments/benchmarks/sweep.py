@@ -7,8 +7,11 @@
 - (b) a hand-vectorised NumPy implementation of the same periodic method (chunks of cases:
   sign scan and secant steps for the torque zeros, Gauss-Lobatto pieces split at them, the
   same trigonometry-free kinematics and dynamics, the cycle count and secant steps for the
-  risk crossing), computing Γcem at the end and the risk times (not the peaks), in the
-  sweep's two passes (one torque zero per phase, then the cases with more again).
+  risk crossing), computing every output a sweep case gives: Γcem at the start and at the
+  end, the risk times, the peak relative loads and torques, the least margins, and whether
+  the case is valid (reach, and the postures inside the range of motion), in the sweep's
+  two passes (one torque zero per phase, then the cases with more again). (Before stop 34
+  it computed Γcem at the end and the risk times only: that variant is timed too.)
 
 Also: the largest relative differences of their Γcem at the end of the shift, and of
 Γcem(end) and the risk times against diffrax (`jaxfatigue.simulate` at rtol 1e-12), peak
@@ -172,14 +175,16 @@ def lobatto(n):
     return xi, 2.0 / (n * (n - 1) * p(xi) ** 2)
 
 
-def numpy_periodic(c, minutes, pieces=4, nodes=6, max_roots=4):
+def numpy_periodic(c, minutes, pieces=4, nodes=6, max_roots=4, full=True):
     """The fast path's method for many cases at once (phase mode): per phase, breakpoints at
     `pieces` uniform points and the torque zeros, `nodes`-point Gauss-Lobatto per piece
     (shared ends evaluated once); Γcem(end) = Γcem(0) exp(−k n I) over the n whole cycles of
     the shift (10 s each); and the first risk crossing of each group from the cycle count and
     secant steps on the piece's interpolating polynomial. Returns Γcem(end) and the risk times
     (s, inf if not reached), each (2, 2, n), and which cases have more torque zeros in a
-    phase than `max_roots` (n,)."""
+    phase than `max_roots` (n,); with `full`, also the other outputs of a sweep case, as a
+    dict: Γcem(0), the peak relative load and torque, the least margin (each (2, 2, n)) and
+    whether the case is valid ([`numpy_valid`][], (n,))."""
     xi, wq = lobatto(nodes)
     vinv = np.linalg.inv(np.vander(xi, nodes, increasing=True))
     powers = np.arange(nodes)
@@ -190,6 +195,7 @@ def numpy_periodic(c, minutes, pieces=4, nodes=6, max_roots=4):
     log0 = np.log(mvc0(c))
     n_cycles = minutes * 60.0 / 10.0  # whole cycles in these benchmarks
     cem, risk = np.zeros((2, 2, n)), np.full((2, 2, n), np.inf)
+    peak, torque_peak, least = np.zeros((2, 2, n)), np.zeros((2, 2, n)), np.zeros((2, 2, n))
     too_many = np.zeros(n, dtype=bool)
     for phase in (0, 1):
         uniform = np.broadcast_to(np.linspace(0, 1, pieces + 1)[:, None], (pieces + 1, n))
@@ -218,6 +224,15 @@ def numpy_periodic(c, minutes, pieces=4, nodes=6, max_roots=4):
             # Risk: the margin log Γcem − log Γ_joint in cycle c is A − c decay − φ(s).
             phi = np.log(np.maximum(load, 1e-300)) + k[j] * 5.0 * cum
             psi = phi.max(axis=0)
+            if full:
+                peak[j, phase], torque_peak[j, phase] = g.max(axis=0), load.max(axis=0)
+                # Least margin: each sample in the last cycle that reaches it, the one
+                # before the end (the shift ends as a cycle begins: its push's first sample
+                # is reached once more, at the end itself).
+                c_s = np.full((u.shape[0], 1), n_cycles - 1.0)
+                c_s[0] += phase == 0
+                log_m = np.where(load > 0, log0[j, phase] - c_s * decay - phi, np.inf)
+                least[j, phase] = np.expm1(log_m.min(axis=0))
             gap = log0[j, phase] - psi
             c_star = np.ceil(np.where(gap <= 0, 0.0, gap / decay))
             level = log0[j, phase] - c_star * decay
@@ -260,29 +275,75 @@ def numpy_periodic(c, minutes, pieces=4, nodes=6, max_roots=4):
             t_star = c_star * 10.0 + 5.0 * phase + 5.0 * u_star
             in_time = (t_star < minutes * 60) | ((t_star <= minutes * 60) & (u_star > 0))
             risk[j, phase] = np.where(in_time, t_star, np.inf)
-    return cem, risk, too_many
+    if not full:
+        return cem, risk, too_many
+    others = {
+        "mvc_initial": np.exp(log0),
+        "peak_load": peak,
+        "torque_peak": torque_peak,
+        "least_margin": least,
+        "valid": numpy_valid(c),
+    }
+    return cem, risk, too_many, others
 
 
-def numpy_chunked(c, minutes, chunk=2048):
+ROM_DEG = (-60.0, 180.0, 0.0, 150.0)  # AAOS: shoulder, elbow (MODEL.md's angles), degrees
+
+
+def numpy_valid(c, samples=33):
+    """The sweep's checks of a case's inputs, as NumPy: finite, the path inside the arm's
+    reach (p0, pf, and its point nearest the shoulder outside the inner disc), and the
+    `samples` postures along it inside the AAOS range of motion (the elbow compared through
+    its cosine). Shape (n,)."""
+    lu, lf = A["lu"], A["lf"]
+    ok = np.all([np.isfinite(v) for v in c.values()], axis=0)
+    p0 = np.stack([c["p0_x"], c["p0_z"]])
+    d = np.stack([c["amplitude"], 0.0 * c["amplitude"]])
+    r_in, r_out = abs(lu - lf), lu + lf
+    for p in (p0, p0 + d):
+        r = np.hypot(*p)
+        ok &= (r > r_in) & (r < r_out)
+    lam = np.clip(-np.sum(p0 * d, axis=0) / np.maximum(np.sum(d * d, axis=0), 1e-300), 0, 1)
+    ok &= np.hypot(*(p0 + lam * d)) > r_in
+    lam = np.linspace(0.0, 1.0, samples)[:, None]
+    px, pz = p0[0] + lam * d[0], p0[1] + lam * d[1]
+    r2 = px * px + pz * pz
+    c2 = np.clip((r2 - lu * lu - lf * lf) / (2 * lu * lf), -1 + 1e-15, 1 - 1e-15)
+    s2 = np.sqrt(1 - c2 * c2)
+    kb = lu + lf * c2
+    a = np.arctan2((px * kb + pz * lf * s2) / r2, (px * lf * s2 - pz * kb) / r2)
+    turn = ((px < 0) & (pz >= 0) & (a < 0)).astype(float) - ((px <= 0) & (pz < 0) & (a > 0))
+    theta_s = np.degrees(a + 2 * np.pi * turn)
+    cos_lo, cos_hi = np.cos(np.radians(np.clip(ROM_DEG[2:], 0.0, 180.0)))
+    inside = (theta_s >= ROM_DEG[0]) & (theta_s <= ROM_DEG[1]) & (c2 <= cos_lo) & (c2 >= cos_hi)
+    return ok & np.all(inside, axis=0)
+
+
+def numpy_chunked(c, minutes, chunk=2048, full=True):
     """`numpy_periodic` in chunks of cases (2,048 was the fastest of 512 to 100,000 here:
     the temporaries stay in cache), in the sweep's two passes: one torque zero per phase
-    refined, then the cases with more again with four."""
+    refined, then the cases with more again with four. Returns Γcem(end) and the risk times,
+    and with `full` the dict of the other outputs (each with the cases on its last axis)."""
     n = len(c["p0_x"])
     cem, risk = np.zeros((2, 2, n)), np.zeros((2, 2, n))
+    others = {}
+
+    def put(out, idx):
+        cem[..., idx], risk[..., idx] = out[0], out[1]
+        for key, v in (out[3] if full else {}).items():
+            others.setdefault(key, np.zeros((*v.shape[:-1], n), v.dtype))[..., idx] = v
+        return out[2]
+
     again = []
     for s in range(0, n, chunk):
         part = {k: v[s : s + chunk] for k, v in c.items()}
-        cem[..., s : s + chunk], risk[..., s : s + chunk], more = numpy_periodic(
-            part, minutes, max_roots=1
-        )
+        more = put(numpy_periodic(part, minutes, max_roots=1, full=full), slice(s, s + chunk))
         again.append(s + np.flatnonzero(more))
     again = np.concatenate(again)
     for s in range(0, len(again), chunk):
         sel = again[s : s + chunk]
-        cem[..., sel], risk[..., sel], _ = numpy_periodic(
-            {k: v[sel] for k, v in c.items()}, minutes, max_roots=4
-        )
-    return cem, risk
+        put(numpy_periodic({k: v[sel] for k, v in c.items()}, minutes, full=full), sel)
+    return (cem, risk, others) if full else (cem, risk)
 
 
 def mvc0(c, i=None):
@@ -512,9 +573,10 @@ def main(million: bool):
     cold = time.perf_counter() - t0
     t10, _ = timed(lambda: jf.sweep(c, grid=False, fixed=fixed10), repeat=5)
     rss_sweep = rss_mb()
-    pair, res8, (cem_np, risk_np) = paired(c, fixed8)
+    pair, res8, (cem_np, risk_np, others_np) = paired(c, fixed8)
     t8, tn = pair["sweep"], pair["numpy"]
     rss_np = rss_mb()
+    t_subset, _ = timed(lambda: numpy_chunked(c, 480.0, full=False))
     sub = 2
     t_sc, cem_sc = timed(lambda: [scipy_case(c, i, 480.0) for i in range(sub)], repeat=1)
     per_scipy = t_sc / sub
@@ -526,6 +588,11 @@ def main(million: bool):
     assert np.array_equal(np.isfinite(np_risk), np.isfinite(res8.risk_time))
     both = np.isfinite(np_risk)
     diff_np_risk = np.max(np.abs(np_risk[both] / res8.risk_time[both] - 1))
+    assert np.array_equal(others_np["valid"], res8.valid)
+    diff_others = {
+        key: float(np.max(np.abs(np.moveaxis(others_np[key], -1, 0) / getattr(res8, key) - 1)))
+        for key in ("mvc_initial", "peak_load", "torque_peak", "least_margin")
+    }
     diff_sc = max(np.max(np.abs(cem_sc[i] / jax_cem[i] - 1)) for i in range(sub))
     # The diffrax path (simulate, rtol 1e-12) on a few cases: Γcem(end) over the full 8 hours;
     # risk times over 1 hour with 1,025 samples per phase (simulate locates a crossing by
@@ -555,9 +622,13 @@ def main(million: bool):
         "|---|---|---|---|",
         f"| `jaxfatigue.sweep` (periodic, warm, best of {pair['pairs']}) | "
         f"{per8 * 1e6:.1f} µs | {1 / per8:,.0f} | 1 |",
-        "| hand-vectorised NumPy, same method, Γcem and risk times, chunks of 2,048 "
+        "| hand-vectorised NumPy, same method and outputs (Γcem at the start and end, risk "
+        "times, peaks, least margins, validity), chunks of 2,048 "
         f"(best of {pair['pairs']}) | {tn / n * 1e6:.1f} µs | "
         f"{n / tn:,.0f} | {tn / t8:.2f}× slower |",
+        "| the same NumPy, Γcem at the end and risk times only (the baseline before stop 34; "
+        f"best of 3, after the pairs) | {t_subset / n * 1e6:.1f} µs | {n / t_subset:,.0f} | "
+        f"{t_subset / t8:.2f}× slower |",
         f"| scipy `solve_ivp` loop ({sub} cases timed) | {per_scipy:.2f} s | "
         f"{1 / per_scipy:.3f} | {per_scipy / per8:,.0f}× slower |",
         "",
@@ -587,7 +658,9 @@ def main(million: bool):
         f"- 10-minute vs 8-hour shift: {t10 / n * 1e6:.1f} vs {per8 * 1e6:.1f} µs per case "
         f"(ratio {t8 / t10:.3f})",
         "- largest relative difference from the sweep, Γcem at the end of the shift: NumPy "
-        f"{diff_np:.1e} and risk times {diff_np_risk:.1e} (all cases), scipy loop "
+        f"{diff_np:.1e} and risk times {diff_np_risk:.1e} (all cases; NumPy's other outputs: "
+        + ", ".join(f"{key} {v:.1e}" for key, v in diff_others.items())
+        + ", the same valid cases), scipy loop "
         f"{diff_sc:.1e} ({sub} cases), diffrax "
         f"`simulate` at rtol 1e-12 {ode_cem8:.1e} (2 cases, 8 h) and {ode_cem60:.1e} (2 cases, "
         f"1 h); risk times against diffrax (1 h, 1,025 samples per phase): {ode_risk60:.1e}",
