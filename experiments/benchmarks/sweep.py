@@ -443,43 +443,52 @@ def stolen_since(start):
     return (end[0] - start[0]) / (end[1] - start[1])
 
 
-def paired(c, fixed, pairs=5, max_pairs=15, max_stolen=0.02):
-    """The sweep and the NumPy baseline timed in alternation (the order swapped every pair),
-    so that a change in the machine's speed during the run falls on both, until `pairs`
-    pairs ran with at most `max_stolen` of the CPU taken by the hypervisor (/proc/stat
-    `steal`: another guest's load), or `max_pairs` ran. Returns the best time of each (s)
-    and the median and range of the pairs' ratios (NumPy / sweep), over the clean pairs (all
-    pairs if fewer than `pairs` were clean), how many pairs ran and how many were clean, the
-    share of CPU stolen over all of them; and the last sweep's result and NumPy's."""
+def paired(c, fixed, pairs=5, max_pairs=15, max_stolen=0.02, subset=False):
+    """The sweep and the NumPy baseline timed in alternation (the order rotated every
+    round), so that a change in the machine's speed during the run falls on both, until
+    `pairs` rounds ran with at most `max_stolen` of the CPU taken by the hypervisor
+    (/proc/stat `steal`: another guest's load), or `max_pairs` ran. With `subset`, each
+    round also times NumPy computing Γcem at the end and the risk times only. Returns the
+    best time of each (s) and the median and range of the rounds' ratios (NumPy / sweep),
+    over the clean rounds (all if fewer than `pairs` were clean), how many rounds ran and
+    how many were clean, the share of CPU stolen over all of them; and the last sweep's
+    result and NumPy's."""
     jf.sweep(c, grid=False, fixed=fixed)  # warm
-    first, runs = cpu_ticks(), []
-    while len(runs) < max_pairs and sum(r[2] for r in runs) < pairs:
+    runners = {
+        "sweep": lambda: jf.sweep(c, grid=False, fixed=fixed),
+        "numpy": lambda: numpy_chunked(c, fixed["minutes"]),
+    }
+    if subset:
+        runners["numpy_subset"] = lambda: numpy_chunked(c, fixed["minutes"], full=False)
+    names = list(runners)
+    first, rounds, last = cpu_ticks(), [], {}
+    while len(rounds) < max_pairs and sum(r["clean"] for r in rounds) < pairs:
         start, t = cpu_ticks(), {}
-        for which in ("nj", "jn")[len(runs) % 2]:
+        k = len(rounds) % len(names)
+        for name in names[k:] + names[:k]:
             t0 = time.perf_counter()
-            if which == "j":
-                res = jf.sweep(c, grid=False, fixed=fixed)
-            else:
-                out_np = numpy_chunked(c, fixed["minutes"])
-            t[which] = time.perf_counter() - t0
+            last[name] = runners[name]()
+            t[name] = time.perf_counter() - t0
         stolen = stolen_since(start)
-        runs.append((t["j"], t["n"], stolen is None or stolen <= max_stolen))
-    clean = [r for r in runs if r[2]]
-    use = clean if len(clean) >= pairs else runs
-    sweeps, numpys = np.array([r[0] for r in use]), np.array([r[1] for r in use])
-    ratios = numpys / sweeps
+        rounds.append({**t, "clean": stolen is None or stolen <= max_stolen})
+    clean = [r for r in rounds if r["clean"]]
+    use = clean if len(clean) >= pairs else rounds
+    times = {name: np.array([r[name] for r in use]) for name in names}
     summary = {
-        "sweep": float(sweeps.min()),
-        "numpy": float(numpys.min()),
-        "ratio": float(np.median(ratios)),
-        "ratio_range": (float(ratios.min()), float(ratios.max())),
         "stolen": stolen_since(first),
         "pairs": len(use),
-        "ran": len(runs),
+        "ran": len(rounds),
         "clean": len(clean),
         "max_stolen": max_stolen,
     }
-    return summary, res, out_np
+    for name in names:
+        summary[name] = float(times[name].min())
+        if name != "sweep":
+            ratios = times[name] / times["sweep"]
+            key = "ratio" if name == "numpy" else f"ratio_{name}"
+            summary[key] = float(np.median(ratios))
+            summary[f"{key}_range"] = (float(ratios.min()), float(ratios.max()))
+    return summary, last["sweep"], last["numpy"]
 
 
 _CHILD = """
@@ -573,10 +582,9 @@ def main(million: bool):
     cold = time.perf_counter() - t0
     t10, _ = timed(lambda: jf.sweep(c, grid=False, fixed=fixed10), repeat=5)
     rss_sweep = rss_mb()
-    pair, res8, (cem_np, risk_np, others_np) = paired(c, fixed8)
-    t8, tn = pair["sweep"], pair["numpy"]
+    pair, res8, (cem_np, risk_np, others_np) = paired(c, fixed8, subset=True)
+    t8, tn, t_subset = pair["sweep"], pair["numpy"], pair["numpy_subset"]
     rss_np = rss_mb()
-    t_subset, _ = timed(lambda: numpy_chunked(c, 480.0, full=False))
     sub = 2
     t_sc, cem_sc = timed(lambda: [scipy_case(c, i, 480.0) for i in range(sub)], repeat=1)
     per_scipy = t_sc / sub
@@ -627,7 +635,7 @@ def main(million: bool):
         f"(best of {pair['pairs']}) | {tn / n * 1e6:.1f} µs | "
         f"{n / tn:,.0f} | {tn / t8:.2f}× slower |",
         "| the same NumPy, Γcem at the end and risk times only (the baseline before stop 34; "
-        f"best of 3, after the pairs) | {t_subset / n * 1e6:.1f} µs | {n / t_subset:,.0f} | "
+        f"best of {pair['pairs']}) | {t_subset / n * 1e6:.1f} µs | {n / t_subset:,.0f} | "
         f"{t_subset / t8:.2f}× slower |",
         f"| scipy `solve_ivp` loop ({sub} cases timed) | {per_scipy:.2f} s | "
         f"{1 / per_scipy:.3f} | {per_scipy / per8:,.0f}× slower |",
@@ -705,17 +713,25 @@ def timing_notes(pair):
     """The lines that say how `paired` timed the sweep and NumPy, and how busy the host was."""
     lo, hi = pair["ratio_range"]
     stolen = pair["stolen"]
+    subset = ""
+    if "ratio_numpy_subset" in pair:
+        slo, shi = pair["ratio_numpy_subset_range"]
+        subset = (
+            f" (NumPy with Γcem and the risk times only: {pair['ratio_numpy_subset']:.2f}, "
+            f"range {slo:.2f}–{shi:.2f})"
+        )
     steal = "unknown" if stolen is None else f"{stolen:.0%}"
     kept = (
-        f"the {pair['pairs']} pairs with at most {pair['max_stolen']:.0%} of the CPU stolen"
+        f"the {pair['pairs']} rounds with at most {pair['max_stolen']:.0%} of the CPU stolen"
         if pair["clean"] >= pair["pairs"]
-        else f"all {pair['ran']} pairs (only {pair['clean']} had at most "
+        else f"all {pair['ran']} rounds (only {pair['clean']} had at most "
         f"{pair['max_stolen']:.0%} of the CPU stolen)"
     )
     return [
-        f"The sweep and NumPy timed in alternation, {pair['ran']} pairs; used: {kept}. "
-        f"NumPy / sweep per pair: median {pair['ratio']:.2f} (range {lo:.2f}–{hi:.2f}). "
-        "Share of the machine's CPU time the hypervisor gave other guests over all pairs "
+        f"The sweep and NumPy timed in alternation, {pair['ran']} rounds; used: {kept}. "
+        f"NumPy / sweep per round: median {pair['ratio']:.2f} (range {lo:.2f}–{hi:.2f})"
+        f"{subset}. "
+        "Share of the machine's CPU time the hypervisor gave other guests over all rounds "
         f"(/proc/stat `steal`): {steal}.",
     ]
 
