@@ -13,7 +13,7 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from .._body._anthropometry import winter_operator
-from .._body._kinematics import reach_bounds, shoulder_angle, shoulder_trig
+from .._body._kinematics import cos_elbow, reach_bounds, shoulder_angle, shoulder_trig
 from .._body._strength import ChaffinStrength, ScaledStrength
 from .._fatigue._models import get_model
 from .._solve._periodic import MAX_ROOTS, _periodic_summary, path_reachable
@@ -121,7 +121,7 @@ def _rom_flag(task, operator, rom):
     px = task.p0[0] + lam * (task.pf[0] - task.p0[0])
     pz = task.p0[1] + lam * (task.pf[1] - task.p0[1])
     lu, lf = operator.arm.upper_length, operator.arm.fore_length
-    c = jnp.clip((px * px + pz * pz - lu**2 - lf**2) / (2 * lu * lf), -1.0 + 1e-15, 1.0 - 1e-15)
+    c = jnp.clip(cos_elbow(jnp.stack([px, pz]), operator.arm), -1.0 + 1e-15, 1.0 - 1e-15)
     s1, c1 = shoulder_trig(px, pz, lu, lf, jnp.sqrt(1.0 - c * c), c)
     theta_s = jnp.rad2deg(shoulder_angle(px, pz, s1, c1))
     cos_lo, cos_hi = (math.cos(math.radians(min(max(v, 0.0), 180.0))) for v in rom[2:])

@@ -87,7 +87,9 @@ def reach_bounds(arm: Arm) -> tuple[Float[Array, ""], Float[Array, ""]]:
     return jnp.abs(arm.upper_length - arm.fore_length), arm.upper_length + arm.fore_length
 
 
-def _cos_elbow(p, arm):
+def cos_elbow(p, arm):
+    """`cos θe` for the hand at `p = [x, z]` (m; extra trailing axes broadcast), by the law
+    of cosines; `|cos θe| < 1` exactly when `p` is strictly inside the reach."""
     r2 = p[0] ** 2 + p[1] ** 2
     lu, lf = arm.upper_length, arm.fore_length
     return (r2 - lu**2 - lf**2) / (2 * lu * lf)
@@ -122,7 +124,7 @@ def shoulder_angle(px, pz, s1, c1):
 
 def is_reachable(p: Float[ArrayLike, "2"], arm: Arm) -> Array:
     """Whether the hand point `p = [x, z]` (m) is strictly inside the arm's reach."""
-    c = _cos_elbow(jnp.asarray(p), arm)
+    c = cos_elbow(jnp.asarray(p), arm)
     return jnp.abs(c) < 1.0
 
 
@@ -182,7 +184,7 @@ def inverse_kinematics(
     out of reach, i.e. `|p|` is not strictly between `|h_u − l_f|` and `h_u + l_f`.
     """
     p = jnp.asarray(p, dtype=float)
-    c = _cos_elbow(p, arm)
+    c = cos_elbow(p, arm)
     bad = ~(jnp.abs(c) < 1.0)
     if not check:
         pass
