@@ -73,15 +73,17 @@ def timed(fn, args, repeat=5):
 
 
 def split(fn, args):
-    """Trace (`jit(fn).lower`) and XLA compile (`.compile()`) seconds, separately."""
-    t = time.perf_counter()
+    """Trace (`jit(fn).lower`) and XLA compile (`.compile()`) seconds, separately: wall
+    time, then this process's CPU time (all threads; the time the hypervisor steals from
+    a shared machine is in neither the CPU time nor the work, only in the wall time)."""
+    t, c = time.perf_counter(), time.process_time()
     lowered = jax.jit(fn).lower(*args)
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     lowered.compile()
-    return t1 - t, time.perf_counter() - t1
+    return t1 - t, time.perf_counter() - t1, c1 - c, time.process_time() - c1
 
 
-def split_in_fresh_process(transform: str) -> tuple[float, float]:
+def split_in_fresh_process(transform: str) -> tuple[float, ...]:
     out = subprocess.run(
         [sys.executable, __file__, "--split", transform],
         capture_output=True, text=True, check=True,
@@ -89,10 +91,29 @@ def split_in_fresh_process(transform: str) -> tuple[float, float]:
     return tuple(json.loads(out.stdout.strip().splitlines()[-1]))
 
 
+def compile_rounds(rounds: int) -> dict:
+    """`split` of the value, grad and jacrev of `periodic_summary`, each in a fresh
+    interpreter, in `rounds` rounds of the three (so that a slow phase of the machine hits
+    all three): per transform the median of each number over the rounds, and per round the
+    grad's and the jacrev's trace + compile over the value's (wall, and CPU)."""
+    runs = [{t: split_in_fresh_process(t) for t in ("value", "grad", "jacrev")}
+            for _ in range(rounds)]  # fmt: skip
+    out = {t: [statistics.median(r[t][i] for r in runs) for i in range(4)] for t in runs[0]}
+    for t in ("grad", "jacrev"):
+        out[f"{t}/value wall"] = [sum(r[t][:2]) / sum(r["value"][:2]) for r in runs]
+        out[f"{t}/value cpu"] = [sum(r[t][2:]) / sum(r["value"][2:]) for r in runs]
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--skip-simulate-hessian", action="store_true")
     ap.add_argument("--split", choices=("value", "grad", "jacrev"), help=argparse.SUPPRESS)
+    ap.add_argument(
+        "--compile-only", action="store_true",
+        help="only the trace / compile rounds of periodic_summary (printed, no report)",
+    )  # fmt: skip
+    ap.add_argument("--rounds", type=int, default=3, help="trace / compile rounds (3)")
     opts = ap.parse_args()
     if opts.split:  # child process of split_in_fresh_process
         both = (0, 1)
@@ -107,8 +128,10 @@ def main():
     fwd = diffrax.ForwardMode()
     x0 = (jnp.asarray(0.4), jnp.asarray(1.19))
     # Trace and compile separately, each transform in a fresh interpreter (nothing cached).
-    phases = {t: split_in_fresh_process(t) for t in ("value", "grad", "jacrev")}
-    print("periodic_summary trace/compile", phases, flush=True)
+    phases = compile_rounds(opts.rounds)
+    print("periodic_summary trace/compile", json.dumps(phases), flush=True)
+    if opts.compile_only:
+        return
     cases = {
         "periodic_summary": (periodic, periodic, x0),
         "simulate": (simulate, lambda x, k: simulate(x, k, fwd), x0),
@@ -164,12 +187,21 @@ def main():
         "costs about what the forward run does.",
         "",
         "`periodic_summary`, trace / XLA compile alone (`jax.jit(...).lower(...)`, then "
-        "`.compile()`, each in a fresh interpreter): "
-        + "; ".join(f"{t} {a:.1f} s / {b:.1f} s" for t, (a, b) in phases.items())
-        + f". Reverse mode compiles in {phases['grad'][1] / phases['value'][1]:.1f}× the "
-        "forward's time, traces in "
-        f"{phases['grad'][0] / phases['value'][0]:.1f}×. The root finders (torque zeros, "
-        "risk crossings) are differentiated by the implicit function theorem "
+        "`.compile()`, each in a fresh interpreter; median of "
+        f"{opts.rounds} rounds of the three, wall / CPU seconds): "
+        + "; ".join(
+            f"{t} {a:.1f} / {b:.1f} s wall, {c:.1f} / {d:.1f} s CPU"
+            for t, (a, b, c, d) in ((t, phases[t]) for t in ("value", "grad", "jacrev"))
+        )
+        + ". Trace + compile of the grad over the value's, per round: "
+        + ", ".join(f"{x:.2f}×" for x in phases["grad/value wall"])
+        + " wall, "
+        + ", ".join(f"{x:.2f}×" for x in phases["grad/value cpu"])
+        + " CPU (XLA compiles on both cores: CPU seconds exceed wall seconds; the CPU time "
+        "leaves out what the hypervisor steals on a shared machine).",
+        "",
+        "History of this ratio: the root finders (torque zeros, risk crossings) are "
+        "differentiated by the implicit function theorem "
         "(`_solve/_quadrature.py::implicit_root`), not through their secant steps; before "
         "that change (value, then grad, traced and compiled in one process) "
         "the grad compiled in 7.1 s against 1.6 s, and after it in 4.9 s against 1.7 s. "
@@ -177,7 +209,12 @@ def main():
         "gradient-stopped inputs (reverse mode had linearised and transposed them for "
         "nothing), then took the grad from 3.9–6.1 s trace and 5.9–6.6 s compile to "
         "3.1–3.7 s and 5.5–5.7 s (the value: 1.45 / 2.06 s to 1.4 / 2.0 s; fresh processes, "
-        "same machine and session).",
+        "same machine and session). The phase's samples' derivative written out "
+        "(`_solve/_node_motion.py`: each torque zero's implicit derivative read from the "
+        "samples' own derivative pass, instead of a separate evaluation at the zero) took "
+        "the grad's optimised program from 22,681 to 18,625 instructions (the value's: "
+        "7,067), and its compile from 19.0–20.5 s CPU to 16.3–17.4 s (3 alternating rounds "
+        "each; the value's 6.2–8.0 s in both).",
     ]
     OUT.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

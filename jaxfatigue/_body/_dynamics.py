@@ -117,8 +117,8 @@ def two_link_torques(trig, qd, qdd, arm: Arm, tool_mass, force) -> Float[Array, 
     """The textbook two-link terms of [`jaxfatigue.closed_form_dynamics`][] from the sines and
     cosines `trig = (sin θs, cos θs, sin θe, cos θe, sin(θs+θe), cos(θs+θe))`, however they
     were obtained (the fast path forms them without trigonometric functions); `qd`, `qdd`
-    `(2,)` rad/s, rad/s²; `tool_mass` kg; `force = (Fx, Fz)` N at the hand. Returns
-    `[Γs, Γe]` (N·m)."""
+    `(2,)` rad/s, rad/s² (arrays, or pairs of scalars); `tool_mass` kg; `force = (Fx, Fz)` N
+    at the hand. Returns `[Γs, Γe]` (N·m)."""
     s1, c1, s2, c2, s12, c12 = trig
     lu, lf, mt = arm.upper_length, arm.fore_length, tool_mass
     mf, cf = arm.fore_mass, arm.fore_com

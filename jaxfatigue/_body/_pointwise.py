@@ -66,7 +66,7 @@ def phase_torque(
     qdd0, qdd1 = solve(bx, bz)
 
     trig = (s1, c1, s2, c2, s12, c12)
-    qd, qdd = jnp.stack([qd0, qd1]), jnp.stack([qdd0, qdd1])
+    qd, qdd = (qd0, qd1), (qdd0, qdd1)  # not stacked: the dynamics index them again
     tau = two_link_torques(trig, qd, qdd, arm, task.tool_mass, (fx, 0.0))
     if mirror:
         # The other phase at 1 − u: the hand at the same point, its velocity scaled by
@@ -74,7 +74,7 @@ def phase_torque(
         # and acceleration-dependent torques by (t_this/t_other)²; the hand force changes.
         dur_o = jnp.where(is_push, task.t_pull, task.t_push)
         fx_o = jnp.where(is_push, -task.pull_force, task.push_force)
-        still = two_link_torques(trig, jnp.zeros(2), jnp.zeros(2), arm, task.tool_mass, (fx, 0.0))
+        still = two_link_torques(trig, (0.0, 0.0), (0.0, 0.0), arm, task.tool_mass, (fx, 0.0))
         jx = jnp.stack([lu * c1 + lf * c12, lf * c12])  # ∂τ/∂Fx
         other = (tau - still) * (dur / dur_o) ** 2 + still + jx * (fx_o - fx)
         return tau, other

@@ -11,13 +11,8 @@ from jaxtyping import Array, Bool, Float, Int
 from .._body._pointwise import phase_torque
 from .._task._groups import group_loads, working_groups
 from .._task._trajectory import PULL, PUSH, REST, Task
-from ._quadrature import (
-    cumulative_integral,
-    lobatto_tables,
-    sign_scans,
-    sorted_small,
-    torque_zeros,
-)
+from ._node_motion import phase_nodes
+from ._quadrature import cumulative_integral, lobatto_tables, sign_scans
 from ._summary import FLAG_MVC, FLAG_ROOTS
 
 #: Default quadrature: uniform pieces per phase and Gauss–Lobatto nodes per piece (ends
@@ -50,18 +45,10 @@ class PhaseSamples(eqx.Module):
 def phase_samples(
     task, operator, strength, kind, mode, mvc_c, pieces, nodes, max_roots, scan=None
 ):
-    xi = lobatto_tables(nodes)[0]
-    roots, too_many = torque_zeros(task, operator, kind, max_roots, scan)
-    b = sorted_small(jnp.concatenate([jnp.linspace(0.0, 1.0, pieces + 1), roots]))
-    a_, b_ = b[:-1], b[1:]
-    half = (b_ - a_) / 2
-    x = a_[:, None] + half[:, None] * (jnp.asarray(xi)[None, :] + 1.0)  # (P, N), x[:, 0] = a_
+    b, u, tau, q, too_many = phase_nodes(task, operator, kind, pieces, nodes, max_roots, scan)
+    half = (b[1:] - b[:-1]) / 2
     n_p = b.shape[0] - 1
-    u = jnp.concatenate([x[:, :-1].reshape(-1), b[-1:]])  # each piece's nodes but its last
-
-    load, mvc, active = jax.vmap(
-        lambda ui: sample(task, operator, strength, kind, ui, mode, mvc_c)
-    )(u)
+    load, mvc, active = jax.vmap(lambda t, a: at_sample(t, a, strength, kind, mode, mvc_c))(tau, q)
     g = jnp.where(active, load / mvc, 0.0)
     g_nodes, load_nodes = piece_nodes(g, n_p, nodes), piece_nodes(load, n_p, nodes)
     cum_b, cum = cumulative_integral(g_nodes, half, nodes)
@@ -83,6 +70,11 @@ def sample(task, operator, strength, kind, u, mode, mvc_c):
     """The groups' loads (N·m), Γ_MVC (N·m) and working mask (`(2, 2)` each) at normalised
     time `u` of a phase of `kind` (static or traced)."""
     tau, q = phase_torque(task, operator, kind, u, angles=True)
+    return at_sample(tau, q, strength, kind, mode, mvc_c)
+
+
+def at_sample(tau, q, strength, kind, mode, mvc_c):
+    """[`sample`][] from the joint torques `tau` (N·m) and angles `q` (rad) there."""
     mvc = strength(q) if mvc_c is None else mvc_c
     return group_loads(tau, mode=mode), mvc, working_groups(tau, kind, mode=mode)
 

@@ -80,42 +80,56 @@ def torque_zeros(task, operator, kind, max_roots, scan=None):
     together, in the order of the sign scan's intervals (padded with 1), and whether there
     were more sign changes than that. A slot is a quadrature piece in every case of a batch,
     so the joints share them: a phase has rarely more than one zero of either joint.
-    `scan`: the phase's torques at the scan's points, if known (see [`sign_scans`][])."""
+    `scan`: the phase's torques at the scan's points, if known (see [`sign_scans`][]).
+    Differentiable: each zero's derivative is the implicit function theorem's."""
+    guess, joint, found, too_many = zero_guesses(task, operator, kind, max_roots, scan)
+    if not max_roots:
+        return guess, too_many
+    # As a float: `implicit_root` hoists the float values its function closes over (a
+    # traced integer would escape it).
+    elbow = joint.astype(jnp.result_type(float))
+
+    def torque(x):  # each slot's joint torque at its point x (R,)
+        t = jax.vmap(lambda v: phase_torque(task, operator, kind, v)[0])(x)
+        return jnp.where(elbow > 0, t[:, 1], t[:, 0])
+
+    return jnp.where(found, implicit_root(torque, guess), 1.0), too_many
+
+
+def zero_guesses(task, operator, kind, max_roots, scan=None):
+    """The torque zeros of [`torque_zeros`][] as located, not differentiable: `(guess,
+    joint, found, too_many)`, per slot `(max_roots,)` the zero (1 where `found` is false),
+    its joint (0 shoulder, 1 elbow) and whether the slot holds a zero, and whether the phase
+    had more sign changes than `max_roots`."""
     # The sign scan and the secant steps see constant inputs: their derivatives are not the
-    # root's (that comes from `implicit_root`), and in reverse mode they would be
-    # linearised, stored and transposed for nothing.
+    # root's, and in reverse mode they would be linearised, stored and transposed for
+    # nothing.
     task_c, operator_c = stop_gradients(task), stop_gradients(operator)
     u = jnp.linspace(0.0, 1.0, COARSE)
     tau = scan  # (G, 2)
     if tau is None:
         tau = jax.vmap(lambda ui: phase_torque(task_c, operator_c, kind, ui)[0])(u)
+    tau = jax.lax.stop_gradient(tau)
     change = (tau[:-1] * tau[1:] < 0).reshape(-1)  # (2 (G-1),): interval-major, then joint
     total = jnp.sum(change)
     too_many = total > max_roots
     if not max_roots:
-        return jnp.zeros((0,)), too_many
+        return jnp.zeros((0,)), jnp.zeros((0,), int), jnp.zeros((0,), bool), too_many
     # The first `max_roots` sign changes along the phase (argmax, not a sort: cheaper), all
-    # refined at once: one copy of the torque in the program for the steps and one for the
-    # roots' derivatives.
+    # refined at once: one copy of the torque in the program for the steps.
     r = np.arange(1, max_roots + 1)
     pick = jnp.argmax(change[None, :] & (jnp.cumsum(change)[None, :] == r[:, None]), axis=1)
     interval, joint = pick // 2, pick % 2
-    # As a float: `implicit_root` hoists the float values its function closes over (a
-    # traced integer would escape it).
-    elbow = joint.astype(jnp.result_type(float))
     lo, hi = u[interval], u[interval + 1]
     flo, fhi = tau[interval, joint], tau[interval + 1, joint]
 
-    def torque(x, task, operator):  # each slot's joint torque at its point x (R,)
-        t = jax.vmap(lambda v: phase_torque(task, operator, kind, v)[0])(x)
-        return jnp.where(elbow > 0, t[:, 1], t[:, 0])
+    def torque(x):
+        t = jax.vmap(lambda v: phase_torque(task_c, operator_c, kind, v)[0])(x)
+        return jnp.where(joint > 0, t[:, 1], t[:, 0])
 
-    stop = jax.lax.stop_gradient
-    guess = bracketed_secant(
-        lambda x: torque(x, task_c, operator_c), stop(lo), stop(hi), stop(flo), stop(fhi), SECANT
-    )
-    root = implicit_root(lambda x: torque(x, task, operator), guess)
-    return jnp.where(total >= r, root, 1.0), too_many
+    found = total >= r
+    guess = bracketed_secant(torque, lo, hi, flo, fhi, SECANT)
+    return jnp.where(found, guess, 1.0), joint, found, too_many
 
 
 def sorted_small(v):
