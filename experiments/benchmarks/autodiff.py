@@ -209,12 +209,14 @@ def main():
         "gradient-stopped inputs (reverse mode had linearised and transposed them for "
         "nothing), then took the grad from 3.9–6.1 s trace and 5.9–6.6 s compile to "
         "3.1–3.7 s and 5.5–5.7 s (the value: 1.45 / 2.06 s to 1.4 / 2.0 s; fresh processes, "
-        "same machine and session). The phase's samples' derivative written out "
+        "same machine and session). Stop 35 wrote the derivative of a phase's samples out "
         "(`_solve/_node_motion.py`: each torque zero's implicit derivative read from the "
-        "samples' own derivative pass, instead of a separate evaluation at the zero) took "
-        "the grad's optimised program from 22,681 to 18,625 instructions (the value's: "
-        "7,067), and its compile from 19.0–20.5 s CPU to 16.3–17.4 s (3 alternating rounds "
-        "each; the value's 6.2–8.0 s in both).",
+        "samples' own derivative pass, instead of a second evaluation of the torque and "
+        "its slope at the zero), and passed the joint rates to the dynamics as pairs: the "
+        "grad's optimised program went from 22,681 to 18,240 instructions (the value's "
+        "7,069), and in 4 alternating rounds of fresh processes against its parent the "
+        "grad's trace + compile over the value's went from 2.54–3.13× (median 2.70) to "
+        "2.05–2.45× (median 2.34) in CPU time, 2.46–2.95× to 2.12–2.47× in wall time.",
     ]
     OUT.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
