@@ -49,37 +49,30 @@ def phase_nodes(task, operator, kind, pieces: int, nodes: int, max_roots: int, s
     def kinematics(u):
         return jax.vmap(lambda v: phase_torque(task, operator, kind, v, angles=True))(u)
 
-    b0 = breakpoints(jnp.where(found, guess, 1.0), pieces)
-    conv, consts = jax.closure_convert(kinematics, samples_of(b0, nodes))
+    n_samples = (pieces + max_roots) * (nodes - 1) + 1
+    conv, consts = jax.closure_convert(kinematics, jnp.zeros(n_samples))  # for the shape
     joint = joint.astype(jnp.result_type(float))  # hoisted by the rule as a float
     b, u, tau, q = _nodes(conv, pieces, nodes, guess, joint, found, *consts)
     return b, u, tau, q, too_many
 
 
 def breakpoints(roots, pieces: int):
-    """The uniform breakpoints and `roots` (in [0, 1]), sorted."""
+    """The uniform breakpoints and `roots` (in [0, 1]; 1 for an empty slot), sorted."""
     return sorted_small(jnp.concatenate([jnp.linspace(0.0, 1.0, pieces + 1), roots]))
 
 
 def samples_of(b, nodes: int):
-    """Each piece's Gauss–Lobatto nodes but its last, then the last breakpoint `(S,)`."""
+    """Each piece's Gauss–Lobatto nodes but its last, then the last breakpoint `(S,)`
+    (linear in the breakpoints `b`)."""
     xi = jnp.asarray(lobatto_tables(nodes)[0])
     half = (b[1:] - b[:-1]) / 2
     x = b[:-1, None] + half[:, None] * (xi[None, :] + 1.0)  # (P, N), x[:, 0] = b[:-1]
     return jnp.concatenate([x[:, :-1].reshape(-1), b[-1:]])
 
 
-def _to_samples(per_piece):
-    """`(n_p, nodes, ...)` → `(S, ...)`: each piece's nodes but its last, then the last
-    piece's last node."""
-    n_p, nodes = per_piece.shape[:2]
-    head = per_piece[:, :-1].reshape(n_p * (nodes - 1), *per_piece.shape[2:])
-    return jnp.concatenate([head, per_piece[-1:, -1]])
-
-
 @functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1, 2))
 def _nodes(conv, pieces, nodes, guess, joint, found, *consts):
-    b = breakpoints(jnp.where(found, guess, 1.0), pieces)
+    b = breakpoints(guess, pieces)  # `guess` is 1 in the empty slots
     u = samples_of(b, nodes)
     tau, q = conv(u, *consts)
     return b, u, tau, q
@@ -96,8 +89,7 @@ def _nodes_jvp(conv, pieces, nodes, primals, tangents):
     wide = half > 0
     _, (tau_u, q_u) = jax.jvp(lambda v: conv(v, *consts), (u,), (jnp.ones_like(u),))
     # Each zero's piece (the one that starts at it, of nonzero width) and its joint.
-    root = jnp.where(found, guess, 1.0)
-    hot = (b[None, :-1] == root[:, None]) & wide[None, :] & found[:, None]  # (R, P)
+    hot = (b[None, :-1] == guess[:, None]) & wide[None, :] & found[:, None]  # (R, P)
     elbow = (joint > 0)[:, None]
     starts = dtau[: n_p * (nodes - 1) : nodes - 1]  # (P, 2): the θ-part at each b_p
     d_start = jnp.where(elbow, starts[None, :, 1], starts[None, :, 0])  # (R, P)
@@ -108,11 +100,7 @@ def _nodes_jvp(conv, pieces, nodes, primals, tangents):
     ok = jnp.any(hot, axis=1) & jnp.isfinite(s_root) & (s_root != 0)
     dx = jnp.where(ok, -d_root / jnp.where(ok, s_root, 1.0), 0.0)  # (R,)
     db = jnp.concatenate([jnp.sum(jnp.where(hot, dx[:, None], 0.0), axis=0), jnp.zeros(1)])
-
-    xi = lobatto_tables(nodes)[0]
-    frac = jnp.asarray((xi + 1.0) / 2)[None, :]  # (1, N)
-    du_nodes = db[:-1, None] + (db[1:] - db[:-1])[:, None] * frac  # (P, N)
-    du = _to_samples(du_nodes)
+    du = samples_of(db, nodes)  # the samples are linear in the breakpoints
     dtau = dtau + tau_u * du[:, None]
     dq = dq + q_u * du[:, None]
     return (b, u, tau, q), (db, du, dtau, dq)
