@@ -1,8 +1,8 @@
-"""`_node_motion.phase_nodes`: a phase's samples and the kinematics there, with the
-derivative written out. References: the torques at the samples from `phase_torque` point by
-point, the zeros from brentq, the derivative of the same computation differentiated step by
-step (`torque_zeros`' implicit roots, then JAX through the samples), and central
-differences."""
+"""`_node_motion.shift_nodes`: a shift's samples (both phases', the end piece's) and the
+kinematics there, with the derivative written out. References: the torques at the samples
+from `phase_torque` point by point, the zeros from brentq, the derivative of the same
+computation differentiated step by step (`torque_zeros`' implicit roots, then JAX through
+the samples), and central differences."""
 
 import jax
 import jax.numpy as jnp
@@ -12,7 +12,13 @@ from scipy.optimize import brentq
 
 import jaxfatigue as jf
 from jaxfatigue._body._pointwise import phase_torque
-from jaxfatigue._solve._node_motion import breakpoints, phase_nodes, samples_of
+from jaxfatigue._solve._node_motion import (
+    breakpoints,
+    end_samples,
+    end_start,
+    samples_of,
+    shift_nodes,
+)
 from jaxfatigue._solve._quadrature import lobatto_tables, torque_zeros
 
 PIECES, NODES, ROOTS = 4, 6, 4
@@ -30,38 +36,66 @@ def task_of(theta):
     )  # fmt: skip
 
 
-def nodes_of(theta, kind):
-    b, u, tau, q, _ = phase_nodes(task_of(theta), OPERATOR, kind, PIECES, NODES, ROOTS)
-    return b, u, tau, q
+def end_of(theta):
+    """The shift's end, moving with θ: in the push past its torque zero for kind 0."""
+    return 0.3 + 0.5 * theta[0]
 
 
-def stepwise(theta, kind):
+def nodes_of(theta, kind, kind_end=0):
+    """Phase `kind`'s `(b, u, tau, q)` and the end piece's `(x, tau, q)` (the shift ending
+    in a phase of `kind_end` at `end_of(θ)`)."""
+    end = (jnp.asarray(kind_end), end_of(theta))
+    phases, end_nodes = shift_nodes(task_of(theta), OPERATOR, PIECES, NODES, ROOTS,
+                                    (None, None), end)  # fmt: skip
+    return phases[kind][:4], end_nodes
+
+
+def stepwise(theta, kind, kind_end=0):
     """The same outputs, differentiated by JAX step by step."""
     task = task_of(theta)
-    b = breakpoints(torque_zeros(task, OPERATOR, kind, ROOTS)[0], PIECES)
-    u = samples_of(b, NODES)
-    tau, q = jax.vmap(lambda v: phase_torque(task, OPERATOR, kind, v, angles=True))(u)
-    return b, u, tau, q
+
+    def at(u, k):
+        return jax.vmap(lambda v: phase_torque(task, OPERATOR, k, v, angles=True))(u)
+
+    bs = [breakpoints(torque_zeros(task, OPERATOR, k, ROOTS)[0], PIECES) for k in (0, 1)]
+    u = samples_of(bs[kind], NODES)
+    x = end_samples(end_start(*bs, kind_end, end_of(theta))[1], end_of(theta), NODES)
+    return (bs[kind], u, *at(u, kind)), (x, *at(x, kind_end))
 
 
 @pytest.fixture(scope="module")
 def jitted():
     def jvp_of(fn):
-        return jax.jit(lambda th, v, kind: jax.jvp(lambda t: fn(t, kind), (th,), (v,)),
-                       static_argnums=2)  # fmt: skip
+        return jax.jit(lambda th, v, kind, kind_end: jax.jvp(
+            lambda t: fn(t, kind, kind_end), (th,), (v,)), static_argnums=2)  # fmt: skip
 
     return jax.jit(nodes_of, static_argnums=1), jvp_of(nodes_of), jvp_of(stepwise)
 
 
 def test_samples_are_the_kinematics_at_the_nodes_between_the_zeros(jitted):
     """The breakpoints are the uniform ones and the torque zeros (brentq), sorted; the
-    samples each piece's Lobatto nodes; the torques and angles `phase_torque`'s there."""
+    samples each piece's Lobatto nodes; the end piece's nodes those of [b_p, u_end], b_p the
+    last breakpoint of the shift's last phase at or before u_end (the pull's for a shift
+    that ends in a rest); the torques and angles `phase_torque`'s there."""
     f = jitted[0]
     xi = lobatto_tables(NODES)[0]
     task = task_of(jnp.asarray(THETA0))
+    u_end = float(end_of(THETA0))
+    bs = []
     for kind in (0, 1):
-        b, u, tau, q = (np.asarray(a) for a in f(jnp.asarray(THETA0), kind))
         point = jax.jit(lambda v, kind=kind: phase_torque(task, OPERATOR, kind, v, angles=True))
+        for kind_end in (0, 1, 2):
+            (b, u, tau, q), (x, tau_x, q_x) = (
+                [np.asarray(a) for a in part] for part in f(jnp.asarray(THETA0), kind, kind_end)
+            )  # fmt: skip
+            if min(kind_end, 1) == kind:  # a rest (2) takes the pull's breakpoints
+                p = np.sum(b[1:-1] <= u_end)
+                np.testing.assert_allclose(x, b[p] + (u_end - b[p]) / 2 * (xi + 1), atol=1e-15)
+                for xj, tj, qj in zip(x, tau_x, q_x, strict=True):
+                    t_ref, q_ref = point(xj)
+                    np.testing.assert_allclose(tj, np.asarray(t_ref), rtol=1e-13, atol=1e-12)
+                    np.testing.assert_allclose(qj, np.asarray(q_ref), rtol=1e-13, atol=1e-13)
+        bs.append(b)
         grid = np.linspace(0, 1, 201)
         on_grid = np.stack([np.asarray(point(v)[0]) for v in grid])
         zeros = []
@@ -79,28 +113,34 @@ def test_samples_are_the_kinematics_at_the_nodes_between_the_zeros(jitted):
             t_ref, q_ref = point(ui)
             np.testing.assert_allclose(ti, np.asarray(t_ref), rtol=1e-13, atol=1e-12)
             np.testing.assert_allclose(qi, np.asarray(q_ref), rtol=1e-13, atol=1e-13)
+    assert np.sum((bs[0] > 0.3) & (bs[0] < u_end)) == 1  # the push's end piece starts at a zero
 
 
-@pytest.mark.parametrize("kind", [0, 1])
-def test_tangents_are_the_stepwise_derivative(jitted, kind):
-    """Forward-mode tangents along three directions: equal to JAX's step-by-step derivative
-    of the same computation (1e-10 of each output's scale), and to central differences of
-    the primal (which moves the samples with the zero) to 1e-7."""
+@pytest.mark.parametrize("kind, kind_end", [(0, 0), (1, 1), (1, 2)])
+def test_tangents_are_the_stepwise_derivative(jitted, kind, kind_end):
+    """Forward-mode tangents along three directions, of a phase's outputs and of the end
+    piece's (ending in the push, at a moving zero; in the pull; in a rest): equal to JAX's
+    step-by-step derivative of the same computation (1e-10 of each output's scale), and to
+    central differences of the primal (which moves the samples with the zero) to 1e-7."""
     f, jvp, jvp_stepwise = jitted
     th = jnp.asarray(THETA0)
     for v, h in DIRECTIONS:
         v = jnp.asarray(v)
-        (_, got), (_, want) = jvp(th, v, kind), jvp_stepwise(th, v, kind)
-        hi, lo = f(th + h * v, kind), f(th - h * v, kind)
-        for name, a, b, p, m in zip("b u tau q".split(), got, want, hi, lo, strict=True):
+        (_, got), (_, want) = jvp(th, v, kind, kind_end), jvp_stepwise(th, v, kind, kind_end)
+        hi, lo = f(th + h * v, kind, kind_end), f(th - h * v, kind, kind_end)
+        names = "b u tau q x tau_x q_x".split()
+        flat = (jax.tree.leaves(t) for t in (got, want, hi, lo))
+        for name, a, b, p, m in zip(names, *flat, strict=True):
             a, b = np.asarray(a), np.asarray(b)
             fd = (np.asarray(p) - np.asarray(m)) / (2 * h)
             scale = np.max(np.abs(b), axis=0) + 1e-3
             assert np.all(np.abs(a - b) <= 1e-10 * scale), name
             assert np.all(np.abs(a - fd) <= 1e-7 * scale), name
         if kind == 0:  # the zero moves, and with it the samples of its two pieces
-            assert np.sum(np.abs(np.asarray(got[0])) > 1e-3) == 1
-            assert np.sum(np.abs(np.asarray(got[1])) > 1e-3) >= 2 * (NODES - 1) - 1
+            assert np.sum(np.abs(np.asarray(got[0][0])) > 1e-3) == 1
+            assert np.sum(np.abs(np.asarray(got[0][1])) > 1e-3) >= 2 * (NODES - 1) - 1
+        if kind_end == 0 and v[0] != 0:  # the end piece's start is the moving zero
+            assert abs(float(got[1][0][0])) > 1e-3
 
 
 def test_a_zero_s_own_torque_does_not_move(jitted):
@@ -108,24 +148,28 @@ def test_a_zero_s_own_torque_does_not_move(jitted):
     tangent is 0 (to rounding), while the shoulder's there is not."""
     f, jvp, _ = jitted
     th = jnp.asarray(THETA0)
-    _, u, tau, _ = (np.asarray(a) for a in f(th, 0))
+    _, u, tau, _ = (np.asarray(a) for a in f(th, 0, 0)[0])
     i = int(np.argmin(np.abs(tau[:, 1])))
     assert abs(tau[i, 1]) < 1e-10 and 0 < u[i] < 1
     for v in np.eye(3):
-        dtau = np.asarray(jvp(th, jnp.asarray(v), 0)[1][2])
+        dtau = np.asarray(jvp(th, jnp.asarray(v), 0, 0)[1][0][2])
         assert abs(dtau[i, 1]) <= 1e-12 * np.max(np.abs(dtau[:, 1]))
         assert abs(dtau[i, 0]) > 1e-6 * np.max(np.abs(dtau[:, 0]))
 
 
 @pytest.mark.slow  # a second-order program: ≈ 15 s to compile
 def test_reverse_mode_and_second_order():
-    """`jax.grad` of a scalar of the outputs equals `jax.jacfwd`; its Jacobian (forward over
-    reverse) equals central differences of the gradient to 1e-6, and is symmetric."""
-    w = np.random.default_rng(0).standard_normal(((PIECES + ROOTS) * (NODES - 1) + 1, 2))
+    """`jax.grad` of a scalar of the outputs (a phase's and the end piece's) equals
+    `jax.jacfwd`; its Jacobian (forward over reverse) equals central differences of the
+    gradient to 1e-6, and is symmetric."""
+    rng = np.random.default_rng(0)
+    w = rng.standard_normal(((PIECES + ROOTS) * (NODES - 1) + 1, 2))
+    w_end = rng.standard_normal((NODES, 2))
 
     def scalar(theta):
-        _, u, tau, q = nodes_of(theta, 0)
-        return jnp.sum(w * tau) + jnp.sum(jnp.cos(q)) + jnp.sum(u**2)
+        (_, u, tau, q), (x, tau_x, q_x) = nodes_of(theta, 0)
+        return (jnp.sum(w * tau) + jnp.sum(jnp.cos(q)) + jnp.sum(u**2)
+                + jnp.sum(w_end * tau_x) + jnp.sum(jnp.sin(q_x)) + jnp.sum(x**3))  # fmt: skip
 
     th = jnp.asarray(THETA0)
     g = jax.jit(jax.grad(scalar))
@@ -146,5 +190,5 @@ def test_vmap_equals_a_loop(jitted):
     v = jnp.asarray([1.0, 0.5, -0.2])
     batched = jax.jit(jax.vmap(lambda t: jax.jvp(lambda s: nodes_of(s, 0), (t,), (v,))))(thetas)
     for i, th in enumerate(thetas):
-        for a, b in zip(jax.tree.leaves(batched), jax.tree.leaves(jvp(th, v, 0)), strict=True):
+        for a, b in zip(jax.tree.leaves(batched), jax.tree.leaves(jvp(th, v, 0, 0)), strict=True):
             np.testing.assert_allclose(np.asarray(a)[i], np.asarray(b), rtol=1e-13, atol=1e-13)

@@ -28,7 +28,7 @@ def test_end_piece_integrates_the_last_phase_to_the_shift_s_end():
     it is told) of the pointwise integrand, and `sample` itself: shifts that end before
     and after a torque zero, at a phase's start and at its end."""
     import jaxfatigue as jf
-    from jaxfatigue._solve._phase_samples import NODES, end_piece, phase_samples, sample
+    from jaxfatigue._solve._phase_samples import NODES, sample, shift_samples
 
     # A layout whose shoulder torque changes sign in the push, at u = 0.4488 (the zero cuts
     # a piece; u_end = 0.47 ends in the piece from it). 16 pieces per phase, so that the
@@ -39,10 +39,9 @@ def test_end_piece_integrates_the_last_phase_to_the_shift_s_end():
 
     @jax.jit
     def phases_and_end(kind, u_end):
-        phases = [
-            phase_samples(task, operator, strength, k, "phase", None, 16, NODES, 4) for k in (0, 1)
-        ]
-        end = end_piece(task, operator, strength, phases, kind, u_end, "phase", None, NODES)
+        phases, end = shift_samples(
+            task, operator, strength, "phase", None, 16, NODES, 4, end=(kind, u_end)
+        )  # fmt: skip
         return jnp.where(kind == 0, phases[0].b, phases[1].b), end
 
     @jax.jit

@@ -1,59 +1,74 @@
-"""A phase's joint torques and angles at its samples, differentiated in one pass of the
-kinematics per direction instead of three.
+"""The joint torques and angles at a shift's samples (both phases', and the end piece's),
+with their derivative written out: one forward-mode pass of the kinematics over every
+sample and every direction at once.
 
 The samples sit at Gauss–Lobatto nodes of pieces cut at the torque zeros, so they move when
 the layout does. Differentiated step by step, that is the kinematics' derivative along the
 samples' motion (itself from each zero's implicit derivative, a separate evaluation of the
 torque's derivative in the layout at the zero, and of its slope there), combined with the
-derivative at fixed samples. [`phase_nodes`][] writes the same derivative out from two
-passes over the samples:
+derivative at fixed samples, once per phase and once more for the end piece, and in reverse
+mode each run backwards. [`shift_nodes`][] writes the same derivative out:
 
-- `∂f/∂θ · dθ` at fixed samples (the layout's direction), and `∂f/∂u` (the slope along the
-  phase; in reverse mode a stored residual, not transposed);
+- one `jax.jvp` of the kinematics, vmapped over the samples of both phases and of the end
+  piece and over the directions (along the phase `u`, and along each float of the task and
+  operator), gives `∂f/∂u` and the explicit Jacobian `∂f/∂θ`. The tangent at fixed samples
+  is then a contraction `∂f/∂θ · dθ`, which reverse mode transposes by reading the stored
+  Jacobian instead of running the chain backwards;
 - a zero `x` of joint `j` (a sample: a breakpoint) moves by
-  `dx = −(∂τ_j/∂θ · dθ) / (∂τ_j/∂u)` (the implicit function theorem), both read from those
-  passes at the zero's sample;
-- a sample moves with its piece's ends, linearly in the node's place, and changes by
+  `dx = −(∂τ_j/∂θ · dθ) / (∂τ_j/∂u)` (the implicit function theorem), both read at the
+  zero's sample;
+- a sample moves with its piece's ends, linearly in the node's place (the end piece's with
+  its start, a breakpoint, and the shift's end `u_end`), and changes by
   `∂f/∂θ · dθ + ∂f/∂u · du`.
 
-That is the derivative of the computed function, exactly (every order: the rule is written
-with this function itself), for about 20 % fewer instructions in the reverse-mode program of
-`periodic_summary` than differentiating the steps. A zero's own torque has tangent 0 at its
-sample, to rounding.
+That is the derivative of the computed function, exactly, at every order: the rule is
+written with this function itself, and its breakpoints and samples come from a call of it,
+so that differentiating the rule again moves them too. A zero's own torque has tangent 0 at
+its sample, to rounding.
 """
 
 import functools
 
 import jax
 import jax.numpy as jnp
+import numpy as np
+from jax.flatten_util import ravel_pytree
 
 from .._body._pointwise import phase_torque
+from .._task._trajectory import PULL, PUSH
 from ._quadrature import lobatto_tables, sorted_small, zero_guesses
 
+KINDS = (PUSH, PULL)
 
-def phase_nodes(task, operator, kind, pieces: int, nodes: int, max_roots: int, scan=None):
-    """A phase's breakpoints, samples, and the joint torques and angles there.
 
-    **Arguments:** `task`, `operator`; `kind` (static: push or pull); `pieces` uniform pieces,
-    `nodes` Gauss–Lobatto nodes each, cut at up to `max_roots` torque zeros; `scan`, the
-    phase's torques at the sign scan's points (see `sign_scans`), if known.
+def shift_nodes(task, operator, pieces: int, nodes: int, max_roots: int, scans, end=None):
+    """Both phases' breakpoints, samples, and the joint torques and angles there, and, if
+    `end = (kind_end, u_end)` is given, the same at the end piece's nodes.
 
-    **Returns:** `(b, u, tau, q, too_many)`: the breakpoints `(P + 1,)` (the uniform ones
-    and the zeros, sorted; `P = pieces + max_roots`), the samples `(S,)` (each piece's nodes
-    but its last, then `b_P`; `S = P (nodes − 1) + 1`), the torques `[τs, τe]` (N·m) and
-    angles `[θs, θe]` (rad) there `(S, 2)` each, and whether the phase had more sign changes
-    than `max_roots`.
+    **Arguments:** `task`, `operator`; `pieces` uniform pieces per phase, `nodes`
+    Gauss–Lobatto nodes each, cut at up to `max_roots` torque zeros; `scans`, the push's
+    and the pull's torques at the sign scan's points (see `sign_scans`), or `(None, None)`;
+    `end`: the phase kind at the shift's end and its normalised time there (from
+    `_phase_samples.locate`).
+
+    **Returns:** `(phases, end_nodes)`. `phases`: per phase (push, pull) `(b, u, tau, q,
+    too_many)`: the breakpoints `(P + 1,)` (the uniform ones and the zeros, sorted;
+    `P = pieces + max_roots`), the samples `(S,)` (each piece's nodes but its last, then
+    `b_P`; `S = P (nodes − 1) + 1`), the torques `[τs, τe]` (N·m) and angles `[θs, θe]`
+    (rad) there `(S, 2)` each, and whether the phase had more sign changes than
+    `max_roots`. `end_nodes`: `(x, tau, q)` at the `nodes` Gauss–Lobatto nodes of
+    [`end_start`][]'s piece from its start to `u_end` (None without `end`).
     """
-    guess, joint, found, too_many = zero_guesses(task, operator, kind, max_roots, scan)
-
-    def kinematics(u):
-        return jax.vmap(lambda v: phase_torque(task, operator, kind, v, angles=True))(u)
-
-    n_samples = (pieces + max_roots) * (nodes - 1) + 1
-    conv, consts = jax.closure_convert(kinematics, jnp.zeros(n_samples))  # for the shape
+    zeros = [
+        zero_guesses(task, operator, k, max_roots, s) for k, s in zip(KINDS, scans, strict=True)
+    ]
+    guess, joint, found, too_many = (jnp.stack(z) for z in zip(*zeros, strict=True))
     joint = joint.astype(jnp.result_type(float))  # hoisted by the rule as a float
-    b, u, tau, q = _nodes(conv, pieces, nodes, guess, joint, found, *consts)
-    return b, u, tau, q, too_many
+    with_end = end is not None
+    kind_end, u_end = end if with_end else (jnp.asarray(PUSH), jnp.asarray(0.0))
+    out = _shift(pieces, nodes, with_end, guess, joint, found, kind_end, u_end, task, operator)
+    phases = tuple((*out[i], too_many[i]) for i in range(2))
+    return phases, (out[2] if with_end else None)
 
 
 def breakpoints(roots, pieces: int):
@@ -70,25 +85,82 @@ def samples_of(b, nodes: int):
     return jnp.concatenate([x[:, :-1].reshape(-1), b[-1:]])
 
 
+def end_start(b_push, b_pull, kind_end, u_end):
+    """The piece of the shift's last phase that holds `u_end`: a one-hot `(P,)` over the
+    pieces of that phase's breakpoints `b` `(P + 1,)` (the pull's for a shift that ends in
+    a rest), and its start `b_p` (picked by one-hot sums: see `_crossings`)."""
+    b = jnp.where(kind_end == PUSH, b_push, b_pull)
+    hot = np.arange(b.shape[0] - 1) == jnp.sum(b[1:-1] <= u_end)
+    return hot, jnp.sum(jnp.where(hot, b[:-1], 0.0))
+
+
+def end_samples(a, u_end, nodes: int):
+    """The Gauss–Lobatto nodes `(nodes,)` of `[a, u_end]` (linear in both ends)."""
+    return a + (u_end - a) / 2 * (jnp.asarray(lobatto_tables(nodes)[0]) + 1.0)
+
+
+def _kinematics(u, kinds, task, operator):
+    """The torques and angles `(S, 2)` each at samples `u` `(S,)` of phase kind `kinds`:
+    one, static (a Python int) or traced, or one per sample `(S,)`."""
+    if isinstance(kinds, int) or jnp.ndim(kinds) == 0:
+        return jax.vmap(lambda v: phase_torque(task, operator, kinds, v, angles=True))(u)
+    return jax.vmap(lambda v, k: phase_torque(task, operator, k, v, angles=True))(u, kinds)
+
+
 @functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1, 2))
-def _nodes(conv, pieces, nodes, guess, joint, found, *consts):
-    b = breakpoints(guess, pieces)  # `guess` is 1 in the empty slots
-    u = samples_of(b, nodes)
-    tau, q = conv(u, *consts)
-    return b, u, tau, q
+def _shift(pieces, nodes, with_end, guess, joint, found, kind_end, u_end, task, operator):
+    phases = []
+    for i, kind in enumerate(KINDS):
+        b = breakpoints(guess[i], pieces)  # `guess` is 1 in the empty slots
+        u = samples_of(b, nodes)
+        phases.append((b, u, *_kinematics(u, kind, task, operator)))
+    if not with_end:
+        return phases[0], phases[1], ()
+    x = end_samples(end_start(phases[0][0], phases[1][0], kind_end, u_end)[1], u_end, nodes)
+    return phases[0], phases[1], (x, *_kinematics(x, kind_end, task, operator))
 
 
-@_nodes.defjvp
-def _nodes_jvp(conv, pieces, nodes, primals, tangents):
-    guess, joint, found, *consts = primals
-    b, u, tau, q = _nodes(conv, pieces, nodes, guess, joint, found, *consts)
-    _, (dtau, dq) = jax.jvp(lambda *c: conv(u, *c), tuple(consts), tuple(tangents[3:]))
+@_shift.defjvp
+def _shift_jvp(pieces, nodes, with_end, primals, tangents):
+    guess, joint, found, kind_end, u_end, task, operator = primals
+    d_u_end, d_task, d_operator = tangents[4:]
+    # Breakpoints and samples from the function itself, so that differentiating this rule
+    # again (second order) moves them with the zeros.
+    *phases, end = _shift(pieces, nodes, with_end, *primals)
+    u_all = [ph[1] for ph in phases] + ([end[0]] if with_end else [])
+    kinds = jnp.concatenate(
+        [
+            jnp.full(u.shape, k)
+            for u, k in zip(u_all, (*KINDS, kind_end)[: len(u_all)], strict=True)
+        ]
+    )
+    f, f_u, f_c = _two_directions(
+        lambda v, t, o: _kinematics(v, kinds, t, o), jnp.concatenate(u_all), (task, operator),
+        (d_task, d_operator),
+    )  # fmt: skip
+    split = np.cumsum([u.shape[0] for u in u_all])[:-1]
+    f, f_u, f_c = ([jnp.split(a, split) for a in parts] for parts in (f, f_u, f_c))
 
+    out, d_out, d_b = [], [], []
+    for i, (b, u, _, _) in enumerate(phases):
+        db = _breakpoint_motion(b, guess[i], joint[i], found[i], f_c[0][i], f_u[0][i], nodes)
+        du = samples_of(db, nodes)  # the samples are linear in the breakpoints
+        out.append((b, u, f[0][i], f[1][i]))
+        d_out.append((db, du, *_moved(f_c, f_u, i, du)))
+        d_b.append(db)
+    if not with_end:
+        return (*out, ()), (*d_out, ())
+    hot, _ = end_start(phases[0][0], phases[1][0], kind_end, u_end)
+    d_a = jnp.sum(jnp.where(hot, jnp.where(kind_end == PUSH, d_b[0], d_b[1])[:-1], 0.0))
+    dx = end_samples(d_a, d_u_end, nodes)  # linear in both ends
+    return (*out, (end[0], f[0][2], f[1][2])), (*d_out, (dx, *_moved(f_c, f_u, 2, dx)))
+
+
+def _breakpoint_motion(b, guess, joint, found, dtau, tau_u, nodes):
+    """The breakpoints' tangent `(P + 1,)`: each zero's `dx = −dτ_j / (∂τ_j/∂u)` at its
+    sample (the start of the piece of nonzero width that begins at it), 0 elsewhere."""
     n_p = b.shape[0] - 1
-    half = (b[1:] - b[:-1]) / 2  # (P,)
-    wide = half > 0
-    _, (tau_u, q_u) = jax.jvp(lambda v: conv(v, *consts), (u,), (jnp.ones_like(u),))
-    # Each zero's piece (the one that starts at it, of nonzero width) and its joint.
+    wide = b[1:] > b[:-1]
     hot = (b[None, :-1] == guess[:, None]) & wide[None, :] & found[:, None]  # (R, P)
     elbow = (joint > 0)[:, None]
     starts = dtau[: n_p * (nodes - 1) : nodes - 1]  # (P, 2): the θ-part at each b_p
@@ -99,8 +171,42 @@ def _nodes_jvp(conv, pieces, nodes, primals, tangents):
     s_root = jnp.sum(jnp.where(hot, s_start, 0.0), axis=1)
     ok = jnp.any(hot, axis=1) & jnp.isfinite(s_root) & (s_root != 0)
     dx = jnp.where(ok, -d_root / jnp.where(ok, s_root, 1.0), 0.0)  # (R,)
-    db = jnp.concatenate([jnp.sum(jnp.where(hot, dx[:, None], 0.0), axis=0), jnp.zeros(1)])
-    du = samples_of(db, nodes)  # the samples are linear in the breakpoints
-    dtau = dtau + tau_u * du[:, None]
-    dq = dq + q_u * du[:, None]
-    return (b, u, tau, q), (db, du, dtau, dq)
+    return jnp.concatenate([jnp.sum(jnp.where(hot, dx[:, None], 0.0), axis=0), jnp.zeros(1)])
+
+
+def _moved(f_c, f_u, i, du):
+    """The tangents of the torques and angles of sample set `i`: at fixed samples, plus
+    their slope along the phase times the samples' motion `du`."""
+    return tuple(c[i] + s[i] * du[:, None] for c, s in zip(f_c, f_u, strict=True))
+
+
+def _two_directions(fn, u, params, d_params):
+    """`fn(u, *params)` (vectorised over the samples `u` `(S,)`; a tuple of arrays
+    `(S, ...)`), its derivative along the samples `∂f/∂u` (each sample's own), and its
+    change along the tangents `d_params` at fixed samples `∂f/∂θ · dθ`, from one
+    forward-mode pass over every direction at once: `u`'s and each float scalar's of
+    `params`.
+
+    The Jacobian `∂f/∂θ` is explicit `(S, ..., n)`, so the tangent is a contraction: in
+    reverse mode its transpose reads that stored array instead of running each sample's
+    computation backwards (which XLA forms again inside each consumer of the cotangents).
+    `n`, the float scalars of `params` (20 for a task and an operator), sets only the
+    width of the pass, not the size of the program."""
+    leaves, treedef = jax.tree.flatten(params)
+    d_leaves = treedef.flatten_up_to(d_params)
+    floats = [i for i, x in enumerate(leaves) if jnp.issubdtype(jnp.result_type(x), jnp.inexact)]
+    flat, unravel = ravel_pytree([leaves[i] for i in floats])
+    d_flat, _ = ravel_pytree([d_leaves[i] for i in floats])
+
+    def f(v, c):
+        full = list(leaves)
+        for i, x in zip(floats, unravel(c), strict=True):
+            full[i] = x
+        return fn(v, *jax.tree.unflatten(treedef, full))
+
+    def direction(d_u, d_c):
+        return jax.jvp(f, (u, flat), (jnp.full_like(u, d_u), d_c))
+
+    units = jnp.eye(flat.shape[0] + 1, dtype=flat.dtype)  # row 0: along u; 1 + i: scalar i
+    out, cols = jax.vmap(direction, out_axes=(None, -1))(units[:, 0], units[:, 1:])
+    return out, tuple(c[..., 0] for c in cols), tuple(c[..., 1:] @ d_flat for c in cols)

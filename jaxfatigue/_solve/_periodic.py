@@ -47,9 +47,9 @@ from ._phase_samples import PIECES as PIECES
 from ._phase_samples import PhaseSamples, in_last_cycle
 from ._phase_samples import both_phases as _both_phases
 from ._phase_samples import columns as _columns
-from ._phase_samples import end_piece as _end_piece
 from ._phase_samples import locate as _locate
 from ._phase_samples import peaks as _peaks
+from ._phase_samples import shift_samples as _shift_samples
 from ._quadrature import (
     first_fall,
     horner,
@@ -294,11 +294,12 @@ def _periodic_summary(
     mvc_c = _initial_mvc(task, operator, strength, mvc)
     k = model.k_per_second  # (2, 1)
     c_end, kind_end, u_end = _locate(task, task.duration)
-    phases = _both_phases(task, operator, strength, mode, mvc_c, pieces, nodes, max_roots)
-    push, pull = phases
     # The last phase to the shift's end: one piece of the phase that holds it, rather than a
     # breakpoint at the end in both phases.
-    end = _end_piece(task, operator, strength, phases, kind_end, u_end, mode, mvc_c, nodes)
+    phases, end = _shift_samples(
+        task, operator, strength, mode, mvc_c, pieces, nodes, max_roots, end=(kind_end, u_end)
+    )  # fmt: skip
+    push, pull = phases
     durations = (task.t_push, task.t_pull)
     per_cycle = task.t_push * push.total + task.t_pull * pull.total  # s
     offsets = (jnp.zeros((2, 2)), task.t_push * push.total)

@@ -5,14 +5,13 @@ time falls in the shift, and the groups' peak loads."""
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
 from .._body._pointwise import phase_torque
 from .._task._groups import group_loads, working_groups
 from .._task._trajectory import PULL, PUSH, REST, Task
-from ._node_motion import phase_nodes
-from ._quadrature import cumulative_integral, lobatto_tables, sign_scans
+from ._node_motion import end_start, shift_nodes
+from ._quadrature import cumulative_integral, sign_scans
 from ._summary import FLAG_MVC, FLAG_ROOTS
 
 #: Default quadrature: uniform pieces per phase and Gauss–Lobatto nodes per piece (ends
@@ -42,10 +41,9 @@ class PhaseSamples(eqx.Module):
     flags: Int[Array, ""]
 
 
-def phase_samples(
-    task, operator, strength, kind, mode, mvc_c, pieces, nodes, max_roots, scan=None
-):
-    b, u, tau, q, too_many = phase_nodes(task, operator, kind, pieces, nodes, max_roots, scan)
+def phase_samples(b, u, tau, q, too_many, strength, kind, mode, mvc_c, nodes):
+    """A phase's [`PhaseSamples`][] from its breakpoints `b`, samples `u`, and the torques
+    `tau` and angles `q` there, as [`shift_nodes`][] gives them."""
     half = (b[1:] - b[:-1]) / 2
     n_p = b.shape[0] - 1
     load, mvc, active = jax.vmap(lambda t, a: at_sample(t, a, strength, kind, mode, mvc_c))(tau, q)
@@ -57,13 +55,25 @@ def phase_samples(
 
 
 def both_phases(task, operator, strength, mode, mvc_c, pieces, nodes, max_roots):
+    """The push's and the pull's [`PhaseSamples`][] (see [`shift_samples`][])."""
+    return shift_samples(task, operator, strength, mode, mvc_c, pieces, nodes, max_roots)[0]
+
+
+def shift_samples(task, operator, strength, mode, mvc_c, pieces, nodes, max_roots, end=None):
     """The push's and the pull's [`PhaseSamples`][], their sign scans from one evaluation of
-    the kinematics ([`sign_scans`][])."""
+    the kinematics ([`sign_scans`][]), and, if `end = (kind_end, u_end)` (from
+    [`locate`][]) is given, the shift's [`EndPiece`][] (else None). The kinematics at all
+    their samples come from one [`shift_nodes`][], whose derivative is one forward-mode
+    pass over all of them."""
     scans = sign_scans(task, operator)
-    return tuple(
-        phase_samples(task, operator, strength, kind, mode, mvc_c, pieces, nodes, max_roots, scan)
-        for kind, scan in zip((PUSH, PULL), scans, strict=True)
+    per_phase, end_nodes = shift_nodes(task, operator, pieces, nodes, max_roots, scans, end)
+    phases = tuple(
+        phase_samples(*n, strength, kind, mode, mvc_c, nodes)
+        for kind, n in zip((PUSH, PULL), per_phase, strict=True)
     )
+    if end is None:
+        return phases, None
+    return phases, end_piece(strength, phases, *end, end_nodes, mode, mvc_c, nodes)
 
 
 def sample(task, operator, strength, kind, u, mode, mvc_c):
@@ -96,26 +106,22 @@ class EndPiece(eqx.Module):
         return self.cum[-1]
 
 
-def end_piece(task, operator, strength, phases, kind_end, u_end, mode, mvc_c, nodes):
+def end_piece(strength, phases, kind_end, u_end, end_nodes, mode, mvc_c, nodes):
     """The [`EndPiece`][] of `phases` (push, pull; their samples cut at the torque zeros
-    only). The phase's integral to `u_end` is its integral to the piece's start plus a
+    only), from the kinematics `end_nodes = (x, tau, q)` at its nodes ([`shift_nodes`][]).
+    The phase's integral to `u_end` is its integral to the piece's start plus a
     Gauss–Lobatto rule on the rest: the integrand is smooth there, so this is as exact as
     a breakpoint at `u_end` in both phases' samples, for 6 samples of one phase instead of 5
     in each phase (under `vmap` every case pays for every phase). A shift that ends in a
     rest gives a piece of zero width at the phase's start, where no group works."""
     push, pull = phases
-    is_push = kind_end == PUSH
-    b = jnp.where(is_push, push.b, pull.b)
-    cum_b = jnp.where(is_push, push.cum[:: nodes - 1], pull.cum[:: nodes - 1])  # (P+1, 2, 2)
-    # The piece [b_p, b_p+1] that holds u_end, picked by one-hot sums (see `_crossings`).
-    hot = np.arange(b.shape[0] - 1) == jnp.sum(b[1:-1] <= u_end)
-    a = jnp.sum(jnp.where(hot, b[:-1], 0.0))
-    cum_a = jnp.sum(jnp.where(hot[:, None, None], cum_b[:-1], 0.0), axis=0)
+    x, tau, q = end_nodes
+    hot, a = end_start(push.b, pull.b, kind_end, u_end)
+    cum_b = jnp.where(kind_end == PUSH, push.cum[:: nodes - 1], pull.cum[:: nodes - 1])
+    cum_a = jnp.sum(jnp.where(hot[:, None, None], cum_b[:-1], 0.0), axis=0)  # (2, 2)
     half = (u_end - a) / 2
-    x = a + half * (jnp.asarray(lobatto_tables(nodes)[0]) + 1.0)
-    load, mvc, active = jax.vmap(
-        lambda ui: sample(task, operator, strength, kind_end, ui, mode, mvc_c)
-    )(x)
+    at = jax.vmap(lambda t, angles: at_sample(t, angles, strength, kind_end, mode, mvc_c))
+    load, mvc, active = at(tau, q)
     g = jnp.where(active, load / mvc, 0.0)
     _, cum = cumulative_integral(g[None], half[None], nodes)
     return EndPiece(x, load, mvc, active, cum_a + cum)
