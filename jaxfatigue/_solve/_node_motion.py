@@ -109,31 +109,55 @@ def _kinematics(u, kinds, task, operator):
 
 @functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1, 2))
 def _shift(pieces, nodes, with_end, guess, joint, found, kind_end, u_end, task, operator):
+    places = _places(pieces, nodes, with_end, guess, joint, found, kind_end, u_end, task, operator)
+    kinds = (*KINDS, kind_end)
+    return tuple(
+        (*p, *_kinematics(p[-1], k, task, operator)) if p else ()
+        for p, k in zip(places, kinds, strict=True)
+    )
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1, 2))
+def _places(pieces, nodes, with_end, guess, joint, found, kind_end, u_end, task, operator):
+    """`((b, u) push, (b, u) pull, (x,) end)`: the breakpoints and samples (the end
+    piece's nodes; none without the end). The same derivative as [`_shift`][]'s; a
+    function of its own so that `_shift`'s rule can call it for places that the second
+    order moves, without the kinematics there again."""
     phases = []
-    for i, kind in enumerate(KINDS):
+    for i in range(len(KINDS)):
         b = breakpoints(guess[i], pieces)  # `guess` is 1 in the empty slots
-        u = samples_of(b, nodes)
-        phases.append((b, u, *_kinematics(u, kind, task, operator)))
+        phases.append((b, samples_of(b, nodes)))
     if not with_end:
-        return phases[0], phases[1], ()
-    x = end_samples(end_start(phases[0][0], phases[1][0], kind_end, u_end)[1], u_end, nodes)
-    return phases[0], phases[1], (x, *_kinematics(x, kind_end, task, operator))
+        return (*phases, ())
+    a = end_start(phases[0][0], phases[1][0], kind_end, u_end)[1]
+    return (*phases, (end_samples(a, u_end, nodes),))
 
 
 @_shift.defjvp
 def _shift_jvp(pieces, nodes, with_end, primals, tangents):
+    places, d_places, f, d_f = _motion(pieces, nodes, with_end, primals, tangents)
+    out = tuple((*p, *fi) for p, fi in zip(places, f, strict=True))
+    return out, tuple((*dp, *dfi) for dp, dfi in zip(d_places, d_f, strict=True))
+
+
+@_places.defjvp
+def _places_jvp(pieces, nodes, with_end, primals, tangents):
+    places, d_places, _, _ = _motion(pieces, nodes, with_end, primals, tangents)
+    return places, d_places
+
+
+def _motion(pieces, nodes, with_end, primals, tangents):
+    """The places (breakpoints, samples, end nodes) and their tangents, and the torques
+    and angles there and theirs: per sample set (push, pull, end) a tuple each (the end's
+    empty without the end)."""
     guess, joint, found, kind_end, u_end, task, operator = primals
     d_u_end, d_task, d_operator = tangents[4:]
-    # Breakpoints and samples from the function itself, so that differentiating this rule
-    # again (second order) moves them with the zeros.
-    *phases, end = _shift(pieces, nodes, with_end, *primals)
-    u_all = [ph[1] for ph in phases] + ([end[0]] if with_end else [])
-    kinds = jnp.concatenate(
-        [
-            jnp.full(u.shape, k)
-            for u, k in zip(u_all, (*KINDS, kind_end)[: len(u_all)], strict=True)
-        ]
-    )
+    # The places from the function itself, so that differentiating this rule again (second
+    # order) moves them with the zeros.
+    places = _places(pieces, nodes, with_end, *primals)
+    u_all = [p[-1] for p in places if p]
+    kinds = (*KINDS, kind_end)[: len(u_all)]
+    kinds = jnp.concatenate([jnp.full(u.shape, k) for u, k in zip(u_all, kinds, strict=True)])
     f, f_u, f_c = _two_directions(
         lambda v, t, o: _kinematics(v, kinds, t, o), jnp.concatenate(u_all), (task, operator),
         (d_task, d_operator),
@@ -141,19 +165,21 @@ def _shift_jvp(pieces, nodes, with_end, primals, tangents):
     split = np.cumsum([u.shape[0] for u in u_all])[:-1]
     f, f_u, f_c = ([jnp.split(a, split) for a in parts] for parts in (f, f_u, f_c))
 
-    out, d_out, d_b = [], [], []
-    for i, (b, u, _, _) in enumerate(phases):
+    d_places, d_b = [], []
+    for i, (b, _) in enumerate(places[:2]):
         db = _breakpoint_motion(b, guess[i], joint[i], found[i], f_c[0][i], f_u[0][i], nodes)
-        du = samples_of(db, nodes)  # the samples are linear in the breakpoints
-        out.append((b, u, f[0][i], f[1][i]))
-        d_out.append((db, du, *_moved(f_c, f_u, i, du)))
+        d_places.append((db, samples_of(db, nodes)))  # the samples are linear in `b`
         d_b.append(db)
-    if not with_end:
-        return (*out, ()), (*d_out, ())
-    hot, _ = end_start(phases[0][0], phases[1][0], kind_end, u_end)
-    d_a = jnp.sum(jnp.where(hot, jnp.where(kind_end == PUSH, d_b[0], d_b[1])[:-1], 0.0))
-    dx = end_samples(d_a, d_u_end, nodes)  # linear in both ends
-    return (*out, (end[0], f[0][2], f[1][2])), (*d_out, (dx, *_moved(f_c, f_u, 2, dx)))
+    if with_end:
+        hot, _ = end_start(places[0][0], places[1][0], kind_end, u_end)
+        d_a = jnp.sum(jnp.where(hot, jnp.where(kind_end == PUSH, d_b[0], d_b[1])[:-1], 0.0))
+        d_places.append((end_samples(d_a, d_u_end, nodes),))  # linear in both ends
+    else:
+        d_places.append(())
+    n = len(u_all)
+    d_f = [_moved(f_c, f_u, i, d_places[i][-1]) for i in range(n)] + [()] * (3 - n)
+    f = [(f[0][i], f[1][i]) for i in range(n)] + [()] * (3 - n)
+    return places, tuple(d_places), f, d_f
 
 
 def _breakpoint_motion(b, guess, joint, found, dtau, tau_u, nodes):
