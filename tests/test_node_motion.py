@@ -192,3 +192,40 @@ def test_vmap_equals_a_loop(jitted):
     for i, th in enumerate(thetas):
         for a, b in zip(jax.tree.leaves(batched), jax.tree.leaves(jvp(th, v, 0, 0)), strict=True):
             np.testing.assert_allclose(np.asarray(a)[i], np.asarray(b), rtol=1e-13, atol=1e-13)
+
+
+def test_tangents_in_the_arm_and_in_the_shift_s_end_alone():
+    """The Jacobian pass has a column only for the floats that move (the others' tangents
+    are symbolic zeros): moving only the arm (its upper length and forearm mass), and only
+    the shift's end, gives the step-by-step derivative too (1e-10 of scale)."""
+    import equinox as eqx
+
+    th = jnp.asarray(THETA0)
+
+    def moved(s, which, fn):
+        arm = OPERATOR.arm
+        if which == "arm":
+            arm = eqx.tree_at(lambda a: (a.upper_length, a.fore_mass), arm,
+                              (arm.upper_length + 0.1 * s, arm.fore_mass * (1 + s)))  # fmt: skip
+            operator, u_end = eqx.tree_at(lambda o: o.arm, OPERATOR, arm), end_of(th)
+        else:
+            operator, u_end = OPERATOR, end_of(th) + 0.2 * s
+        task = task_of(th)
+        if fn == "ours":
+            phases, end = shift_nodes(task, operator, PIECES, NODES, ROOTS, (None, None),
+                                      (jnp.asarray(0), u_end))  # fmt: skip
+            return phases[0][:4], end
+        bs = [breakpoints(torque_zeros(task, operator, k, ROOTS)[0], PIECES) for k in (0, 1)]
+        u = samples_of(bs[0], NODES)
+        x = end_samples(end_start(*bs, 0, u_end)[1], u_end, NODES)
+        at = jax.vmap(lambda v: phase_torque(task, operator, 0, v, angles=True))
+        return (bs[0], u, *at(u)), (x, *at(x))
+
+    for which in ("arm", "end"):
+        got, want = (jax.jit(lambda s, w=which, f=f: jax.jvp(lambda t: moved(t, w, f), (s,),
+                                                             (1.0,))[1])(0.0)
+                     for f in ("ours", "stepwise"))  # fmt: skip
+        for a, b in zip(jax.tree.leaves(got), jax.tree.leaves(want), strict=True):
+            a, b = np.asarray(a), np.asarray(b)
+            assert np.all(np.abs(a - b) <= 1e-10 * (np.max(np.abs(b), axis=0) + 1e-3)), which
+        assert np.max(np.abs(np.asarray(got[1][0]))) > 1e-3  # the end's nodes move

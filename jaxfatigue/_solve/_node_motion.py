@@ -32,6 +32,7 @@ import functools
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.custom_derivatives import SymbolicZero
 from jax.flatten_util import ravel_pytree
 
 from .._body._pointwise import phase_torque
@@ -133,14 +134,14 @@ def _places(pieces, nodes, with_end, guess, joint, found, kind_end, u_end, task,
     return (*phases, (end_samples(a, u_end, nodes),))
 
 
-@_shift.defjvp
+@functools.partial(_shift.defjvp, symbolic_zeros=True)
 def _shift_jvp(pieces, nodes, with_end, primals, tangents):
     places, d_places, f, d_f = _motion(pieces, nodes, with_end, primals, tangents)
     out = tuple((*p, *fi) for p, fi in zip(places, f, strict=True))
     return out, tuple((*dp, *dfi) for dp, dfi in zip(d_places, d_f, strict=True))
 
 
-@_places.defjvp
+@functools.partial(_places.defjvp, symbolic_zeros=True)
 def _places_jvp(pieces, nodes, with_end, primals, tangents):
     places, d_places, _, _ = _motion(pieces, nodes, with_end, primals, tangents)
     return places, d_places
@@ -152,6 +153,8 @@ def _motion(pieces, nodes, with_end, primals, tangents):
     empty without the end)."""
     guess, joint, found, kind_end, u_end, task, operator = primals
     d_u_end, d_task, d_operator = tangents[4:]
+    if isinstance(d_u_end, SymbolicZero):
+        d_u_end = jnp.zeros_like(u_end)
     # The places from the function itself, so that differentiating this rule again (second
     # order) moves them with the zeros.
     places = _places(pieces, nodes, with_end, *primals)
@@ -216,11 +219,15 @@ def _two_directions(fn, u, params, d_params):
     The Jacobian `∂f/∂θ` is explicit `(S, ..., n)`, so the tangent is a contraction: in
     reverse mode its transpose reads that stored array instead of running each sample's
     computation backwards (which XLA forms again inside each consumer of the cotangents).
-    `n`, the float scalars of `params` (20 for a task and an operator), sets only the
-    width of the pass, not the size of the program."""
+    `n`, the float scalars of `params` that move (of the 20 of a task and an operator:
+    those whose tangent is not a symbolic zero, 4 when only the hand's path moves), sets
+    only the width of the pass, not the size of the program."""
     leaves, treedef = jax.tree.flatten(params)
     d_leaves = treedef.flatten_up_to(d_params)
-    floats = [i for i, x in enumerate(leaves) if jnp.issubdtype(jnp.result_type(x), jnp.inexact)]
+    floats = [  # the directions that move: a float leaf whose tangent is not a known zero
+        i for i, (x, d) in enumerate(zip(leaves, d_leaves, strict=True))
+        if jnp.issubdtype(jnp.result_type(x), jnp.inexact) and not isinstance(d, SymbolicZero)
+    ]  # fmt: skip
     flat, unravel = ravel_pytree([leaves[i] for i in floats])
     d_flat, _ = ravel_pytree([d_leaves[i] for i in floats])
 
