@@ -195,10 +195,11 @@ def main():
         )
         + ". Trace + compile of the grad over the value's, per round: "
         + ", ".join(f"{x:.2f}×" for x in phases["grad/value wall"])
-        + " wall, "
+        + f" wall (median {statistics.median(phases['grad/value wall']):.2f}×), "
         + ", ".join(f"{x:.2f}×" for x in phases["grad/value cpu"])
-        + " CPU (XLA compiles on both cores: CPU seconds exceed wall seconds; the CPU time "
-        "leaves out what the hypervisor steals on a shared machine).",
+        + f" CPU (median {statistics.median(phases['grad/value cpu']):.2f}×; XLA compiles "
+        "on both cores: CPU seconds exceed wall seconds; the CPU time leaves out what the "
+        "hypervisor steals on a shared machine).",
         "",
         "History of this ratio: the root finders (torque zeros, risk crossings) are "
         "differentiated by the implicit function theorem "
@@ -216,9 +217,19 @@ def main():
         "grad's optimised program went from 22,681 to 18,240 instructions (the value's "
         "7,069), and in 4 alternating rounds of fresh processes against its parent the "
         "grad's trace + compile over the value's went from 2.54–3.13× (median 2.70) to "
-        "2.05–2.45× (median 2.34) in CPU time, 2.46–2.95× to 2.12–2.47× in wall time.",
+        "2.05–2.45× (median 2.34) in CPU time, 2.46–2.95× to 2.12–2.47× in wall time. "
+        "Stop 36 gave the derivative of all of a shift's samples (both phases', the end "
+        "piece's) one rule (`_solve/_node_motion.py::shift_nodes`): one forward-mode pass "
+        "of the kinematics over every sample and direction gives the explicit Jacobian, "
+        "which reverse mode reads instead of running each sample's chain backwards (a "
+        "column only for the inputs that move). The grad's program went from 18,285 to "
+        "10,040 instructions (the value's unchanged), and in 4 alternating rounds of fresh "
+        "processes against stop 35's code the ratio went from 2.37–2.51× (median 2.46) to "
+        "1.69–1.99× (median 1.77) in CPU time; the grad's own trace + compile from "
+        "7.5–7.9 s to 5.1–5.9 s CPU.",
     ]
-    OUT.write_text("\n".join(lines) + "\n")
+    text = "\n".join(lines) + "\n"
+    jf.atomic_write(OUT, lambda tmp: tmp.write_text(text, encoding="utf-8"))  # no half report
     print("\n".join(lines))
 
 
