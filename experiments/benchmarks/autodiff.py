@@ -222,8 +222,10 @@ def main():
         "piece's) one rule (`_solve/_node_motion.py::shift_nodes`): one forward-mode pass "
         "of the kinematics over every sample and direction gives the explicit Jacobian, "
         "which reverse mode reads instead of running each sample's chain backwards (a "
-        "column only for the inputs that move). The grad's program went from 18,285 to "
-        "10,040 instructions (the value's unchanged), and in 4 alternating rounds of fresh "
+        "column only for the inputs that move). The grad's program went from 18,900 to "
+        "10,040 instructions, counted as lines of the optimised HLO text (the value's 7,325 "
+        "and 7,328; stop 35 counted 18,285 and 7,069 another way), and in 4 alternating "
+        "rounds of fresh "
         "processes against stop 35's code the ratio went from 2.37–2.51× (median 2.46) to "
         "1.69–1.99× (median 1.77) in CPU time; the grad's own trace + compile from "
         "7.5–7.9 s to 5.1–5.9 s CPU.",
