@@ -105,7 +105,8 @@ def main():
         "(`lax.map`) rather than vectorised, where every case would pay for the worst.",
         "",
     ]
-    OUT.write_text("\n".join(lines))
+    text = "\n".join(lines)
+    jf.atomic_write(OUT, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     print("\n".join(lines))
 
 

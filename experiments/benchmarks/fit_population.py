@@ -108,7 +108,8 @@ def main():
         "holds near the threshold, or an informative prior on R, are needed first.",
         "",
     ]
-    OUT.write_text("\n".join(lines))
+    text = "\n".join(lines)
+    jf.atomic_write(OUT, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     print("\n".join(lines))
 
 

@@ -93,7 +93,9 @@ def main():
         f"wall time. Merge of the two parts ({n:,} rows, {size:.0f} MB): **{merge:.2f} s** "
         f"(whole process); merged file byte-identical to the single run's: {same}.",
     ]
-    OUT.write_text("\n".join(lines) + "\n")
+    tmp = OUT.with_name(OUT.name + ".tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(OUT)  # atomic: an interrupted run leaves the previous report
     print("\n".join(lines))
 
 

@@ -102,7 +102,8 @@ def main():
         f"reach the task's hand positions; median earliest risk "
         f"{res.percentiles['earliest'][50] / 60:.1f} min.",
     ]
-    OUT.write_text("\n".join(lines) + "\n")
+    text = "\n".join(lines) + "\n"
+    jf.atomic_write(OUT, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     print("\n".join(lines))
 
 

@@ -137,7 +137,8 @@ def main():
         f"jax {jax.__version__}, 2-core CPU, float64. Run: `python "
         "experiments/benchmarks/recovery.py`.",
     ]
-    OUT.write_text("\n".join(lines) + "\n")
+    text = "\n".join(lines) + "\n"
+    jf.atomic_write(OUT, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     print("\n".join(lines))
 
 
