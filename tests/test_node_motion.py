@@ -41,25 +41,26 @@ def end_of(theta):
     return 0.3 + 0.5 * theta[0]
 
 
-def nodes_of(theta, kind, kind_end=0):
+def nodes_of(theta, kind, kind_end=0, operator=OPERATOR, u_end=None):
     """Phase `kind`'s `(b, u, tau, q)` and the end piece's `(x, tau, q)` (the shift ending
-    in a phase of `kind_end` at `end_of(θ)`)."""
-    end = (jnp.asarray(kind_end), end_of(theta))
-    phases, end_nodes = shift_nodes(task_of(theta), OPERATOR, PIECES, NODES, ROOTS,
+    in a phase of `kind_end` at `u_end`, by default `end_of(θ)`)."""
+    end = (jnp.asarray(kind_end), end_of(theta) if u_end is None else u_end)
+    phases, end_nodes = shift_nodes(task_of(theta), operator, PIECES, NODES, ROOTS,
                                     (None, None), end)  # fmt: skip
     return phases[kind][:4], end_nodes
 
 
-def stepwise(theta, kind, kind_end=0):
+def stepwise(theta, kind, kind_end=0, operator=OPERATOR, u_end=None):
     """The same outputs, differentiated by JAX step by step."""
     task = task_of(theta)
+    u_end = end_of(theta) if u_end is None else u_end
 
     def at(u, k):
-        return jax.vmap(lambda v: phase_torque(task, OPERATOR, k, v, angles=True))(u)
+        return jax.vmap(lambda v: phase_torque(task, operator, k, v, angles=True))(u)
 
-    bs = [breakpoints(torque_zeros(task, OPERATOR, k, ROOTS)[0], PIECES) for k in (0, 1)]
+    bs = [breakpoints(torque_zeros(task, operator, k, ROOTS)[0], PIECES) for k in (0, 1)]
     u = samples_of(bs[kind], NODES)
-    x = end_samples(end_start(*bs, kind_end, end_of(theta))[1], end_of(theta), NODES)
+    x = end_samples(end_start(*bs, kind_end, u_end)[1], u_end, NODES)
     return (bs[kind], u, *at(u, kind)), (x, *at(x, kind_end))
 
 
@@ -203,28 +204,18 @@ def test_tangents_in_the_arm_and_in_the_shift_s_end_alone():
     th = jnp.asarray(THETA0)
 
     def moved(s, which, fn):
-        arm = OPERATOR.arm
+        operator, u_end = OPERATOR, end_of(th) + (0.2 * s if which == "end" else 0.0)
         if which == "arm":
-            arm = eqx.tree_at(lambda a: (a.upper_length, a.fore_mass), arm,
-                              (arm.upper_length + 0.1 * s, arm.fore_mass * (1 + s)))  # fmt: skip
-            operator, u_end = eqx.tree_at(lambda o: o.arm, OPERATOR, arm), end_of(th)
-        else:
-            operator, u_end = OPERATOR, end_of(th) + 0.2 * s
-        task = task_of(th)
-        if fn == "ours":
-            phases, end = shift_nodes(task, operator, PIECES, NODES, ROOTS, (None, None),
-                                      (jnp.asarray(0), u_end))  # fmt: skip
-            return phases[0][:4], end
-        bs = [breakpoints(torque_zeros(task, operator, k, ROOTS)[0], PIECES) for k in (0, 1)]
-        u = samples_of(bs[0], NODES)
-        x = end_samples(end_start(*bs, 0, u_end)[1], u_end, NODES)
-        at = jax.vmap(lambda v: phase_torque(task, operator, 0, v, angles=True))
-        return (bs[0], u, *at(u)), (x, *at(x))
+            arm = eqx.tree_at(lambda a: (a.upper_length, a.fore_mass), OPERATOR.arm,
+                              (OPERATOR.arm.upper_length + 0.1 * s,
+                               OPERATOR.arm.fore_mass * (1 + s)))  # fmt: skip
+            operator = eqx.tree_at(lambda o: o.arm, OPERATOR, arm)
+        return fn(th, 0, 0, operator=operator, u_end=u_end)
 
     for which in ("arm", "end"):
         got, want = (jax.jit(lambda s, w=which, f=f: jax.jvp(lambda t: moved(t, w, f), (s,),
                                                              (1.0,))[1])(0.0)
-                     for f in ("ours", "stepwise"))  # fmt: skip
+                     for f in (nodes_of, stepwise))  # fmt: skip
         for a, b in zip(jax.tree.leaves(got), jax.tree.leaves(want), strict=True):
             a, b = np.asarray(a), np.asarray(b)
             assert np.all(np.abs(a - b) <= 1e-10 * (np.max(np.abs(b), axis=0) + 1e-3)), which

@@ -25,10 +25,11 @@ def test_piece_nodes_are_each_piece_s_samples_and_the_next_breakpoint(n_p, nodes
 def test_end_piece_integrates_the_last_phase_to_the_shift_s_end():
     """`end_piece`'s ∫₀^u g du at each of its nodes, and the loads there, against a
     composite Gauss–Legendre rule (32 pieces of 8 points between the torque zeros, which
-    it is told) of the pointwise integrand, and `sample` itself: shifts that end before
-    and after a torque zero, at a phase's start and at its end."""
+    it is told) of the pointwise integrand, and the pointwise loads themselves: shifts that
+    end before and after a torque zero, at a phase's start and at its end."""
     import jaxfatigue as jf
-    from jaxfatigue._solve._phase_samples import NODES, sample, shift_samples
+    from jaxfatigue._body._pointwise import phase_torque
+    from jaxfatigue._solve._phase_samples import NODES, at_sample, shift_samples
 
     # A layout whose shoulder torque changes sign in the push, at u = 0.4488 (the zero cuts
     # a piece; u_end = 0.47 ends in the piece from it). 16 pieces per phase, so that the
@@ -46,7 +47,11 @@ def test_end_piece_integrates_the_last_phase_to_the_shift_s_end():
 
     @jax.jit
     def at(kind, u):
-        return jax.vmap(lambda ui: sample(task, operator, strength, kind, ui, "phase", None))(u)
+        def sample(ui):
+            tau, q = phase_torque(task, operator, kind, ui, angles=True)
+            return at_sample(tau, q, strength, kind, "phase", None)
+
+        return jax.vmap(sample)(u)
 
     with jax.enable_x64(True):
         for kind, u_end in [(0, 0.37), (0, 0.47), (1, 0.9137), (1, 0.0), (0, 1.0)]:

@@ -103,7 +103,7 @@ def end_samples(a, u_end, nodes: int):
 def _kinematics(u, kinds, task, operator):
     """The torques and angles `(S, 2)` each at samples `u` `(S,)` of phase kind `kinds`:
     one, static (a Python int) or traced, or one per sample `(S,)`."""
-    if isinstance(kinds, int) or jnp.ndim(kinds) == 0:
+    if jnp.ndim(kinds) == 0:
         return jax.vmap(lambda v: phase_torque(task, operator, kinds, v, angles=True))(u)
     return jax.vmap(lambda v, k: phase_torque(task, operator, k, v, angles=True))(u, kinds)
 
@@ -168,14 +168,14 @@ def _motion(pieces, nodes, with_end, primals, tangents):
     split = np.cumsum([u.shape[0] for u in u_all])[:-1]
     f, f_u, f_c = ([jnp.split(a, split) for a in parts] for parts in (f, f_u, f_c))
 
-    d_places, d_b = [], []
+    d_places = []
     for i, (b, _) in enumerate(places[:2]):
         db = _breakpoint_motion(b, guess[i], joint[i], found[i], f_c[0][i], f_u[0][i], nodes)
         d_places.append((db, samples_of(db, nodes)))  # the samples are linear in `b`
-        d_b.append(db)
     if with_end:
         hot, _ = end_start(places[0][0], places[1][0], kind_end, u_end)
-        d_a = jnp.sum(jnp.where(hot, jnp.where(kind_end == PUSH, d_b[0], d_b[1])[:-1], 0.0))
+        d_b = jnp.where(kind_end == PUSH, d_places[0][0], d_places[1][0])
+        d_a = jnp.sum(jnp.where(hot, d_b[:-1], 0.0))
         d_places.append((end_samples(d_a, d_u_end, nodes),))  # linear in both ends
     else:
         d_places.append(())

@@ -7,7 +7,6 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
-from .._body._pointwise import phase_torque
 from .._task._groups import group_loads, working_groups
 from .._task._trajectory import PULL, PUSH, REST, Task
 from ._node_motion import end_start, shift_nodes
@@ -76,15 +75,10 @@ def shift_samples(task, operator, strength, mode, mvc_c, pieces, nodes, max_root
     return phases, end_piece(strength, phases, *end, end_nodes, mode, mvc_c, nodes)
 
 
-def sample(task, operator, strength, kind, u, mode, mvc_c):
-    """The groups' loads (N·m), Γ_MVC (N·m) and working mask (`(2, 2)` each) at normalised
-    time `u` of a phase of `kind` (static or traced)."""
-    tau, q = phase_torque(task, operator, kind, u, angles=True)
-    return at_sample(tau, q, strength, kind, mode, mvc_c)
-
-
 def at_sample(tau, q, strength, kind, mode, mvc_c):
-    """[`sample`][] from the joint torques `tau` (N·m) and angles `q` (rad) there."""
+    """The groups' loads (N·m), Γ_MVC (N·m) and working mask (`(2, 2)` each) at a sample of
+    a phase of `kind` (static or traced), from the joint torques `tau` (N·m) and angles `q`
+    (rad) there."""
     mvc = strength(q) if mvc_c is None else mvc_c
     return group_loads(tau, mode=mode), mvc, working_groups(tau, kind, mode=mode)
 
