@@ -17,9 +17,8 @@ from ._body._range_of_motion import resolve as resolve_range_of_motion
 from ._body._strength import ChaffinStrength, ScaledStrength
 from ._fatigue._ma import AbstractFatigueModel, Ma2009
 from ._population._quantile import smooth_quantile
-from ._solve._periodic import _periodic_summary
-from ._solve._simulate import MODES, MVC_MODES
-from ._solve._summary import RESULTS
+from ._solve import RESULTS, periodic_summary_unchecked
+from ._task._groups import MODES, MVC_MODES
 from ._task._trajectory import Task
 from ._validation import check_choice, check_int
 
@@ -194,7 +193,7 @@ def optimize_layout(
         return ok0 & okf & ok_path & ok_margin & in_box & ok_rom
 
     def objective(z):
-        s = _periodic_summary(
+        s = periodic_summary_unchecked(
             _layout_task(task, full(z), direction), operator, model, strength, mode=mode, mvc=mvc
         )
         return -jnp.log(jnp.min(s.risk_cycles)), s
@@ -330,7 +329,7 @@ class _Crowd(eqx.Module):
                 st = ScaledStrength(
                     ChaffinStrength(sex), jnp.stack([c["strength_shoulder"], c["strength_elbow"]])
                 )
-                s = _periodic_summary(
+                s = periodic_summary_unchecked(
                     task,
                     op,
                     Ma2009(c["k_shoulder"], c["k_elbow"]),

@@ -12,8 +12,8 @@ import scipy.integrate
 import scipy.linalg
 
 import jaxfatigue as jf
-from jaxfatigue._solve import _compartment_path as cp
-from jaxfatigue._solve._simulate import resolve_method
+from jaxfatigue._solve.ode._simulate import resolve_method
+from jaxfatigue._solve.piecewise import _compartment_path as cp
 
 OPERATOR = jf.winter_operator()
 STRENGTH = jf.ChaffinStrength("male")

@@ -67,11 +67,11 @@ def test_vmap_equals_loop_and_no_recompilation():
     batched = jax.vmap(lambda j, f: jf.endurance_time(model, j, f))(js, fs)
     loop = [jf.endurance_time(model, int(j), float(f)) for j, f in zip(js, fs, strict=True)]
     np.testing.assert_allclose(batched, loop, rtol=1e-12)
-    from jaxfatigue._solve._endurance import _endurance_time
+    from jaxfatigue._solve.ode._endurance import endurance_time_compiled
 
-    before = _endurance_time._cached._cache_size()
+    before = endurance_time_compiled._cached._cache_size()
     jf.endurance_time(jf.Ma2009(2.0, 3.0), "shoulder", 0.37)
-    assert _endurance_time._cached._cache_size() == before
+    assert endurance_time_compiled._cached._cache_size() == before
 
 
 @pytest.mark.parametrize(

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import jaxfatigue as jf
-from jaxfatigue._fit._fit import _Problem, _Residuals, _stack
-from jaxfatigue._solve._simulate import _options
+from jaxfatigue._fit._fit import Residuals, _Problem, stack_data
+from jaxfatigue._solve.ode._simulate import simulation_options
 
 K_TRUE = (1.3, 0.7)  # min⁻¹
 
@@ -103,11 +103,11 @@ def test_cohort_fit_equals_per_subject_fits():
 @pytest.mark.slow
 def test_loss_gradient_through_diffrax_matches_finite_differences():
     data = endurance_data([K_TRUE], LOADS, sigma=0.2, seed=1)
-    stacked, _ = _stack(data)
+    stacked, _ = stack_data(data)
     d = {k: v[0] for k, v in stacked.items()}
     pb = _Problem(
         jf.Ma2009(),
-        _Residuals("endurance", {}, (86400.0, 1e-11, 1e-11, 4096)),
+        Residuals("endurance", {}, (86400.0, 1e-11, 1e-11, 4096)),
         ("k_shoulder", "k_elbow"),
         "least_squares",
         0.1,
@@ -126,18 +126,20 @@ def test_a_failed_trial_solve_is_a_rejected_point_not_an_error():
     fit; where the solve succeeds the prediction is the throwing one's (= `capacity_at`), and
     the throwing residuals (a fit's start) still raise with the solver's message."""
     task = jf.Task(duration=60.0, rest_every=2, rest_duration=10.0)
-    o = _options(task, None, jf.MaRecovery(), None, "phase", "variable", None, 1e-10, 1e-10, None)
+    o = simulation_options(
+        task, None, jf.MaRecovery(), None, "phase", "variable", None, 1e-10, 1e-10, None
+    )
     opts = {"task": o.task, "operator": o.operator, "strength": o.strength}
     static = ("phase", "variable", o.n, 1e-10, 1e-10, o.max_steps)
     t = np.array([0.0, 30.0, 60.0])
     d = {"t": jnp.asarray(t), "joint": jnp.array([0, 0, 1]), "group": jnp.array([0, 1, 0])}
     d["obs"] = jnp.ones(3)
-    searching = eqx.filter_jit(lambda m: _Residuals("capacity", opts, static, False).predict(m, d))
+    searching = eqx.filter_jit(lambda m: Residuals("capacity", opts, static, False).predict(m, d))
     stiff, fine = jf.MaRecovery(R_shoulder=1e6), jf.MaRecovery(k_shoulder=1.3, R_elbow=0.2)
     assert np.all(np.isnan(searching(stiff)[0]))
     cem = np.asarray(jf.capacity_at(task, None, fine, t, rtol=1e-10, atol=1e-10))
     np.testing.assert_allclose(searching(fine)[0], cem[[0, 1, 2], [0, 0, 1], [0, 1, 0]], rtol=1e-9)
-    throwing = eqx.filter_jit(lambda m: _Residuals("capacity", opts, static).predict(m, d))
+    throwing = eqx.filter_jit(lambda m: Residuals("capacity", opts, static).predict(m, d))
     with pytest.raises(Exception, match="maximum number of solver steps"):
         jax.block_until_ready(throwing(stiff))
 

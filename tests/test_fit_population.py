@@ -237,11 +237,11 @@ def test_three_compartment_rates_are_identified():
 def test_the_ode_predictor_equals_the_closed_form_with_its_gradient():
     # The forward-mode wrapped diffrax path (models without a closed form, capacity data)
     # against the closed form, in value and in jax.grad.
-    from jaxfatigue._fit._fit import _stack
+    from jaxfatigue._fit._fit import stack_data
     from jaxfatigue._hierarchical._likelihood import Predictor
 
     data, _ = cohort(7, 2, 3)
-    d = jax.tree_util.tree_map(lambda x: x[0], _stack(data)[0])
+    d = jax.tree_util.tree_map(lambda x: x[0], stack_data(data)[0])
     names = ("k_shoulder", "k_elbow")
     exact = Predictor(names, "exact", ())
     ode = Predictor(names, "ode", (86400.0, 1e-11, 1e-11, 100_000))
@@ -328,11 +328,11 @@ def test_the_samplers_capacity_predictor_rejects_a_failed_solve():
     import jax.numpy as jnp
 
     from jaxfatigue._hierarchical._likelihood import Predictor
-    from jaxfatigue._solve._simulate import _options
+    from jaxfatigue._solve.ode._simulate import simulation_options
 
     task = jf.Task(duration=60.0, rest_every=2, rest_duration=10.0)
     base = jf.MaRecovery()
-    o = _options(task, None, base, None, "phase", "variable", None, 1e-10, 1e-10, None)
+    o = simulation_options(task, None, base, None, "phase", "variable", None, 1e-10, 1e-10, None)
     static = ("phase", "variable", o.n, 1e-10, 1e-10, o.max_steps)
     d = {"t": jnp.array([0.0, 30.0, 60.0]), "joint": jnp.array([0, 0, 1])}
     d.update(group=jnp.array([0, 1, 0]), obs=jnp.ones(3))

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import jaxfatigue as jf
-from jaxfatigue._solve._quadrature import torque_zeros
+from jaxfatigue._solve.samples._quadrature import torque_zeros
 
 NAMES = ("p0_x", "p0_z", "pf_x", "pf_z", "push_force", "pull_force", "t_push", "t_pull",
          "k_shoulder", "k_elbow", "stature", "mass", "tool_mass")  # fmt: skip

@@ -118,6 +118,69 @@ def test_layers_import_only_downwards():
     assert not upward, upward
 
 
+#: The engines inside `_solve/`, lowest first: what they share, then each engine above the
+#: ones it dispatches to (the periodic path hands a 3CC model to the piecewise engine; the
+#: ODE engine takes the periodic path's answer where it is exact).
+ENGINES = [{"_summary", "_engine"}, {"samples"}, {"piecewise"}, {"periodic"}, {"ode"}]
+
+
+def _engine(module: str) -> str | None:
+    parts = module.split(".")
+    return parts[2] if len(parts) > 2 and parts[1] == "_solve" else None
+
+
+def _imported_names(path: Path, name: str):
+    """`(module, name)` for every `from module import name` in `path`, relative ones
+    resolved."""
+    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            mod = node.module or ""
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - (node.level - 1)]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            for a in node.names:
+                yield mod, a.name
+
+
+def test_engines_import_only_downwards_and_others_use_their_internal_api():
+    level = {e: i for i, layer in enumerate(ENGINES) for e in layer}
+    graph = import_graph()
+    assert {_engine(m) for m in graph} - {None} <= set(level), "a new engine needs its level"
+    upward = [
+        f"{m} imports {t}"
+        for m, targets in graph.items()
+        if _engine(m)
+        for t in targets
+        if _engine(t) and _engine(t) != _engine(m) and level[_engine(t)] >= level[_engine(m)]
+    ]
+    assert not upward, upward
+    # Outside `_solve/`, the engines are reached through `jaxfatigue._solve` only.
+    reaching_in = [
+        f"{m} imports {t}"
+        for m, targets in graph.items()
+        if _folder(m) != "_solve"
+        for t in targets
+        if _engine(t)
+    ]
+    assert not reaching_in, reaching_in
+
+
+def test_no_private_name_crosses_a_folder():
+    """What another folder needs has a name without a leading underscore (a private module,
+    `_programs` say, may be imported; a private function or class may not)."""
+    files = {_module_name(p): p for p in PACKAGE.rglob("*.py")}
+    crossing = [
+        f"{m} imports {mod}.{n}"
+        for m, path in files.items()
+        for mod, n in _imported_names(path, m)
+        if n.startswith("_") and not n.startswith("__") and f"{mod}.{n}" not in files
+        and mod.startswith("jaxfatigue") and _folder(mod) != _folder(m)
+    ]  # fmt: skip
+    assert not crossing, crossing
+
+
 def test_cycle_detector_finds_a_cycle():
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set()}) is None
@@ -125,7 +188,7 @@ def test_cycle_detector_finds_a_cycle():
 
 def test_no_import_cycle():
     graph = import_graph()
-    assert "jaxfatigue.cli._main" in graph and "jaxfatigue._solve._simulate" in graph
+    assert "jaxfatigue.cli._main" in graph and "jaxfatigue._solve.ode._simulate" in graph
     # The package's __init__ imports every private module, so a private module importing
     # the package itself closes a cycle too.
     cycle = find_cycle(graph)

@@ -12,14 +12,14 @@ from scipy.optimize import brentq
 
 import jaxfatigue as jf
 from jaxfatigue._body._pointwise import phase_torque
-from jaxfatigue._solve._node_motion import (
+from jaxfatigue._solve.samples._node_motion import (
     breakpoints,
     end_samples,
     end_start,
     samples_of,
     shift_nodes,
 )
-from jaxfatigue._solve._quadrature import lobatto_tables, torque_zeros
+from jaxfatigue._solve.samples._quadrature import lobatto_tables, torque_zeros
 
 PIECES, NODES, ROOTS = 4, 6, 4
 OPERATOR = jf.winter_operator()

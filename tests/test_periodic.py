@@ -218,7 +218,7 @@ def _static_least_margin(task, operator, model):
     each group's load L and Γ_MVC M are constant, so Γcem = M exp(−k (L/M) T_w) falls only
     while the group works, and its least margin is at the end of its last working stretch:
     `M exp(−k L T_w / M) / L − 1`, with `T_w` its working time within the shift."""
-    from jaxfatigue._solve._simulate import point_state
+    from jaxfatigue._solve.ode._simulate import point_state
 
     ps = [point_state(task, operator, STRENGTH, jnp.asarray(k), jnp.asarray(0.5)) for k in (0, 1)]
     mvc = np.asarray(ps[0].mvc)

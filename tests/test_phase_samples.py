@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxfatigue._solve._phase_samples import piece_nodes
+from jaxfatigue._solve.samples._phase_samples import piece_nodes
 
 
 @pytest.mark.parametrize("n_p, nodes", [(1, 2), (5, 6), (3, 4)])
@@ -29,7 +29,7 @@ def test_end_piece_integrates_the_last_phase_to_the_shift_s_end():
     end before and after a torque zero, at a phase's start and at its end."""
     import jaxfatigue as jf
     from jaxfatigue._body._pointwise import phase_torque
-    from jaxfatigue._solve._phase_samples import NODES, at_sample, shift_samples
+    from jaxfatigue._solve.samples._phase_samples import NODES, at_sample, shift_samples
 
     # A layout whose shoulder torque changes sign in the push, at u = 0.4488 (the zero cuts
     # a piece; u_end = 0.47 ends in the piece from it). 16 pieces per phase, so that the

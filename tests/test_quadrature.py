@@ -9,7 +9,7 @@ from scipy.optimize import brentq
 
 import jaxfatigue as jf
 from jaxfatigue._body._pointwise import phase_torque
-from jaxfatigue._solve._quadrature import (
+from jaxfatigue._solve.samples._quadrature import (
     first_fall,
     horner,
     implicit_root,

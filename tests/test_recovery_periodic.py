@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 import jaxfatigue as jf
-from jaxfatigue._solve import _recovery_periodic as rp
-from jaxfatigue._solve._periodic import _periodic_summary_jit, recovery_cycle
-from jaxfatigue._solve._simulate import point_state
+from jaxfatigue._solve.ode._simulate import point_state
+from jaxfatigue._solve.periodic import _recovery_periodic as rp
+from jaxfatigue._solve.periodic._periodic import _periodic_summary_jit, recovery_cycle
 
 STRENGTH = jf.ChaffinStrength()
 FAST = eqx.filter_jit(jf.periodic_summary)

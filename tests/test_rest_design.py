@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import jaxfatigue as jf
-from jaxfatigue._solve._simulate import point_state
+from jaxfatigue._solve.ode._simulate import point_state
 
 STRENGTH = jf.ChaffinStrength()
 
@@ -185,8 +185,8 @@ def test_schedule_with_a_lunch_is_safe_and_tight_in_the_ode_engine(operator):
 def test_fast_schedule_outcome_with_a_lunch_equals_the_periodic_path(operator):
     """`outcome_with_lunch` (the search's closed forms, the lunch start from its own
     formula) against `periodic_summary` of the Task with that schedule and lunch, mid-block."""
-    from jaxfatigue._solve import _recovery_periodic as rp
-    from jaxfatigue._solve._periodic import recovery_cycle
+    from jaxfatigue._solve.periodic import _recovery_periodic as rp
+    from jaxfatigue._solve.periodic._periodic import recovery_cycle
 
     model = jf.MaRecovery(k_shoulder=3.5, k_elbow=4.5)
     task = jf.Task(

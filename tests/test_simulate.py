@@ -6,7 +6,7 @@ import reference as ref
 from jax.test_util import check_grads
 
 import jaxfatigue as jf
-import jaxfatigue._solve._simulate as simulate_module
+import jaxfatigue._solve.ode._simulate as simulate_module
 
 SHORT = jf.Task(duration=20.0)
 

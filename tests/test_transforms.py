@@ -27,18 +27,18 @@ def _simulate(x):
     return jf.simulate(task, op, jf.Ma2009(x, 0.24), samples_per_phase=5).summary.cem_final[0, 0]
 
 
-def _capacity_at(x):
+def capacity_at_compiled(x):
     op, task = _setup()
     model = jf.Ma2009(x, 0.24)
     cem = jf.capacity_at(task, op, model, jnp.array([0.0, 7.0, 20.0]))
     return cem[-1, 0, 1]
 
 
-def _endurance_time(x):
+def endurance_time_compiled(x):
     return jf.endurance_time(jf.Ma2009(), "shoulder", x)
 
 
-def _periodic_summary(x):
+def periodic_summary_unchecked(x):
     op, _ = _setup()
     task = jf.Task(duration=3600.0)
     return jf.periodic_summary(task, op, jf.Ma2009(x, 0.24), jf.ChaffinStrength()).cem_final[0, 0]
@@ -92,9 +92,9 @@ def _three_compartment_endurance_time(x):
 
 CASES = {
     "simulate": (_simulate, 0.3),
-    "capacity_at": (_capacity_at, 0.3),
-    "endurance_time": (_endurance_time, 0.5),
-    "periodic_summary": (_periodic_summary, 0.3),
+    "capacity_at": (capacity_at_compiled, 0.3),
+    "endurance_time": (endurance_time_compiled, 0.5),
+    "periodic_summary": (periodic_summary_unchecked, 0.3),
     "inverse_kinematics": (_inverse_kinematics, 0.4),
     "joint_motion": (_joint_motion, 0.4),
     "inverse_dynamics": (_inverse_dynamics, 2.0),

@@ -8,7 +8,7 @@ import numpy as np
 
 from .._body._anthropometry import SEXES
 from .._fatigue._models import get_model
-from .._solve._simulate import MODES, MVC_MODES
+from .._task._groups import MODES, MVC_MODES
 from .._task._trajectory import Task, lunch_break, rest_schedule
 from .._validation import check_int
 

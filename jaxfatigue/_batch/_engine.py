@@ -22,9 +22,7 @@ from .._body._kinematics import (
 )
 from .._body._strength import ChaffinStrength, ScaledStrength
 from .._fatigue._models import get_model
-from .._solve._periodic import MAX_ROOTS, _periodic_summary
-from .._solve._simulate import _simulate, constant_mvc
-from .._solve._summary import (
+from .._solve import (
     FLAG_BODY,
     FLAG_DURATION,
     FLAG_FINITE,
@@ -37,8 +35,12 @@ from .._solve._summary import (
     FLAG_PF,
     FLAG_ROM,
     FLAG_ROOTS,
+    MAX_ROOTS,
     RESULT_FLAGS,
     RESULTS,
+    constant_mvc,
+    periodic_summary_unchecked,
+    simulate_compiled,
 )
 from .._task._trajectory import Task, lunch_start_time
 from .._validation import traced_checks_off
@@ -228,7 +230,7 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
         extra = {"max_phases": st.n_phases, "loop": "while"} if st.method == "piecewise" else {}
         if st.lunch_after and "lunch_cycles" in safe_p:
             extra["lunch_cycles"] = safe_p["lunch_cycles"]
-        s = _periodic_summary(
+        s = periodic_summary_unchecked(
             task, operator, model, strength, mode=st.mode, mvc=st.mvc, max_roots=st.max_roots,
             **extra,
         )  # fmt: skip
@@ -242,7 +244,7 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
             st,
             model_keys,
         )
-        s = _simulate(
+        s = simulate_compiled(
             task,
             operator,
             model,

@@ -8,9 +8,7 @@ import numpy as np
 from .._body._anthropometry import winter_arm_lengths
 from .._body._range_of_motion import describe_violation, postures_between, worst_posture
 from .._fatigue._models import get_model
-from .._solve._engine import MAX_PHASES
-from .._solve._periodic import MAX_ROOTS
-from .._solve._summary import (
+from .._solve import (
     FLAG_BODY,
     FLAG_DURATION,
     FLAG_FINITE,
@@ -21,6 +19,8 @@ from .._solve._summary import (
     FLAG_PATH,
     FLAG_PF,
     FLAG_ROM,
+    MAX_PHASES,
+    MAX_ROOTS,
     RESULT_FLAGS,
     RESULTS,
 )

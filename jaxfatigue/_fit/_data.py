@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
-from .._solve._endurance import JOINT_INDEX
+from .._solve import JOINT_INDEX
 from .._validation import as_array, as_float_array, check, is_traced
 
 GROUP_INDEX = {"push": 0, "pull": 1}

@@ -18,10 +18,14 @@ from .. import _programs
 from .._body._anthropometry import Operator
 from .._body._strength import AbstractStrength
 from .._fatigue._ma import AbstractFatigueModel
-from .._solve._capacity import _capacity_at
-from .._solve._endurance import DEFAULT_HORIZON, _endurance_time
-from .._solve._simulate import Mode, MvcMode, _options
-from .._solve._summary import RESULTS
+from .._solve import (
+    DEFAULT_HORIZON,
+    RESULTS,
+    capacity_at_compiled,
+    endurance_time_compiled,
+    simulation_options,
+)
+from .._task._groups import Mode, MvcMode
 from .._task._trajectory import Task
 from .._validation import (
     as_array,
@@ -99,7 +103,7 @@ def _distinct_points(data) -> np.ndarray:
     return np.bincount(unique[:, 0].astype(int), minlength=len(data.subjects))
 
 
-def _stack(data) -> tuple[dict, np.ndarray]:
+def stack_data(data) -> tuple[dict, np.ndarray]:
     """Per-subject arrays `(S, m)` padded to the largest subject, with weights 0/1."""
     sidx = np.asarray(data.subject_index)
     counts = np.bincount(sidx, minlength=len(data.subjects))
@@ -134,7 +138,7 @@ def _stack(data) -> tuple[dict, np.ndarray]:
 # --- residuals ------------------------------------------------------------------------------
 
 
-class _Residuals(eqx.Module):
+class Residuals(eqx.Module):
     """Residuals of one subject's data for a model; `y` is the observation on the residual's
     scale (for R²)."""
 
@@ -151,14 +155,14 @@ class _Residuals(eqx.Module):
         if self.kind == "endurance":
             horizon, rtol, atol, steps = self.static
             pred = jax.vmap(
-                lambda j, f: _endurance_time(
+                lambda j, f: endurance_time_compiled(
                     model, j, f, horizon, rtol, atol, steps, diffrax.ForwardMode(), False
                 )
             )(d["joint"], d["f"])
             return jnp.log(pred), jnp.log(d["obs"])
         mode, mvc, n, rtol, atol, steps = self.static
         o = self.opts
-        cem, problem = _capacity_at(
+        cem, problem = capacity_at_compiled(
             o["task"],
             o["operator"],
             model,
@@ -194,7 +198,7 @@ def _rho(r, loss, delta):
 
 class _Problem(eqx.Module):
     base: AbstractFatigueModel
-    residuals: _Residuals
+    residuals: Residuals
     names: tuple[str, ...] = eqx.field(static=True)
     loss: str = eqx.field(static=True)
     delta: float = eqx.field(static=True)
@@ -507,7 +511,7 @@ def fit(
     learning_rate, gtol, xtol = float(learning_rate), float(gtol), float(xtol)
     if int(max_steps) < 1 or int(chunk) < 1:
         raise ValueError(f"max_steps and chunk must be >= 1, got {max_steps}, {chunk}")
-    stacked, counts = _stack(data)
+    stacked, counts = stack_data(data)
     for s, c in zip(data.subjects, counts, strict=True):
         if c <= len(names):
             raise ValueError(
@@ -516,9 +520,9 @@ def fit(
             )
     rtol, atol = default_tolerances(rtol, atol)
     if isinstance(data, EnduranceData):
-        residuals = _Residuals("endurance", {}, (float(horizon), rtol, atol, 100_000))
+        residuals = Residuals("endurance", {}, (float(horizon), rtol, atol, 100_000))
     else:
-        o = _options(task, operator, model, strength, mode, mvc, None, rtol, atol, None)
+        o = simulation_options(task, operator, model, strength, mode, mvc, None, rtol, atol, None)
         late = np.asarray(data.t, dtype=float) > float(o.task.duration)
         if late.any():
             i = int(np.argmax(late))
@@ -529,10 +533,10 @@ def fit(
                 "(its duration covers every measurement)"
             )
         opts = {"task": o.task, "operator": o.operator, "strength": o.strength}
-        residuals = _Residuals("capacity", opts, (mode, mvc, o.n, rtol, atol, o.max_steps))
+        residuals = Residuals("capacity", opts, (mode, mvc, o.n, rtol, atol, o.max_steps))
     pb = _Problem(model, residuals, names, loss, float(huber_delta))
     # The start and the statistics raise on a failed solve (its message names the cause);
-    # the search's trial points do not (a failed one is rejected, see `_Residuals.throw`).
+    # the search's trial points do not (a failed one is rejected, see `Residuals.throw`).
     search = dataclasses.replace(pb, residuals=dataclasses.replace(residuals, throw=False))
 
     # Everything around the three compiled programs is NumPy: with kept programs (the CLI)

@@ -15,9 +15,9 @@ from .._body._strength import AbstractStrength
 from .._fatigue._ma import AbstractFatigueModel
 from .._fatigue._three_compartment import ThreeCompartment
 from .._fit._data import CapacityData, EnduranceData
-from .._fit._fit import _stack, check_fit_inputs
-from .._solve._endurance import DEFAULT_HORIZON
-from .._solve._simulate import Mode, MvcMode, _options
+from .._fit._fit import check_fit_inputs, stack_data
+from .._solve import DEFAULT_HORIZON, simulation_options
+from .._task._groups import Mode, MvcMode
 from .._task._trajectory import Task
 from .._validation import check_int, default_tolerances, warn_if_float32
 from ._diagnostics import ess_bulk, split_rhat
@@ -198,12 +198,12 @@ def fit_population(
     if not (isinstance(horizon, int | float) and 0 < horizon < math.inf):
         raise ValueError(f"horizon must be a finite number > 0 s, got {horizon!r}")
 
-    stacked, _ = _stack(data)
+    stacked, _ = stack_data(data)
     kind = "endurance" if isinstance(data, EnduranceData) else "capacity"
     rtol, atol = default_tolerances(rtol, atol)
     context = None
     if kind == "capacity":
-        o = _options(task, operator, model, strength, mode, mvc, None, rtol, atol, None)
+        o = simulation_options(task, operator, model, strength, mode, mvc, None, rtol, atol, None)
         predictor = Predictor(names, "capacity", (mode, mvc, o.n, rtol, atol, o.max_steps))
         context = (o.task, o.operator, o.strength)
     elif has_exact_hold(model):

@@ -5,7 +5,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from .._fit._fit import _Residuals
+from .._fit._fit import Residuals
 
 
 def with_params(base, names, theta):
@@ -48,7 +48,7 @@ def _forward_mode_vjp(fn):
 
 class Predictor(eqx.Module):
     """One subject's predictions on the likelihood's scale, `(m,)`, from its parameters
-    `theta (p,)` and its stacked data `d` (see `jaxfatigue._fit._stack`): `log ET` (s) for
+    `theta (p,)` and its stacked data `d` (see `jaxfatigue._fit._fit.stack_data`): `log ET` (s) for
     endurance data, Γcem (N·m) for capacity series."""
 
     names: tuple[str, ...] = eqx.field(static=True)
@@ -71,10 +71,10 @@ class Predictor(eqx.Module):
         if self.kind == "exact":
             return self._exact(with_params(base, self.names, theta), d)
 
-        # The diffrax predictions of `fit` (`_Residuals.predict`), the same static settings.
+        # The diffrax predictions of `fit` (`Residuals.predict`), the same static settings.
         kind = "endurance" if self.kind == "ode" else "capacity"
         opts = dict(zip(("task", "operator", "strength"), context or (), strict=False))
-        residuals = _Residuals(kind, opts, self.static, self.throw)
+        residuals = Residuals(kind, opts, self.static, self.throw)
 
         def fn(theta, d):
             return residuals.predict(with_params(base, self.names, theta), d)[0]

@@ -7,8 +7,8 @@ import numpy as np
 from .._fit._data import CapacityData, EnduranceData
 from .._fit._fit import FitResult
 from .._io import save_figure
-from .._solve._endurance import endurance_time
-from .._solve._simulate import GROUPS, JOINTS
+from .._solve import endurance_time
+from .._task._groups import GROUPS, JOINTS
 from ._simulation import _figure
 
 MAX_SUBJECTS = 8  # subjects drawn per figure

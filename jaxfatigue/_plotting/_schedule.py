@@ -6,7 +6,8 @@ import numpy as np
 
 from .._io import save_figure
 from .._rest._design import RestDesign
-from .._solve._simulate import GROUPS, JOINTS, Simulation
+from .._solve import Simulation
+from .._task._groups import GROUPS, JOINTS
 from .._task._trajectory import REST
 from ._simulation import _figure
 

@@ -7,7 +7,8 @@ import numpy as np
 from .._body._anthropometry import Operator
 from .._body._kinematics import elbow_position, forward_kinematics, inverse_kinematics
 from .._io import save_figure
-from .._solve._simulate import GROUPS, JOINTS, Simulation
+from .._solve import Simulation
+from .._task._groups import GROUPS, JOINTS
 from .._task._trajectory import Task, hand_state
 
 _COLORS = {"push": "tab:red", "pull": "tab:blue"}

@@ -4,7 +4,7 @@ times over one axis."""
 import numpy as np
 
 from .._batch._cases import NUMERIC
-from .._solve._summary import FLAG_ROM
+from .._solve import FLAG_ROM
 from .._sweep._sweep import SweepResult
 
 

@@ -16,7 +16,8 @@ from .._body._range_of_motion import resolve as resolve_range_of_motion
 from .._fatigue._ma import AbstractFatigueModel, Ma2009
 from .._fatigue._models import MODELS
 from .._io import output_transaction, write_csv_units, write_text
-from .._solve._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies
+from .._solve import piecewise_applies
+from .._task._groups import GROUPS, JOINTS, MODES, MVC_MODES
 from .._task._trajectory import Task
 from .._validation import (
     check_choice,

@@ -18,10 +18,16 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._solve import _compartment_path as cp
-from .._solve._phase_samples import MAX_ROOTS, NODES, PIECES
-from .._solve._quadrature import lobatto_tables
-from .._solve._summary import raise_flags
+from .._solve import (
+    MAX_ROOTS,
+    NODES,
+    PIECES,
+    compartment_regime_d,
+    compartment_rest_table,
+    compartment_tables,
+    lobatto_tables,
+    raise_flags,
+)
 from .._task._trajectory import PULL, PUSH, REST
 from ._search import least_total, no_rest_helps, rest_too_short
 
@@ -65,7 +71,7 @@ def evaluate(
     max_roots,
 ) -> Evaluation:  # fmt: skip
     """[`Evaluation`][] of the schedules `(everys[i], rests[i])` (one after the other)."""
-    b, pcs, groups, push, pull = cp.tables(
+    b, pcs, groups, push, pull = compartment_tables(
         task, operator, model, strength, mode=mode, mvc_c=mvc_c, pieces=pieces, nodes=nodes,
         max_roots=max_roots,
     )  # fmt: skip
@@ -73,10 +79,10 @@ def evaluate(
 
     def one(args):
         every, rest = args
-        rest_pcs = cp.rest_table(b[2], groups, rest, nodes)
+        rest_pcs = compartment_rest_table(b[2], groups, rest, nodes)
         pcs_r = jax.tree_util.tree_map(lambda a, r: a.at[2].set(r), pcs, rest_pcs)
         kinds, starts, durations = phase_sequence(task.t_push, task.t_pull, every, rest, n)
-        _, _, sig, tl = cp.regime_d(pcs_r, groups, kinds, nodes)  # (n, 4, P, N)
+        _, _, sig, tl = compartment_regime_d(pcs_r, groups, kinds, nodes)  # (n, 4, P, N)
         bk = b[kinds]  # (n, P + 1)
         u = bk[:, :-1, None] + (xi + 1.0) / 2 * (bk[:, 1:] - bk[:, :-1])[..., None]
         t = starts[:n, None, None] + durations[:, None, None] * u  # (n, P, N)

@@ -15,10 +15,17 @@ from .._body._range_of_motion import resolve as resolve_range_of_motion
 from .._body._strength import AbstractStrength, ChaffinStrength
 from .._fatigue._ma import AbstractFatigueModel, Ma2009
 from .._fatigue._three_compartment import ThreeCompartment
-from .._solve import _recovery_periodic as rp
-from .._solve._periodic import MAX_ROOTS, _initial_mvc, recovery_cycle
-from .._solve._simulate import GROUPS, JOINTS, MODES, MVC_MODES, piecewise_applies, simulate
-from .._solve._summary import raise_flags
+from .._solve import (
+    MAX_ROOTS,
+    initial_constant_mvc,
+    piecewise_applies,
+    raise_flags,
+    recovery_cycle,
+    recovery_outcome,
+    recovery_outcome_with_lunch,
+    simulate,
+)
+from .._task._groups import GROUPS, JOINTS, MODES, MVC_MODES
 from .._task._trajectory import Task
 from .._validation import check_choice, check_int, refuse_traced, warn_if_float32
 from . import _compartment as rdc
@@ -115,9 +122,9 @@ def _evaluate(cyc, duration, every, rest, factor, mode, refine=True, lunch=None)
     `lunch`: `(lunch_after, lunch_duration)` of the task, or `None`."""
     kw = {"load_factor": factor, "refine": refine, "mode": mode}
     if lunch is None:
-        out = rp.outcome(cyc, duration, every, rest, **kw)
+        out = recovery_outcome(cyc, duration, every, rest, **kw)
     else:
-        out = rp.outcome_with_lunch(cyc, duration, every, rest, *lunch, **kw)
+        out = recovery_outcome_with_lunch(cyc, duration, every, rest, *lunch, **kw)
     safe = jnp.all(jnp.isinf(out.risk_time))
     return safe, jnp.min(out.margin) - (factor - 1.0), out
 
@@ -397,7 +404,7 @@ def _design_compartment(
 ):  # fmt: skip
     """`design_rest` for a three-compartment model (see `_rest._compartment`)."""
     every, rest, bound, family, edge, fast = rdc.search(
-        base, operator, model, strength, mode=mode, mvc_c=_initial_mvc(base, operator,
+        base, operator, model, strength, mode=mode, mvc_c=initial_constant_mvc(base, operator,
         strength, mvc), every_cycles=every_cycles, rest_s=rest_s, margin=margin,
         max_every_cycles=max_every_cycles, resolution=resolution,
     )  # fmt: skip

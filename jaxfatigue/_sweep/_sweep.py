@@ -27,9 +27,8 @@ from .._body._range_of_motion import resolve as resolve_range_of_motion
 from .._csv import check_digits, write_csv
 from .._fatigue._models import get_model
 from .._io import atomic_write, output_transaction, write_csv_units
-from .._solve._simulate import GROUPS, JOINTS, piecewise_applies
-from .._solve._summary import FLAG_MVC
-from .._task._groups import end_margin, limiting_groups
+from .._solve import FLAG_MVC, piecewise_applies
+from .._task._groups import GROUPS, JOINTS, end_margin, limiting_groups
 from .._validation import check_choice, check_int, default_tolerances, refuse_traced
 
 METHODS = ("auto", "periodic", "piecewise", "ode")

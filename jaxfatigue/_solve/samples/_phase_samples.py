@@ -7,11 +7,11 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
-from .._task._groups import group_loads, working_groups
-from .._task._trajectory import PULL, PUSH, REST, Task
+from ..._task._groups import group_loads, working_groups
+from ..._task._trajectory import PULL, PUSH, REST, Task
+from .._summary import FLAG_MVC, FLAG_ROOTS
 from ._node_motion import end_start, shift_nodes
 from ._quadrature import cumulative_integral, sign_scans
-from ._summary import FLAG_MVC, FLAG_ROOTS
 
 #: Default quadrature: uniform pieces per phase and Gauss–Lobatto nodes per piece (ends
 #: included and shared with the neighbours, so 5 new samples a piece; exact to degree 9). With

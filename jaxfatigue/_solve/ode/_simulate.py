@@ -10,27 +10,27 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
-from .._body._anthropometry import Operator
-from .._body._dynamics import inverse_dynamics
-from .._body._kinematics import (
+from ..._body._anthropometry import Operator
+from ..._body._dynamics import inverse_dynamics
+from ..._body._kinematics import (
     check_path_reachable,
     inverse_kinematics,
     joint_motion,
 )
-from .._body._range_of_motion import RangeOfMotion, warn_outside_range
-from .._body._range_of_motion import resolve as resolve_range_of_motion
-from .._body._strength import AbstractStrength
-from .._fatigue._ma import AbstractFatigueModel
-from .._fatigue._three_compartment import CompartmentState
-from .._task._groups import GROUPS as GROUPS
-from .._task._groups import JOINTS as JOINTS
-from .._task._groups import MODES as MODES
-from .._task._groups import MVC_MODES as MVC_MODES
-from .._task._groups import Mode as Mode
-from .._task._groups import MvcMode as MvcMode
-from .._task._groups import group_loads as group_loads
-from .._task._groups import working_groups as working_groups
-from .._task._trajectory import (
+from ..._body._range_of_motion import RangeOfMotion, warn_outside_range
+from ..._body._range_of_motion import resolve as resolve_range_of_motion
+from ..._body._strength import AbstractStrength
+from ..._fatigue._ma import AbstractFatigueModel
+from ..._fatigue._three_compartment import CompartmentState
+from ..._task._groups import GROUPS as GROUPS
+from ..._task._groups import JOINTS as JOINTS
+from ..._task._groups import MODES as MODES
+from ..._task._groups import MVC_MODES as MVC_MODES
+from ..._task._groups import Mode as Mode
+from ..._task._groups import MvcMode as MvcMode
+from ..._task._groups import group_loads as group_loads
+from ..._task._groups import working_groups as working_groups
+from ..._task._trajectory import (
     PULL,
     PUSH,
     Task,
@@ -40,7 +40,7 @@ from .._task._trajectory import (
     phase_kind,
     phase_starts,
 )
-from .._validation import (
+from ..._validation import (
     check,
     check_choice,
     check_int,
@@ -49,20 +49,20 @@ from .._validation import (
     positive,
     warn_if_float32,
 )
-from . import _compartment_path as _cp
-from ._engine import MAX_PHASES as MAX_PHASES
-from ._engine import METHODS as METHODS
-from ._engine import check_phase_count as check_phase_count
-from ._engine import constant_mvc as constant_mvc
-from ._engine import default_inputs, elbow_displacement
-from ._engine import piecewise_applies as piecewise_applies
-from ._engine import resolve_method as resolve_method
-from ._periodic import _periodic_summary, reach_checked
-from ._phase_samples import MAX_ROOTS, NODES, PIECES
-from ._quadrature import sign_scans, torque_zeros
-from ._summary import RESULTS as RESULTS
-from ._summary import Summary as Summary
-from ._summary import either, first_result, raise_result
+from .._engine import MAX_PHASES as MAX_PHASES
+from .._engine import METHODS as METHODS
+from .._engine import check_phase_count as check_phase_count
+from .._engine import constant_mvc as constant_mvc
+from .._engine import default_inputs, elbow_displacement
+from .._engine import piecewise_applies as piecewise_applies
+from .._engine import resolve_method as resolve_method
+from .._summary import RESULTS as RESULTS
+from .._summary import Summary as Summary
+from .._summary import either, first_result, raise_result
+from ..periodic._periodic import periodic_summary_unchecked, reach_checked
+from ..piecewise import _compartment_path as _cp
+from ..samples._phase_samples import MAX_ROOTS, NODES, PIECES
+from ..samples._quadrature import sign_scans, torque_zeros
 
 
 class PointState(eqx.Module):
@@ -274,7 +274,7 @@ def _problem(task, operator, model, strength, mode, mvc_mode, n, throw=True) -> 
         mvc_c = None
         s0, sf = strength(q0), strength(qf)
         mvc0 = jnp.stack([s0[:, 0], sf[:, 1]], axis=1)
-    # The allocated phases must cover the work (eagerly checked in `_options` when the
+    # The allocated phases must cover the work (eagerly checked in `simulation_options` when the
     # durations are concrete; here for traced ones): never a summary that stops early.
     short = task.duration > starts[n] * (1.0 + 1e-12)
     bad_mvc0 = ~jnp.all(mvc0 > 0)
@@ -304,7 +304,7 @@ def _problem(task, operator, model, strength, mode, mvc_mode, n, throw=True) -> 
 
 
 @eqx.filter_jit
-def _simulate(
+def simulate_compiled(
     task,
     operator,
     model,
@@ -424,7 +424,9 @@ def exact_derivatives(summary: Summary, inputs, mode: str, mvc: str) -> Summary:
         values, dynamic = primals
 
         def periodic(dynamic):
-            from_periodic = _periodic_summary(*eqx.combine(dynamic, static), mode=mode, mvc=mvc)
+            from_periodic = periodic_summary_unchecked(
+                *eqx.combine(dynamic, static), mode=mode, mvc=mvc
+            )
             return tuple(getattr(from_periodic, f) for f in EXACT_FIELDS)
 
         _, dots = jax.jvp(periodic, (dynamic,), (tangents[1],))
@@ -545,11 +547,13 @@ def simulate(
     Equations* (diffrax), 2021, arXiv:2202.02435.
     """
     warn_if_float32()
-    o = _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps)
+    o = simulation_options(
+        task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps
+    )
     check_range_of_motion(o, range_of_motion)
     samples_per_phase = check_int("samples_per_phase", samples_per_phase, minimum=2)
     method = resolve_method(o.model, method, o.task)
-    sim = _simulate(
+    sim = simulate_compiled(
         o.task,
         o.operator,
         o.model,
@@ -594,7 +598,9 @@ def check_inputs(
 
     **Raises:** the `ValueError`s of `simulate`; warns as it does.
     """
-    o = _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps)
+    o = simulation_options(
+        task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps
+    )
     check_range_of_motion(o, range_of_motion)
     return {"max_phases": o.n, "max_steps": o.max_steps, "rtol": o.rtol, "atol": o.atol}
 
@@ -620,7 +626,9 @@ class _Options(eqx.Module):
     traced: bool  # whether an input is traced: checks must then be compiled in
 
 
-def _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps):
+def simulation_options(
+    task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps
+):
     """Defaults and eager checks shared by `simulate` and `capacity_at`."""
     task, operator, model, strength = default_inputs(task, operator, model, strength)
     check_choice("mode", mode, MODES)

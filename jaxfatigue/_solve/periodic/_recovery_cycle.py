@@ -7,8 +7,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from .._fatigue._ma import MaRecovery
-from ._quadrature import cumulative_integral, horner, lobatto_tables
+from ..._fatigue._ma import MaRecovery
+from ..samples._quadrature import cumulative_integral, horner, lobatto_tables
 
 
 class RecoveryPhase(eqx.Module):

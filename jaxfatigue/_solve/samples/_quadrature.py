@@ -8,8 +8,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._body._pointwise import phase_torque
-from .._task._trajectory import PUSH
+from ..._body._pointwise import phase_torque
+from ..._task._trajectory import PUSH
 
 COARSE = 17  # sign-scan points per phase for the torque zeros
 SECANT = 8  # bracketed secant steps per torque zero

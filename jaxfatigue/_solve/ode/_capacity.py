@@ -7,23 +7,23 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from .._body._anthropometry import Operator
-from .._body._strength import AbstractStrength
-from .._fatigue._ma import AbstractFatigueModel
-from .._task._trajectory import Task
-from .._validation import check, finite, is_traced, non_negative, warn_if_float32
+from ..._body._anthropometry import Operator
+from ..._body._strength import AbstractStrength
+from ..._fatigue._ma import AbstractFatigueModel
+from ..._task._trajectory import Task
+from ..._validation import check, finite, is_traced, non_negative, warn_if_float32
+from .._summary import RESULTS, either, first_result, raise_result
 from ._simulate import (
     Mode,
     MvcMode,
-    _options,
     _problem,
     check_range_of_motion,
+    simulation_options,
 )
-from ._summary import RESULTS, either, first_result, raise_result
 
 
 @eqx.filter_jit
-def _capacity_at(
+def capacity_at_compiled(
     task, operator, model, strength, t, *, mode, mvc, n, rtol, atol, steps, adjoint, throw=True
 ):
     pb = _problem(task, operator, model, strength, mode, mvc, n, throw)
@@ -78,7 +78,9 @@ def capacity_at(
     of order, and for every bad input `simulate` rejects.
     """
     warn_if_float32()
-    o = _options(task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps)
+    o = simulation_options(
+        task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps
+    )
     check_range_of_motion(o, range_of_motion)
     t = jnp.asarray(t, dtype=float)
     if t.ndim != 1:
@@ -91,7 +93,7 @@ def capacity_at(
         if np.any(np.diff(np.asarray(t)) < 0):
             raise ValueError(f"t must be sorted (non-decreasing), got {np.asarray(t)}")
     traced = o.traced or is_traced(t)
-    cem, problem = _capacity_at(
+    cem, problem = capacity_at_compiled(
         o.task,
         o.operator,
         o.model,

@@ -40,12 +40,12 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
-from .._body._pointwise import phase_torque
-from .._task._trajectory import PULL, PUSH, REST, phase_durations, phase_kind, phase_starts
-from ._engine import elbow_displacement
-from ._phase_samples import both_phases, locate, peaks
-from ._quadrature import horner, lobatto_tables, secant_point
-from ._summary import FLAG_ENGINE, FLAG_SWITCHES, Summary, result_from_flags
+from ..._body._pointwise import phase_torque
+from ..._task._trajectory import PULL, PUSH, REST, phase_durations, phase_kind, phase_starts
+from .._engine import elbow_displacement
+from .._summary import FLAG_ENGINE, FLAG_SWITCHES, Summary, result_from_flags
+from ..samples._phase_samples import both_phases, locate, peaks
+from ..samples._quadrature import horner, lobatto_tables, secant_point
 
 #: Regime switches located per piece and group (a third one raises `FLAG_SWITCHES`).
 SLOTS = 2

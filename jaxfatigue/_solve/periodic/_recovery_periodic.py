@@ -26,9 +26,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from .._task._trajectory import PULL, PUSH, REST
-from ._phase_samples import columns, in_last_cycle, piece_nodes
-from ._quadrature import (
+from ..._task._trajectory import PULL, PUSH, REST
+from ..samples._phase_samples import columns, in_last_cycle, piece_nodes
+from ..samples._quadrature import (
     first_fall,
     horner,
     lobatto_tables,

@@ -35,8 +35,8 @@ import numpy as np
 from jax.custom_derivatives import SymbolicZero
 from jax.flatten_util import ravel_pytree
 
-from .._body._pointwise import phase_torque
-from .._task._trajectory import PULL, PUSH
+from ..._body._pointwise import phase_torque
+from ..._task._trajectory import PULL, PUSH
 from ._quadrature import lobatto_tables, sorted_small, zero_guesses
 
 KINDS = (PUSH, PULL)

@@ -21,19 +21,17 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
-from .._body._anthropometry import Operator
-from .._body._kinematics import check_path_reachable, path_reachable
-from .._body._range_of_motion import RangeOfMotion, warn_outside_range
-from .._body._range_of_motion import resolve as resolve_range_of_motion
-from .._body._strength import AbstractStrength
-from .._fatigue._ma import Ma2009, MaRecovery
-from .._fatigue._three_compartment import ThreeCompartment
-from .._task._groups import MODES, MVC_MODES
-from .._task._trajectory import PULL, PUSH, REST, Task, lunch_start_time
-from .._validation import check_choice, check_int, is_traced, warn_if_float32
-from . import _compartment_path as _cp
-from . import _recovery_periodic as _rp
-from ._engine import (
+from ..._body._anthropometry import Operator
+from ..._body._kinematics import check_path_reachable, path_reachable
+from ..._body._range_of_motion import RangeOfMotion, warn_outside_range
+from ..._body._range_of_motion import resolve as resolve_range_of_motion
+from ..._body._strength import AbstractStrength
+from ..._fatigue._ma import Ma2009, MaRecovery
+from ..._fatigue._three_compartment import ThreeCompartment
+from ..._task._groups import MODES, MVC_MODES
+from ..._task._trajectory import PULL, PUSH, REST, Task, lunch_start_time
+from ..._validation import check_choice, check_int, is_traced, warn_if_float32
+from .._engine import (
     check_phase_count,
     constant_mvc,
     default_inputs,
@@ -41,16 +39,18 @@ from ._engine import (
     piecewise_applies,
     resolve_method,
 )
-from ._phase_samples import MAX_ROOTS as MAX_ROOTS
-from ._phase_samples import NODES as NODES
-from ._phase_samples import PIECES as PIECES
-from ._phase_samples import PhaseSamples, in_last_cycle, piece_nodes
-from ._phase_samples import both_phases as _both_phases
-from ._phase_samples import columns as _columns
-from ._phase_samples import locate as _locate
-from ._phase_samples import peaks as _peaks
-from ._phase_samples import shift_samples as _shift_samples
-from ._quadrature import (
+from .._summary import RESULTS, Summary, either, raise_result, result_from_flags, roots_detail
+from ..piecewise import _compartment_path as _cp
+from ..samples._phase_samples import MAX_ROOTS as MAX_ROOTS
+from ..samples._phase_samples import NODES as NODES
+from ..samples._phase_samples import PIECES as PIECES
+from ..samples._phase_samples import PhaseSamples, in_last_cycle, piece_nodes
+from ..samples._phase_samples import both_phases as _both_phases
+from ..samples._phase_samples import columns as _columns
+from ..samples._phase_samples import locate as _locate
+from ..samples._phase_samples import peaks as _peaks
+from ..samples._phase_samples import shift_samples as _shift_samples
+from ..samples._quadrature import (
     first_fall,
     horner,
     lobatto_tables,
@@ -58,7 +58,7 @@ from ._quadrature import (
     piece_peak,
     piece_running_integral,
 )
-from ._summary import RESULTS, Summary, either, raise_result, result_from_flags, roots_detail
+from . import _recovery_periodic as _rp
 
 _CROSSING_STEPS = 8  # Illinois steps for a risk crossing within a sample interval
 
@@ -249,7 +249,7 @@ def _check_quadrature(pieces, nodes, max_roots):
         check_int(name, value, minimum=low)
 
 
-def _periodic_summary(
+def periodic_summary_unchecked(
     task: Task,
     operator: Operator,
     model: Ma2009,
@@ -282,7 +282,7 @@ def _periodic_summary(
         )  # fmt: skip
     if isinstance(model, ThreeCompartment):
         return _cp.summary(
-            task, operator, model, strength, mode=mode, mvc_c=_initial_mvc(task, operator,
+            task, operator, model, strength, mode=mode, mvc_c=initial_constant_mvc(task, operator,
             strength, mvc), n=max_phases, pieces=pieces, nodes=nodes, max_roots=max_roots,
             loop=loop,
         )  # fmt: skip
@@ -291,7 +291,7 @@ def _periodic_summary(
             task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
             max_roots=max_roots, cem0=cem0,
         )  # fmt: skip
-    mvc_c = _initial_mvc(task, operator, strength, mvc)
+    mvc_c = initial_constant_mvc(task, operator, strength, mvc)
     k = model.k_per_second  # (2, 1)
     c_end, kind_end, u_end = _locate(task, task.duration)
     # The last phase to the shift's end: one piece of the phase that holds it, rather than a
@@ -437,7 +437,7 @@ def _margin(low):
     return jnp.where(fin, jnp.expm1(jnp.where(fin, low, 0.0)), jnp.inf)
 
 
-def _initial_mvc(task, operator, strength, mvc):
+def initial_constant_mvc(task, operator, strength, mvc):
     """The constant Γ_MVC (`(2, 2)`, or `None` for the posture-dependent one)."""
     if mvc != "constant":
         return None
@@ -450,7 +450,7 @@ def recovery_cycle(
 ):  # fmt: skip
     """One cycle of a [`jaxfatigue.MaRecovery`][] task (`_recovery_periodic.Cycle`), which
     the rest schedule does not change, and the two phases' samples."""
-    mvc_c = _initial_mvc(task, operator, strength, mvc)
+    mvc_c = initial_constant_mvc(task, operator, strength, mvc)
     push, pull = _both_phases(task, operator, strength, mode, mvc_c, pieces, nodes, max_roots)
     if mvc_c is None:
         mvc0 = jnp.stack([push.mvc[0][:, 0], pull.mvc[0][:, 1]], axis=1)
@@ -463,7 +463,7 @@ def recovery_cycle(
 def _recovery_summary(
     task, operator, model, strength, *, mode, mvc, pieces, nodes, max_roots, cem0=None
 ):  # fmt: skip
-    """`_periodic_summary` for [`jaxfatigue.MaRecovery`][] (see `_recovery_periodic`);
+    """`periodic_summary_unchecked` for [`jaxfatigue.MaRecovery`][] (see `_recovery_periodic`);
     `cem0`: Γcem at the start, or a function of the cycle giving it (default: Γ_MVC)."""
     cyc, push, pull = recovery_cycle(
         task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
@@ -525,7 +525,7 @@ def _lunch_summary(task, operator, model, strength, lunch_cycles=None, **options
             def cem0(mvc0):
                 return jnp.where(first, mvc0, after)
 
-        s = _periodic_summary(
+        s = periodic_summary_unchecked(
             task.without_lunch(duration), operator, model, strength, cem0=cem0, **options
         )
         return s.cem_final.astype(after.dtype), s
@@ -549,7 +549,7 @@ def _lunch_summary(task, operator, model, strength, lunch_cycles=None, **options
 
 
 # An eager call compiles once (and is cached) rather than dispatching op by op.
-_periodic_summary_jit = eqx.filter_jit(_periodic_summary)
+_periodic_summary_jit = eqx.filter_jit(periodic_summary_unchecked)
 
 
 @eqx.filter_jit
@@ -559,7 +559,7 @@ def _checked_summary(
     """[`periodic_summary`][] for traced inputs: the checks compiled in (`eqx.error_if`)."""
     task, model = task.validated(), model.validated()
     task = reach_checked(task, operator)
-    s = _periodic_summary(
+    s = periodic_summary_unchecked(
         task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
         max_roots=max_roots, max_phases=max_phases,
     )  # fmt: skip

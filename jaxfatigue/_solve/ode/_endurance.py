@@ -10,8 +10,8 @@ import jax.numpy as jnp
 import optimistix as optx
 from jaxtyping import Array, ArrayLike, Float, Int
 
-from .._fatigue._ma import AbstractFatigueModel
-from .._validation import (
+from ..._fatigue._ma import AbstractFatigueModel
+from ..._validation import (
     check,
     check_choice,
     check_int,
@@ -39,7 +39,7 @@ def joint_index(joint: "str | int | Int[ArrayLike, '']") -> "int | Int[Array, ''
 
 
 @eqx.filter_jit
-def _endurance_time(model, joint, f, horizon, rtol, atol, max_steps, adjoint, throw=True):
+def endurance_time_compiled(model, joint, f, horizon, rtol, atol, max_steps, adjoint, throw=True):
     model = model.validated()
     f = check("relative_load", f, lambda v: (v > 0) & (v <= 1), "in (0, 1]")
     # One group per joint (the models broadcast over the group axis), capacities relative to
@@ -208,6 +208,6 @@ def endurance_time(
         return et
     rtol, atol = default_tolerances(rtol, atol)
     adjoint = diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint
-    return _endurance_time(
+    return endurance_time_compiled(
         model, jnp.asarray(j), f, float(horizon), rtol, atol, int(max_steps), adjoint
     )
