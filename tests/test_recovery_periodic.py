@@ -176,12 +176,6 @@ def _compare_with_diffrax(operator, task, model, mode):
 
 
 @pytest.mark.slow
-def test_one_random_case_equals_diffrax(operator):
-    task, model, mode = _random_case(np.random.default_rng(0), 0)
-    assert _compare_with_diffrax(operator, task, model, mode) >= 1
-
-
-@pytest.mark.slow
 def test_random_layouts_and_schedules_equal_diffrax(operator):
     rng = np.random.default_rng(0)
     reached = 0

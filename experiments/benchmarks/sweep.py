@@ -566,6 +566,26 @@ def host_devices(million: bool, n_devices: int = 2):
         return res, np.load(cem_file)
 
 
+def one_core():
+    """The sweep and NumPy timings of `main` (100,000 cases) in a child process pinned to
+    one core (`sched_setaffinity`, as `taskset -c 0` does): XLA's thread pool then has one
+    thread, as NumPy has, so the ratio compares the two core for core. In `main` the sweep
+    uses both cores (XLA's intra-op threads) while NumPy uses one: that ratio is the one a
+    user on this whole machine sees."""
+    import json
+    import os
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cem_file = str(Path(tmp) / "cem.npy")
+        env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+        out = subprocess.run(
+            [sys.executable, "-c", _DEVICES_CHILD, str(Path(__file__).parent), cem_file, "0"],
+            env=env, capture_output=True, text=True, check=True,
+            preexec_fn=lambda: os.sched_setaffinity(0, {0}),
+        )  # fmt: skip
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
@@ -599,8 +619,13 @@ def main(million: bool):
     assert np.array_equal(others_np["valid"], res8.valid)
     diff_others = {
         key: float(np.max(np.abs(np.moveaxis(others_np[key], -1, 0) / getattr(res8, key) - 1)))
-        for key in ("mvc_initial", "peak_load", "torque_peak", "least_margin")
+        for key in ("mvc_initial", "peak_load", "torque_peak")
     }
+    # NumPy's least margin is the least at the nodes; the sweep's is also located between
+    # them, so it is lower by the dip between two nodes: an absolute difference, >= 0.
+    margin_np = np.moveaxis(others_np["least_margin"], -1, 0)
+    fin = np.isfinite(margin_np) & np.isfinite(res8.least_margin)
+    dip = margin_np[fin] - res8.least_margin[fin]
     diff_sc = max(np.max(np.abs(cem_sc[i] / jax_cem[i] - 1)) for i in range(sub))
     # The diffrax path (simulate, rtol 1e-12) on a few cases: Γcem(end) over the full 8 hours;
     # risk times over 1 hour with 1,025 samples per phase (simulate locates a crossing by
@@ -617,6 +642,7 @@ def main(million: bool):
 
     per8 = t8 / n
     dev, cem_dev = host_devices(million)
+    core = one_core()
     diff_dev = float(np.max(np.abs(cem_dev / jax_cem - 1)))
     per_dev = dev["sweep"] / n
     lines = [
@@ -657,6 +683,28 @@ def main(million: bool):
         "",
         *timing_notes(dev),
         "",
+        "**Core for core** (a child process pinned to one core with `sched_setaffinity`, "
+        "as `taskset -c 0` does: XLA's thread pool then has one thread, as NumPy has):",
+        "",
+        "| | per case | cases/s | vs sweep |",
+        "|---|---|---|---|",
+        f"| `jaxfatigue.sweep`, one core (best of {core['pairs']}) | "
+        f"{core['sweep'] / n * 1e6:.1f} µs | {n / core['sweep']:,.0f} | 1 |",
+        f"| hand-vectorised NumPy, as above (best of {core['pairs']}) | "
+        f"{core['numpy'] / n * 1e6:.1f} µs | {n / core['numpy']:,.0f} | "
+        f"{versus(core['numpy'] / core['sweep'])} |",
+        "",
+        *timing_notes(core),
+        "",
+        "**Which ratio a claim uses.** The first table is the whole machine as a user runs "
+        f"it: the sweep on both cores, NumPy on one (NumPy {versus(tn / t8)}). Core for core "
+        f"(last table) NumPy is {versus(core['numpy'] / core['sweep'])}: that compares the "
+        "methods and their kernels; the difference between the two is the second core, "
+        "which NumPy does not use. A one-core sweep takes "
+        f"{core['sweep'] / t8:.2f}× the two-core one's time. NumPy's least margin is the "
+        "least over the quadrature nodes; the sweep also locates it between them (Newton "
+        "steps on the piece holding it), so it does more work per case.",
+        "",
         f"- Γcem at the end on {dev['devices']} devices against one: largest relative "
         f"difference {diff_dev:.1e}",
         f"- cold first sweep (trace + compile + run): {cold:.1f} s here, "
@@ -668,7 +716,8 @@ def main(million: bool):
         "- largest relative difference from the sweep, Γcem at the end of the shift: NumPy "
         f"{diff_np:.1e} and risk times {diff_np_risk:.1e} (all cases; NumPy's other outputs: "
         + ", ".join(f"{key} {v:.1e}" for key, v in diff_others.items())
-        + ", the same valid cases), scipy loop "
+        + f"; the least margin, NumPy's at the nodes minus the sweep's located between them: "
+        f"{dip.min():.1e} to {dip.max():.1e}, absolute; the same valid cases), scipy loop "
         f"{diff_sc:.1e} ({sub} cases), diffrax "
         f"`simulate` at rtol 1e-12 {ode_cem8:.1e} (2 cases, 8 h) and {ode_cem60:.1e} (2 cases, "
         f"1 h); risk times against diffrax (1 h, 1,025 samples per phase): {ode_risk60:.1e}",
@@ -707,6 +756,11 @@ def main(million: bool):
     tmp = out.with_name(out.name + ".tmp")
     tmp.write_text(text)
     tmp.replace(out)  # atomic: an interrupted run leaves the previous report
+
+
+def versus(ratio: float) -> str:
+    """A time ratio against the sweep's (`other / sweep`) in words."""
+    return f"{ratio:.2f}× slower" if ratio >= 1 else f"{1 / ratio:.2f}× faster"
 
 
 def timing_notes(pair):

@@ -28,6 +28,7 @@ from .._solve import (
     lobatto_tables,
     raise_flags,
 )
+from .._task._clock import schedule_phase_kind, schedule_phase_start
 from .._task._trajectory import PULL, PUSH, REST
 from ._search import least_total, no_rest_helps, rest_too_short
 
@@ -45,11 +46,8 @@ def phase_sequence(t_push, t_pull, every, rest, n: int):
     schedule with a rest of `rest` s after every `every` cycles (`every` may be traced;
     `every ≥ n / 2`: no rest within the phases)."""
     j = jnp.arange(n + 1)
-    span = 2 * every + 1
-    block, i = j // span, j % span
-    starts = block * (every * (t_push + t_pull) + rest) + (i // 2) * (t_push + t_pull)
-    starts = starts + (i % 2) * t_push
-    kinds = jnp.where(i == 2 * every, REST, i % 2)[:n]
+    starts = schedule_phase_start(j, t_push, t_push + t_pull, every, rest)
+    kinds = schedule_phase_kind(j, every)[:n]
     durations = jnp.where(kinds == PUSH, t_push, jnp.where(kinds == PULL, t_pull, rest))
     return kinds, starts, durations
 

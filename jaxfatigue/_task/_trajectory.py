@@ -12,9 +12,11 @@ from jaxtyping import Array, ArrayLike, Float, Int
 from .._repr import values_repr
 from .._validation import as_float_array as _as_float_array
 from .._validation import check, finite, is_traced, non_negative, positive
-
-PUSH, PULL, REST = 0, 1, 2
-
+from ._clock import PULL as PULL
+from ._clock import PUSH as PUSH
+from ._clock import REST as REST
+from ._clock import lunch_start_time as lunch_start_time
+from ._clock import schedule_phase_kind, schedule_phase_start
 
 TASK_UNITS = {
     "p0": "m",
@@ -181,14 +183,6 @@ class Task(eqx.Module):
         return dataclasses.replace(self, duration=duration, lunch_after=0, lunch_duration=0.0)
 
 
-def lunch_start_time(n, period, rest_every: int, rest_duration):
-    """Clock time (s) at which a lunch after `n` >= 1 cycles of `period` s starts, the rests
-    of `rest_duration` s after every `rest_every` cycles before it included (`n`, `period`,
-    `rest_duration`: numbers or arrays, traced or not; `rest_every`: a static int)."""
-    rests = (n - 1) // rest_every if rest_every else 0
-    return n * period + rests * rest_duration
-
-
 def _task_fields(t: Task) -> list:
     return [
         t.p0,
@@ -263,30 +257,16 @@ def _fresh_count(task: Task, d: float) -> int:
     block = m * (tp + tl) + float(task.rest_duration)
     n_blocks = math.floor(d / block)
     rem = d - n_blocks * block
-    starts = _schedule_starts(np.arange(2 * m + 1), tp, tp + tl, m, float(task.rest_duration))
+    starts = schedule_phase_start(np.arange(2 * m + 1), tp, tp + tl, m, float(task.rest_duration))
     return n_blocks * (2 * m + 1) + int(np.sum(starts < rem))
 
 
 def _fresh_kind(task: Task, j):
-    m = task.rest_every
-    if m == 0:
-        return j % 2
-    i = j % (2 * m + 1)
-    return jnp.where(i == 2 * m, REST, i % 2)
+    return schedule_phase_kind(j, task.rest_every)
 
 
 def _fresh_starts(task: Task, j):
-    return _schedule_starts(j, task.t_push, task.period, task.rest_every, task.rest_duration)
-
-
-def _schedule_starts(j, t_push, period, m: int, rest_duration):
-    """Start (s) of phase `j` of a work/rest schedule without lunch: NumPy for numbers
-    (the phase count), JAX for arrays (the phase clock)."""
-    if m == 0:
-        return (j // 2) * period + (j % 2) * t_push
-    b, i = j // (2 * m + 1), j % (2 * m + 1)
-    block = m * period + rest_duration
-    return b * block + (i // 2) * period + (i % 2) * t_push
+    return schedule_phase_start(j, task.t_push, task.period, task.rest_every, task.rest_duration)
 
 
 def phase_kind(task: Task, j: Int[ArrayLike, "*shape"]) -> Int[Array, "*shape"]:

@@ -28,8 +28,9 @@ from ..._body._range_of_motion import resolve as resolve_range_of_motion
 from ..._body._strength import AbstractStrength
 from ..._fatigue._ma import Ma2009, MaRecovery
 from ..._fatigue._three_compartment import ThreeCompartment
+from ..._task._clock import cycle_start_time, lunch_start_time
 from ..._task._groups import MODES, MVC_MODES
-from ..._task._trajectory import PULL, PUSH, REST, Task, lunch_start_time
+from ..._task._trajectory import PULL, PUSH, REST, Task
 from ..._validation import check_choice, check_int, is_traced, warn_if_float32
 from .._engine import (
     check_phase_count,
@@ -65,8 +66,7 @@ _CROSSING_STEPS = 8  # Illinois steps for a risk crossing within a sample interv
 
 def _cycle_start(task: Task, c):
     m = task.rest_every
-    rests = jnp.floor(c / m) * task.rest_duration if m else 0.0
-    return c * task.period + rests
+    return cycle_start_time(c, task.period, m, task.rest_duration, has_rest=m != 0)
 
 
 def _crossings(ph: PhaseSamples, first, level, cols, k, duration, vinv: np.ndarray):

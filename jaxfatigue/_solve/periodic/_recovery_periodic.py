@@ -26,6 +26,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from ..._task._clock import by_schedule
+from ..._task._clock import cycle_start_time as clock_cycle_start
+from ..._task._clock import locate as clock_locate
 from ..._task._trajectory import PULL, PUSH, REST
 from ..samples._phase_samples import columns, in_last_cycle, piece_nodes
 from ..samples._quadrature import (
@@ -76,16 +79,6 @@ def first_below(x0, gamma, delta, theta):
     return jnp.where(below, 0.0, n)
 
 
-def _pick(flag, with_rest, without):
-    """`with_rest()` where `flag`, else `without()`: only the one needed when `flag` is a
-    Python bool (a static schedule), both and a `where` when it is traced."""
-    if flag is True:
-        return with_rest()
-    if flag is False:
-        return without()
-    return jax.tree.map(lambda a, b: jnp.where(flag, a, b), with_rest(), without())
-
-
 class Schedule(eqx.Module):
     """The closed forms of a schedule: a rest of `rest` s after every `every` cycles (`every`
     real-valued, `0` for none), for a [`Cycle`][]. `static` (a Python bool, or `None` when
@@ -104,11 +97,11 @@ class Schedule(eqx.Module):
         return (self.every > 0) & (self.rest > 0)
 
     def _rest_or_0(self):
-        return _pick(self.has_rest, lambda: self.rest, lambda: jnp.zeros_like(self.rest))
+        return by_schedule(self.has_rest, lambda: self.rest, lambda: jnp.zeros_like(self.rest))
 
     @property
     def m(self):
-        return _pick(self.has_rest, lambda: self.every, lambda: jnp.ones_like(self.every))
+        return by_schedule(self.has_rest, lambda: self.every, lambda: jnp.ones_like(self.every))
 
     @property
     def delta(self):
@@ -138,13 +131,14 @@ class Schedule(eqx.Module):
             nb = jnp.floor(c / self.m)
             return power(self.block_start(nb), lam, self.delta, c - nb * self.m)
 
-        return _pick(self.has_rest, with_rest, lambda: power(self.cyc.mvc0, lam, self.delta, c))
+        return by_schedule(
+            self.has_rest, with_rest, lambda: power(self.cyc.mvc0, lam, self.delta, c)
+        )
 
     def cycle_start_time(self, c):
-        rests = _pick(
-            self.has_rest, lambda: jnp.floor(c / self.m) * self.rest, lambda: jnp.zeros_like(c)
+        return clock_cycle_start(
+            c, self.cyc.t_push + self.cyc.t_pull, self.m, self.rest, has_rest=self.has_rest
         )
-        return c * (self.cyc.t_push + self.cyc.t_pull) + rests
 
     def columns(self, cols: list[int]) -> "Schedule":
         """The schedule's closed forms for the groups of columns `cols` (static) only."""
@@ -180,35 +174,16 @@ class Schedule(eqx.Module):
             c = jnp.where(finite, nb * m + jnp.ceil(j_real), jnp.inf)
             return c, jnp.where(finite, nb * m + j_real, jnp.inf)
 
-        return _pick(self.has_rest, with_rest, no_rest)
+        return by_schedule(self.has_rest, with_rest, no_rest)
 
     def locate(self, t):
         """At time `t` (s): completed cycles, phase kind, normalised time in the phase, the
-        cycles completed in the current block and the time spent in the current rest."""
-        period = self.cyc.t_push + self.cyc.t_pull
-        m = self.m
+        cycles completed in the current block and the time spent in the current rest (the
+        phase clock, `_task._clock.locate`)."""
         t = jnp.asarray(t, float)
-
-        def with_rest():
-            block = m * period + self.rest
-            nb = jnp.floor(t / block)
-            r_b = t - nb * block
-            in_rest = r_b >= m * period
-            cb = jnp.where(in_rest, m, jnp.floor(r_b / period))
-            r = jnp.where(in_rest, 0.0, r_b - cb * period)
-            return nb * m + cb, r, nb, cb, in_rest, jnp.where(in_rest, r_b - m * period, 0.0)
-
-        def no_rest():
-            c = jnp.floor(t / period)
-            zero = jnp.zeros_like(t)
-            return c, t - c * period, zero, c, jnp.asarray(False), zero
-
-        c, r, nb, cb, in_rest, elapsed = _pick(self.has_rest, with_rest, no_rest)
-        push = r < self.cyc.t_push
-        kind = jnp.where(in_rest, REST, jnp.where(push, PUSH, PULL))
-        u = jnp.where(push, r / self.cyc.t_push, (r - self.cyc.t_push) / self.cyc.t_pull)
-        u = jnp.clip(jnp.where(in_rest, 0.0, u), 0.0, 1.0)
-        return c, kind, u, nb, cb, elapsed
+        return clock_locate(
+            t, self.cyc.t_push, self.cyc.t_pull, self.m, self.rest, has_rest=self.has_rest
+        )
 
 
 class Outcome(eqx.Module):
@@ -305,7 +280,7 @@ def outcome(
     c_end, kind_end, u_end, nb_end, cb_end, elapsed = sch.locate(duration)
 
     # Γcem at the end of the shift.
-    pre = _pick(
+    pre = by_schedule(
         sch.has_rest,
         lambda: power(sch.block_start(nb_end), cyc.log_decay, sch.delta, cb_end),
         lambda: sch.start(c_end),
@@ -396,7 +371,9 @@ def outcome(
         low = jnp.minimum(low, jnp.where(reached, in_part, jnp.inf))
         margin = margin.at[:, cols].min(low)
 
-    rest_time = _pick(sch.has_rest, lambda: nb_end * sch.rest + elapsed, lambda: jnp.zeros(()))
+    rest_time = by_schedule(
+        sch.has_rest, lambda: nb_end * sch.rest + elapsed, lambda: jnp.zeros(())
+    )
     return Outcome(cem_final, risk, risk_cycles, margin, rest_time)
 
 

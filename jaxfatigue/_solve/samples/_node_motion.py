@@ -37,7 +37,7 @@ from jax.flatten_util import ravel_pytree
 
 from ..._body._pointwise import phase_torque
 from ..._task._trajectory import PULL, PUSH
-from ._quadrature import lobatto_tables, sorted_small, zero_guesses
+from ._quadrature import implicit_tangent, lobatto_tables, sorted_small, zero_guesses
 
 KINDS = (PUSH, PULL)
 
@@ -198,8 +198,7 @@ def _breakpoint_motion(b, guess, joint, found, dtau, tau_u, nodes):
     s_start = jnp.where(elbow, slopes[None, :, 1], slopes[None, :, 0])
     d_root = jnp.sum(jnp.where(hot, d_start, 0.0), axis=1)
     s_root = jnp.sum(jnp.where(hot, s_start, 0.0), axis=1)
-    ok = jnp.any(hot, axis=1) & jnp.isfinite(s_root) & (s_root != 0)
-    dx = jnp.where(ok, -d_root / jnp.where(ok, s_root, 1.0), 0.0)  # (R,)
+    dx = implicit_tangent(d_root, s_root, jnp.any(hot, axis=1))  # (R,)
     return jnp.concatenate([jnp.sum(jnp.where(hot, dx[:, None], 0.0), axis=0), jnp.zeros(1)])
 
 

@@ -7,6 +7,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
+from ..._task._clock import locate as clock_locate
 from ..._task._groups import group_loads, working_groups
 from ..._task._trajectory import PULL, PUSH, REST, Task
 from .._summary import FLAG_MVC, FLAG_ROOTS
@@ -132,25 +133,13 @@ def piece_nodes(samples, n_p: int, nodes: int):
 
 
 def locate(task: Task, t):
-    """Completed cycles before time `t` (s), the phase kind at `t` and its normalised time."""
-    period = task.period
+    """Completed cycles before time `t` (s), the phase kind at `t` and its normalised time
+    (`_task._clock.locate`, the phase clock, for a task without lunch)."""
     m = task.rest_every
-    if m == 0:
-        c = jnp.floor(t / period)
-        r = t - c * period
-        in_rest = jnp.asarray(False)
-    else:
-        block = m * period + task.rest_duration
-        nb = jnp.floor(t / block)
-        r_b = t - nb * block
-        in_rest = r_b >= m * period
-        cb = jnp.where(in_rest, m, jnp.floor(r_b / period))
-        c = nb * m + cb
-        r = jnp.where(in_rest, 0.0, r_b - cb * period)
-    push = r < task.t_push
-    kind = jnp.where(in_rest, REST, jnp.where(push, PUSH, PULL))
-    u = jnp.where(push, r / task.t_push, (r - task.t_push) / task.t_pull)
-    return c, kind, jnp.clip(jnp.where(in_rest, 0.0, u), 0.0, 1.0)
+    c, kind, u, _, _, _ = clock_locate(
+        t, task.t_push, task.t_pull, m, task.rest_duration, has_rest=m != 0
+    )
+    return c, kind, u
 
 
 def columns(kind, mode):

@@ -174,8 +174,16 @@ def _implicit_jvp(f, primals, tangents):
     x = _implicit(f, x, *consts)  # so that a higher derivative sees x's own dependence
     _, f_theta = jax.jvp(lambda *c: f(x, *c), tuple(consts), tuple(tangents[1:]))
     _, f_x = jax.jvp(lambda xx: f(xx, *consts), (x,), (jnp.ones_like(x),))
-    ok = jnp.isfinite(f_x) & (f_x != 0)
-    return x, jnp.where(ok, -f_theta / jnp.where(ok, f_x, 1.0), 0.0)
+    return x, implicit_tangent(f_theta, f_x)
+
+
+def implicit_tangent(f_theta, f_x, located=True):
+    """The implicit function theorem's tangent of a root `x` of `f`: `dx = −(∂f/∂θ · dθ) /
+    (∂f/∂x)` from `f_theta = ∂f/∂θ · dθ` and `f_x = ∂f/∂x` at the root; 0 where the root
+    was not `located`, or `∂f/∂x` is 0 or not finite. The one rule behind
+    [`implicit_root`][] and the torque zeros' motion (`_node_motion`)."""
+    ok = located & jnp.isfinite(f_x) & (f_x != 0)
+    return jnp.where(ok, -f_theta / jnp.where(ok, f_x, 1.0), 0.0)
 
 
 def first_fall(margin, lo, hi, steps: int, *, unroll: bool = True):
