@@ -581,3 +581,28 @@ def test_an_ode_case_past_the_phase_budget_is_flagged_not_fatal(monkeypatch):
     assert "phases the work needs (a sweep case allocates at most 60)" in r.reason[1]
     alone = jf.sweep({"minutes": [1.0]}, model="ma-recovery", method="ode")
     np.testing.assert_allclose(r.cem_final[0], alone.cem_final[0], rtol=1e-12)
+
+
+def test_a_model_object_gives_the_cases_its_rates():
+    """`model=` an object: its rates are every case's defaults (an axis or `fixed` replaces
+    them), the same sweep as its name with those rates fixed; an object with options of no
+    registered model, a batched one and a traced one are refused before any work."""
+    import jax
+
+    axes = {"p0_x": [0.3, 0.35, 0.4], "p0_z": [0.0, 0.1]}
+    by_object = jf.sweep(axes, model=jf.Ma2009(1.3, 0.9))
+    by_name = jf.sweep(axes, fixed={"k_shoulder": 1.3, "k_elbow": 0.9})
+    assert by_object.model == "ma2009"
+    np.testing.assert_array_equal(by_object.cem_final, by_name.cem_final)
+    np.testing.assert_array_equal(by_object.risk_time, by_name.risk_time)
+    swept = jf.sweep({"k_shoulder": [1.3, 2.0]}, model=jf.Ma2009(5.0, 0.9), fixed={"p0_x": 0.3})
+    again = jf.sweep({"k_shoulder": [1.3, 2.0]}, fixed={"p0_x": 0.3, "k_elbow": 0.9})
+    np.testing.assert_array_equal(swept.cem_final, again.cem_final)
+    with pytest.raises(ValueError, match="options of no registered model"):
+        jf.sweep(axes, model=jf.MaRecovery(recover_while_working=True))
+    with pytest.raises(ValueError, match="k_shoulder must be scalars"):
+        jf.sweep(axes, model=jf.Ma2009(jax.numpy.array([1.0, 2.0]), 0.9))
+    with pytest.raises(TypeError, match="model must be a fatigue model"):
+        jf.sweep(axes, model=3)
+    with pytest.raises(TypeError, match=r"sweep cannot run under jax\.jit"):
+        jax.jit(lambda k: jf.sweep(axes, model=jf.Ma2009(k, 0.9)).cem_final)(1.0)

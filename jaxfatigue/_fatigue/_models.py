@@ -1,6 +1,7 @@
 """The named fatigue models (for the CLI and for comparisons): presets, units, citations."""
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 
 from ._ma import AbstractFatigueModel, Ma2009, MaRecovery
@@ -88,6 +89,27 @@ MODELS: dict[str, ModelInfo] = {
         LOOFT_2018,
     ),
 }
+
+
+def model_name(model: "AbstractFatigueModel | str") -> str:
+    """The registry name of a model given by name or as an object: the entry whose preset
+    has the object's type and static options (e.g. `MaRecovery(recover_while_working=True)`
+    is none of them). **Raises:** `ValueError` naming the registered models otherwise."""
+    if isinstance(model, str):
+        return get_model(model).name
+    if not isinstance(model, AbstractFatigueModel):
+        raise TypeError(
+            f"model must be a fatigue model (e.g. jf.Ma2009()) or one of {', '.join(MODELS)}, "
+            f"got {type(model).__name__}"
+        )
+    structure = jax.tree.structure(model)
+    for name, info in MODELS.items():
+        if jax.tree.structure(info.preset()) == structure:
+            return name
+    raise ValueError(
+        f"model {model!r} has the options of no registered model ({', '.join(MODELS)}): a "
+        "sweep builds every case from one of them"
+    )
 
 
 def get_model(name: str) -> ModelInfo:

@@ -25,7 +25,8 @@ from .._body._range_of_motion import (
 )
 from .._body._range_of_motion import resolve as resolve_range_of_motion
 from .._csv import check_digits, write_csv
-from .._fatigue._models import get_model
+from .._fatigue._ma import AbstractFatigueModel
+from .._fatigue._models import get_model, model_name
 from .._io import atomic_write, output_transaction, write_csv_units
 from .._solve import FLAG_MVC, piecewise_applies
 from .._task._groups import GROUPS, JOINTS, end_margin, limiting_groups
@@ -340,7 +341,7 @@ def sweep(
     *,
     fixed: Mapping[str, object] | None = None,
     grid: bool = True,
-    model: str = "ma2009",
+    model: "AbstractFatigueModel | str" = "ma2009",
     method: str = "auto",
     chunk: int | None = None,
     samples_per_phase: int = 65,
@@ -376,7 +377,10 @@ def sweep(
     - `fixed`: parameter → one value, for those not swept (default: the paper's task).
     - `grid`: `True`: the product of the axes (C order, last axis fastest); `False`: the
       axes are columns of a list of cases (equal lengths).
-    - `model`: a name from [`jaxfatigue.fatigue.MODELS`][] (default `"ma2009"`).
+    - `model`: a fatigue model, e.g. `jf.MaRecovery(k_shoulder=2.0)` (its rates are the
+      cases' defaults; `fixed` and `axes` replace them), or the name of one from
+      [`jaxfatigue.fatigue.MODELS`][] (its preset; default `"ma2009"`). An object must have
+      the options (static fields) of a registered model.
     - `method`: `"periodic"` (the exact fast path, [`jaxfatigue.periodic_summary`][];
       `ma2009` and `ma-recovery`, cost independent of the shift length), `"piecewise"` (the
       three-compartment models' exact piecewise-linear engine, see [`jaxfatigue.simulate`][];
@@ -416,9 +420,10 @@ def sweep(
     refuse_traced(
         "sweep",
         "it builds its table of cases in NumPy and runs them in compiled chunks",
-        dict(axes or {}), dict(fixed or {}), population,
+        dict(axes or {}), dict(fixed or {}), population, model,
     )  # fmt: skip
-    get_model(model)
+    given_model = model
+    model = model_name(model)
     check_choice("method", method, METHODS)
     rom = resolve_range_of_motion(range_of_motion)
     rom_static = rom_limits(rom)
@@ -428,6 +433,7 @@ def sweep(
     if method == "auto":
         # The piecewise engine needs LD == LR: cases that vary the gains go through diffrax.
         gains = any(k in ("LD", "LR") for k in (*(axes or {}), *(fixed or {})))
+        gains = gains or (given_model is not model and not piecewise_applies(given_model))
         method = "periodic" if exact else "piecewise" if piecewise and not gains else "ode"
     if method == "periodic" and not exact:
         raise ValueError(
@@ -440,6 +446,16 @@ def sweep(
             f"{model!r}; use method='ode'"
         )
     axes, fixed = dict(axes or {}), dict(fixed or {})
+    if not isinstance(given_model, str):  # its rates are the defaults of every case
+        rates = {k: getattr(given_model, k) for k in get_model(model).units}
+        batched = [k for k, v in rates.items() if np.ndim(v) != 0]
+        if batched:
+            raise ValueError(
+                f"sweep: the model's {', '.join(batched)} must be scalars (the defaults of "
+                "every case); sweep a rate with an axis instead"
+            )
+        rates = {k: float(v) for k, v in rates.items()}
+        fixed = {**{k: v for k, v in rates.items() if k not in axes}, **fixed}
     if population is not None:
         from ._population import check_population_options
 
