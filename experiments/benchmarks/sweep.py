@@ -226,11 +226,10 @@ def numpy_periodic(c, minutes, pieces=4, nodes=6, max_roots=4, full=True):
             psi = phi.max(axis=0)
             if full:
                 peak[j, phase], torque_peak[j, phase] = g.max(axis=0), load.max(axis=0)
-                # Least margin: each sample in the last cycle that reaches it, the one
-                # before the end (the shift ends as a cycle begins: its push's first sample
-                # is reached once more, at the end itself).
+                # Least margin: each sample in the last cycle that reaches it, the last whole
+                # one (the shift ends as a cycle would begin: a phase starting exactly at
+                # the end does not happen, so its push's first sample is not reached again).
                 c_s = np.full((u.shape[0], 1), n_cycles - 1.0)
-                c_s[0] += phase == 0
                 log_m = np.where(load > 0, log0[j, phase] - c_s * decay - phi, np.inf)
                 least[j, phase] = np.expm1(log_m.min(axis=0))
             gap = log0[j, phase] - psi
