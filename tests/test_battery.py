@@ -14,7 +14,8 @@ import jaxfatigue as jf
         (lambda: jf.simulate("20cm"), TypeError, "task must be a Task .*got '20cm'"),
         (lambda: jf.simulate(jf.Task(), "me"), TypeError, "operator must be a Operator"),
         (lambda: jf.simulate(model="ma2009"), TypeError, "model must be a AbstractFatigueModel"),
-        (lambda: jf.rest_schedule(None), TypeError, "spec must be a string .*got None"),
+        (lambda: jf.rest_schedule(None), TypeError, "^rest_schedule: spec must be a .*got None"),
+        (lambda: jf.lunch_break(4), TypeError, r"^lunch_break: .*'30min after 4h' .*got 4"),
         (
             lambda: jf.optimize_layout(jf.Task(), model=jf.fatigue.get_model("3cc").preset()),
             TypeError,

@@ -321,13 +321,8 @@ def rest_schedule(spec: str, task: Task | None = None) -> dict:
     """
     import re
 
-    if not isinstance(spec, str):
-        raise TypeError(
-            f"rest_schedule: spec must be a string such as '10min every 50min' or 'none', "
-            f"got {spec!r}"
-        )
-    text = spec.strip().lower()
-    if text in ("", "none", "0"):
+    text = _spec_text("rest_schedule", spec, "'10min every 50min'")
+    if text is None:
         return {"rest_duration": 0.0, "rest_every": 0}
     match = re.fullmatch(
         r"(\d+(?:\.\d+)?)\s*" + _UNIT + r"\s+every\s+(\d+(?:\.\d+)?)?\s*"
@@ -359,6 +354,17 @@ _SECONDS = {"s": 1.0, "sec": 1.0, "second": 1.0, "min": 60.0, "minute": 60.0, "m
 _SECONDS.update(h=3600.0, hr=3600.0, hour=3600.0)
 
 
+def _spec_text(function: str, spec, example: str) -> str | None:
+    """A schedule spec, stripped and lower case; `None` for none (`""`, `"none"`, `"0"`).
+    **Raises:** `TypeError` naming `function` for a spec that is not a string."""
+    if not isinstance(spec, str):
+        raise TypeError(
+            f"{function}: spec must be a string such as {example} or 'none', got {spec!r}"
+        )
+    text = spec.strip().lower()
+    return None if text in ("", "none", "0") else text
+
+
 def _seconds(number, word) -> float:
     word = word.rstrip("s") if len(word) > 1 and word not in ("s",) else word
     return float(number) * _SECONDS[word]
@@ -383,13 +389,8 @@ def lunch_break(spec: str, task: Task | None = None) -> dict:
     """
     import re
 
-    if not isinstance(spec, str):
-        raise TypeError(
-            f"rest_schedule: spec must be a string such as '10min every 50min' or 'none', "
-            f"got {spec!r}"
-        )
-    text = spec.strip().lower()
-    if text in ("", "none", "0"):
+    text = _spec_text("lunch_break", spec, "'30min after 4h'")
+    if text is None:
         return {"lunch_duration": 0.0, "lunch_after": 0}
     match = re.fullmatch(
         r"(\d+(?:\.\d+)?)\s*" + _UNIT + r"\s+(?:after|at)\s+(\d+(?:\.\d+)?)\s*"
