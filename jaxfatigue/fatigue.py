@@ -7,6 +7,7 @@ from ._fatigue._ma import ma_remaining_fraction as ma_remaining_fraction
 from ._fatigue._models import MODELS as MODELS
 from ._fatigue._models import ModelInfo as ModelInfo
 from ._fatigue._models import get_model as get_model
+from ._fatigue._models import registry_entry as registry_entry
 from ._fatigue._three_compartment import CompartmentState as CompartmentState
 from ._fatigue._three_compartment import (
     three_compartment_endurance_time as three_compartment_endurance_time,

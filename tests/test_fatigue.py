@@ -121,3 +121,25 @@ def test_vector_field_is_zero_when_inactive():
 def test_infinite_rate_is_refused():
     with pytest.raises(ValueError, match=r"^k_shoulder must be finite \(> 0 min⁻¹\), got inf"):
         jf.Ma2009(k_shoulder=float("inf"))
+
+
+def test_registry_entry_names_a_model_object_and_reads_its_rates():
+    """The registry's view of a model (what `sweep` and `build_report` build from): its
+    name and rates; a name has the preset's. Objects with options of no registered model
+    are refused with the caller named, before any work (population_risk, build_report)."""
+    name, rates = jf.fatigue.registry_entry(jf.MaRecovery(2.0, 3.0, 0.4, 0.5))
+    assert name == "ma-recovery"
+    assert rates == {"k_shoulder": 2.0, "k_elbow": 3.0, "R_shoulder": 0.4, "R_elbow": 0.5}
+    assert jf.fatigue.registry_entry("3cc") == ("3cc", {})
+    cc = jf.fatigue.get_model("3cc-r").preset(F_shoulder=0.02)
+    name, rates = jf.fatigue.registry_entry(cc)
+    assert name == "3cc-r" and rates["F_shoulder"] == 0.02
+    odd = jf.MaRecovery(recover_while_working=True)
+    with pytest.raises(ValueError, match="^population_risk: a MaRecovery with the options of no"):
+        jf.population_risk(jf.Task(), jf.Population(), odd)
+    from jaxfatigue.reporting import build_report
+
+    with pytest.raises(ValueError, match="^build_report: a MaRecovery with the options of no"):
+        build_report(jf.Task(), odd)
+    with pytest.raises(TypeError, match="^registry_entry: model must be a fatigue model"):
+        jf.fatigue.registry_entry(0.17)

@@ -598,11 +598,11 @@ def test_a_model_object_gives_the_cases_its_rates():
     swept = jf.sweep({"k_shoulder": [1.3, 2.0]}, model=jf.Ma2009(5.0, 0.9), fixed={"p0_x": 0.3})
     again = jf.sweep({"k_shoulder": [1.3, 2.0]}, fixed={"p0_x": 0.3, "k_elbow": 0.9})
     np.testing.assert_array_equal(swept.cem_final, again.cem_final)
-    with pytest.raises(ValueError, match="options of no registered model"):
+    with pytest.raises(ValueError, match="sweep: a MaRecovery with the options of no registered model"):
         jf.sweep(axes, model=jf.MaRecovery(recover_while_working=True))
     with pytest.raises(ValueError, match="k_shoulder must be scalars"):
         jf.sweep(axes, model=jf.Ma2009(jax.numpy.array([1.0, 2.0]), 0.9))
-    with pytest.raises(TypeError, match="model must be a fatigue model"):
+    with pytest.raises(TypeError, match="sweep: model must be a fatigue model"):
         jf.sweep(axes, model=3)
     with pytest.raises(TypeError, match=r"sweep cannot run under jax\.jit"):
         jax.jit(lambda k: jf.sweep(axes, model=jf.Ma2009(k, 0.9)).cem_final)(1.0)

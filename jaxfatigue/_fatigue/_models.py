@@ -1,8 +1,11 @@
 """The named fatigue models (for the CLI and for comparisons): presets, units, citations."""
 
+import dataclasses
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ._ma import AbstractFatigueModel, Ma2009, MaRecovery
 from ._three_compartment import FREY_LAW_2012, LOOFT_2018, XIA_2008, ThreeCompartment
@@ -91,25 +94,65 @@ MODELS: dict[str, ModelInfo] = {
 }
 
 
-def model_name(model: "AbstractFatigueModel | str") -> str:
+def registered_name(model: "AbstractFatigueModel | str", function: str = "model") -> str:
     """The registry name of a model given by name or as an object: the entry whose preset
-    has the object's type and static options (e.g. `MaRecovery(recover_while_working=True)`
-    is none of them). **Raises:** `ValueError` naming the registered models otherwise."""
+    has the object's type and static options, and whose other fields (not rates of
+    `ModelInfo.units`) the object leaves as they are. **Raises:** `TypeError` for something
+    that is not a model; `ValueError` naming `function` and the registered models
+    otherwise."""
     if isinstance(model, str):
         return get_model(model).name
     if not isinstance(model, AbstractFatigueModel):
         raise TypeError(
-            f"model must be a fatigue model (e.g. jf.Ma2009()) or one of {', '.join(MODELS)}, "
-            f"got {type(model).__name__}"
+            f"{function}: model must be a fatigue model (e.g. jf.Ma2009()) or one of "
+            f"{', '.join(MODELS)}, got {type(model).__name__}"
         )
-    structure = jax.tree.structure(model)
     for name, info in MODELS.items():
-        if jax.tree.structure(info.preset()) == structure:
+        preset = info.preset()
+        if jax.tree.structure(preset) != jax.tree.structure(model):
+            continue
+        same = all(
+            f.name in info.units
+            or np.allclose(np.asarray(getattr(model, f.name)), np.asarray(getattr(preset, f.name)))
+            for f in dataclasses.fields(model)
+            if eqx.is_array(getattr(model, f.name))
+        )
+        if same:
             return name
     raise ValueError(
-        f"model {model!r} has the options of no registered model ({', '.join(MODELS)}): a "
-        "sweep builds every case from one of them"
+        f"{function}: a {type(model).__name__} with the options of no registered model "
+        f"({', '.join(MODELS)}: static options, and fields other than the rates, as the "
+        "preset's)"
     )
+
+
+def registry_entry(
+    model: "AbstractFatigueModel | str", function: str = "registry_entry"
+) -> tuple[str, dict]:
+    """A model given by name or as an object, as the registry knows it: what
+    [`jaxfatigue.sweep`][] and [`jaxfatigue.reporting.build_report`][] build their cases
+    and operator from.
+
+    **Arguments:** `model`, a fatigue model (e.g. `jf.MaRecovery(k_shoulder=2.0)`) or a name
+    of [`jaxfatigue.fatigue.MODELS`][]; `function`, the caller named in errors.
+
+    **Returns:** `(name, rates)`: the registry name (the entry whose preset has the
+    object's type and static options) and the object's rates in the registry's units
+    (`ModelInfo.units`; `{}` for a name, whose preset's rates apply).
+
+    **Raises:** `TypeError` for something that is not a model or a name; `ValueError` for a
+    model with the options of no registered one, or whose rates are not scalars."""
+    name = registered_name(model, function)
+    if isinstance(model, str):
+        return name, {}
+    rates = {k: getattr(model, k) for k in MODELS[name].units}
+    batched = [k for k, v in rates.items() if jnp.ndim(v) != 0]
+    if batched:
+        raise ValueError(
+            f"{function}: the model's {', '.join(batched)} must be scalars (one model for "
+            "every case); sweep a rate with an axis instead"
+        )
+    return name, {k: float(v) for k, v in rates.items()}
 
 
 def get_model(name: str) -> ModelInfo:

@@ -1,11 +1,9 @@
 """`population_risk`: how much of a workforce reaches the fatigue risk over the shift."""
 
-import dataclasses
 import math
 from collections.abc import Callable
 
 import equinox as eqx
-import jax
 import numpy as np
 
 from .._batch._cases import check_memory
@@ -14,7 +12,7 @@ from .._batch._reasons import case_reasons, default_chunk, ode_budget
 from .._body._range_of_motion import RangeOfMotion
 from .._body._range_of_motion import resolve as resolve_range_of_motion
 from .._fatigue._ma import AbstractFatigueModel, Ma2009
-from .._fatigue._models import MODELS
+from .._fatigue._models import MODELS, registered_name
 from .._io import output_transaction, write_csv_units, write_text
 from .._solve import piecewise_applies
 from .._task._groups import GROUPS, JOINTS, MODES, MVC_MODES
@@ -170,29 +168,6 @@ class PopulationRisk(eqx.Module):
         }
 
 
-def _model_name(model: AbstractFatigueModel) -> str:
-    """The registry name of a model whose configuration (static options, non-rate fields)
-    is that of a named preset."""
-    for name, info in MODELS.items():
-        preset = info.preset()
-        if type(preset) is not type(model):
-            continue
-        if jax.tree_util.tree_structure(preset) != jax.tree_util.tree_structure(model):
-            continue
-        same = all(
-            f.name in info.units
-            or np.allclose(np.asarray(getattr(model, f.name)), np.asarray(getattr(preset, f.name)))
-            for f in dataclasses.fields(model)
-            if eqx.is_array(getattr(model, f.name))
-        )
-        if same:
-            return name
-    raise ValueError(
-        f"population_risk supports the named models' configurations ({', '.join(MODELS)}); "
-        f"got a {type(model).__name__} whose fixed options differ from every preset"
-    )
-
-
 def population_risk(
     task: Task,
     population: Population | PopulationMix,
@@ -262,7 +237,7 @@ def population_risk(
     check_choice("mode", mode, MODES)
     check_choice("mvc", mvc, MVC_MODES)
     check_choice("method", method, ("auto", "periodic", "piecewise", "ode"))
-    name = _model_name(model)
+    name = registered_name(model, "population_risk")
     exact = MODELS[name].exact_periodic
     piecewise = piecewise_applies(model) and not task.lunch_after  # one rest length
     if method == "auto":

@@ -4,12 +4,16 @@ who is at risk, what to change, how sure we are, and a published limit beside th
 import dataclasses
 import math
 from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING
 
 import equinox as eqx
 import numpy as np
 
 from . import _advice
 from ._summary import GROUPS, HORIZON, JOINTS, earliest, summary
+
+if TYPE_CHECKING:
+    from jaxfatigue import AbstractFatigueModel
 
 
 class Report(eqx.Module):
@@ -60,7 +64,7 @@ def _lunch_spec(task) -> str:
 
 def build_report(
     task,
-    model: str = "ma2009",
+    model: "AbstractFatigueModel | str" = "ma2009",
     *,
     params: Mapping[str, float] | None = None,
     stature: float = 1.88,
@@ -80,8 +84,10 @@ def build_report(
     **Arguments:**
 
     - `task`: the [`jaxfatigue.Task`][] (positions relative to the shoulder, m).
-    - `model`: a name from [`jaxfatigue.fatigue.MODELS`][]; `params`: its parameters in that
-      table's units (e.g. `{"k_shoulder": 1.0}`, 1/min).
+    - `model`: a fatigue model (e.g. `jf.Ma2009(1.19, 0.70)`, with the options of a
+      registered one) or a name from [`jaxfatigue.fatigue.MODELS`][] (its preset);
+      `params`: parameters that replace the model's, in that table's units (e.g.
+      `{"k_shoulder": 1.0}`, 1/min).
     - `stature` (m), `mass` (kg), `sex`: the operator ([`jaxfatigue.winter_operator`][],
       Chaffin's strength).
     - `mode`, `mvc`: as in [`jaxfatigue.simulate`][].
@@ -113,7 +119,8 @@ def build_report(
             f"grid must be an odd int >= 3 (points per axis, so that the current layout is "
             f"the grid's centre), got {grid!r}"
         )
-    params = dict(params or {})
+    model, rates = jf.fatigue.registry_entry(model, "build_report")
+    params = {**rates, **dict(params or {})}
     t_start = time.perf_counter()
     steps = 7 if population is None else 8
     done = [0]

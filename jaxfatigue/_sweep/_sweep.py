@@ -26,7 +26,7 @@ from .._body._range_of_motion import (
 from .._body._range_of_motion import resolve as resolve_range_of_motion
 from .._csv import check_digits, write_csv
 from .._fatigue._ma import AbstractFatigueModel
-from .._fatigue._models import get_model, model_name
+from .._fatigue._models import get_model, registry_entry
 from .._io import atomic_write, output_transaction, write_csv_units
 from .._solve import FLAG_MVC, piecewise_applies
 from .._task._groups import GROUPS, JOINTS, end_margin, limiting_groups
@@ -423,7 +423,7 @@ def sweep(
         dict(axes or {}), dict(fixed or {}), population, model,
     )  # fmt: skip
     given_model = model
-    model = model_name(model)
+    model, rates = registry_entry(model, "sweep")
     check_choice("method", method, METHODS)
     rom = resolve_range_of_motion(range_of_motion)
     rom_static = rom_limits(rom)
@@ -446,16 +446,8 @@ def sweep(
             f"{model!r}; use method='ode'"
         )
     axes, fixed = dict(axes or {}), dict(fixed or {})
-    if not isinstance(given_model, str):  # its rates are the defaults of every case
-        rates = {k: getattr(given_model, k) for k in get_model(model).units}
-        batched = [k for k, v in rates.items() if np.ndim(v) != 0]
-        if batched:
-            raise ValueError(
-                f"sweep: the model's {', '.join(batched)} must be scalars (the defaults of "
-                "every case); sweep a rate with an axis instead"
-            )
-        rates = {k: float(v) for k, v in rates.items()}
-        fixed = {**{k: v for k, v in rates.items() if k not in axes}, **fixed}
+    # An object's rates are the defaults of every case.
+    fixed = {**{k: v for k, v in rates.items() if k not in axes}, **fixed}
     if population is not None:
         from ._population import check_population_options
 
