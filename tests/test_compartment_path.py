@@ -235,3 +235,9 @@ def test_sweep_uses_the_piecewise_engine():
     i = 3  # grid order: p0_x major
     np.testing.assert_allclose(res.cem_final[i], s.cem_final, rtol=1e-10)
     np.testing.assert_allclose(res.risk_time[i], s.risk_time, rtol=1e-10)
+    # A name built at run time (the CLI's, from argv) and a model object take the same
+    # engine and give the same cases.
+    for model in ("".join(["3", "cc"]), jf.ThreeCompartment.frey_law_2012()):
+        again = jf.sweep(axes, fixed={"minutes": 1.5}, model=model)
+        assert again.method == "piecewise"
+        np.testing.assert_array_equal(again.cem_final, res.cem_final)

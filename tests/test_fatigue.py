@@ -135,11 +135,11 @@ def test_registry_entry_names_a_model_object_and_reads_its_rates():
     name, rates = jf.fatigue.registry_entry(cc)
     assert name == "3cc-r" and rates["F_shoulder"] == 0.02
     odd = jf.MaRecovery(recover_while_working=True)
-    with pytest.raises(ValueError, match="^population_risk: a MaRecovery with the options of no"):
+    with pytest.raises(ValueError, match=r"^population_risk: a MaRecovery with the options of no"):
         jf.population_risk(jf.Task(), jf.Population(), odd)
     from jaxfatigue.reporting import build_report
 
-    with pytest.raises(ValueError, match="^build_report: a MaRecovery with the options of no"):
+    with pytest.raises(ValueError, match=r"^build_report: a MaRecovery with the options of no"):
         build_report(jf.Task(), odd)
-    with pytest.raises(TypeError, match="^registry_entry: model must be a fatigue model"):
+    with pytest.raises(TypeError, match=r"^registry_entry: model must be a fatigue model"):
         jf.fatigue.registry_entry(0.17)

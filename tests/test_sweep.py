@@ -598,7 +598,7 @@ def test_a_model_object_gives_the_cases_its_rates():
     swept = jf.sweep({"k_shoulder": [1.3, 2.0]}, model=jf.Ma2009(5.0, 0.9), fixed={"p0_x": 0.3})
     again = jf.sweep({"k_shoulder": [1.3, 2.0]}, fixed={"p0_x": 0.3, "k_elbow": 0.9})
     np.testing.assert_array_equal(swept.cem_final, again.cem_final)
-    with pytest.raises(ValueError, match="sweep: a MaRecovery with the options of no registered model"):
+    with pytest.raises(ValueError, match=r"^sweep: a MaRecovery with the options of no regis"):
         jf.sweep(axes, model=jf.MaRecovery(recover_while_working=True))
     with pytest.raises(ValueError, match="k_shoulder must be scalars"):
         jf.sweep(axes, model=jf.Ma2009(jax.numpy.array([1.0, 2.0]), 0.9))

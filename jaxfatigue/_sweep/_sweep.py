@@ -433,7 +433,7 @@ def sweep(
     if method == "auto":
         # The piecewise engine needs LD == LR: cases that vary the gains go through diffrax.
         gains = any(k in ("LD", "LR") for k in (*(axes or {}), *(fixed or {})))
-        gains = gains or (given_model is not model and not piecewise_applies(given_model))
+        gains = gains or (not isinstance(given_model, str) and not piecewise_applies(given_model))
         method = "periodic" if exact else "piecewise" if piecewise and not gains else "ode"
     if method == "periodic" and not exact:
         raise ValueError(
