@@ -207,9 +207,14 @@ class _Problem(eqx.Module):
         getters = lambda m: tuple(getattr(m, n) for n in self.names)  # noqa: E731
         return eqx.tree_at(getters, self.base, tuple(theta[i] for i in range(len(self.names))))
 
+    def loss_with_residuals(self, theta, d):
+        """The loss, and `(loss, residuals, observations)` as its aux (for the statistics)."""
+        r, y = self.residuals(self.with_params(theta), d)
+        value = jnp.sum(d["w"] * _rho(r, self.loss, self.delta))
+        return value, (value, r, y)
+
     def loss_theta(self, theta, d):
-        r, _ = self.residuals(self.with_params(theta), d)
-        return jnp.sum(d["w"] * _rho(r, self.loss, self.delta))
+        return self.loss_with_residuals(theta, d)[0]
 
     def loss_u(self, u, d):  # positive parameters, optimised as u = log θ
         # Clipped so that a line search's trial steps stay positive and finite.
@@ -265,21 +270,25 @@ def _chunk(pb, opt_name, lr, gtol, xtol, carry, data, length):
 
     def one(c: _Carry, d):
         upd, s = opt.update(c.grad, c.opt_state, c.u)
-        u, v, g = c.u + upd, *pb.value_and_grad(c.u + upd, d)
         if opt_name == "lbfgs":
-            # Backtracking: halve the step until the loss decreases (Armijo, c1 = 1e-4).
+            # Backtracking: the full step, then halve it until the loss decreases (Armijo,
+            # c1 = 1e-4). One loop evaluates every trial point (the model traced once).
             slope = jnp.vdot(upd, c.grad)
 
             def bad(x):
-                t, _, v, _ = x
+                first, t, _, v, _ = x
                 armijo = v <= c.value + 1e-4 * t * slope
-                return ~c.done & (t > 2.0**-20) & ~(jnp.isfinite(v) & armijo)
+                return first | (~c.done & (t > 2.0**-20) & ~(jnp.isfinite(v) & armijo))
 
-            def halve(x):
-                t = 0.5 * x[0]
-                return (t, c.u + t * upd, *pb.value_and_grad(c.u + t * upd, d))
+            def trial(x):
+                first, t = x[0], x[1]
+                t = jnp.where(first, 1.0, 0.5 * t)
+                return (jnp.asarray(False), t, c.u + t * upd, *pb.value_and_grad(c.u + t * upd, d))
 
-            _, u, v, g = jax.lax.while_loop(bad, halve, (jnp.asarray(1.0), u, v, g))
+            start = (jnp.asarray(True), jnp.asarray(1.0), c.u, c.value, c.grad)
+            _, _, u, v, g = jax.lax.while_loop(bad, trial, start)
+        else:
+            u, v, g = c.u + upd, *pb.value_and_grad(c.u + upd, d)
         ok = jnp.isfinite(v) & jnp.all(jnp.isfinite(u)) & jnp.all(jnp.isfinite(g))
         if opt_name == "lbfgs":  # the line search found no decrease: at precision's end
             ok = ok & (v < c.value)
@@ -351,8 +360,9 @@ def _spd_inverse(a):
 def _statistics(pb, u, data):
     def one(u, d):
         theta = jnp.exp(u)
-        hess = jax.jacfwd(jax.jacfwd(pb.loss_theta))(theta, d)
-        value = pb.loss_theta(theta, d)
+        # One trace of the model: the Hessian, with the value and residuals as its aux.
+        grad = jax.jacfwd(pb.loss_with_residuals, has_aux=True)
+        hess, (value, r, y) = jax.jacfwd(lambda t: grad(t, d), has_aux=True)(theta)
         n = jnp.sum(d["w"])
         dof = n - theta.shape[0]
         sigma2 = 2.0 * value / dof  # the likelihood's scale, profiled out
@@ -361,7 +371,6 @@ def _statistics(pb, u, data):
         ok = jnp.all(jnp.isfinite(cov)) & pd
         var = jnp.where(ok, jnp.diagonal(cov), jnp.inf)
         cov = jnp.where(ok, cov, jnp.inf)
-        r, y = pb.residuals(pb.with_params(theta), d)
         w = d["w"]
         ss_res = jnp.sum(w * r**2)
         ybar = jnp.sum(w * y) / n
