@@ -258,7 +258,7 @@ def test_part_splits_the_cases():
 
 
 @pytest.mark.slow
-def test_rest_schedules_per_case(operator):
+def test_rest_schedules_per_case(operator, monkeypatch):
     """Cases with different rest specs and cycle periods each get their own schedule
     (`rest_schedule` with that case's period), as a loop of `simulate` shows."""
     cases = {
@@ -267,8 +267,18 @@ def test_rest_schedules_per_case(operator):
         "k_shoulder": [6.0, 6.0, 6.0, 6.0],
         "k_elbow": [8.0, 8.0, 8.0, 8.0],
     }
+    traces = []
+    inner = _sweep_engine.evaluate_case
+
+    def counting(*a, **k):
+        traces.append(1)
+        return inner(*a, **k)
+
+    monkeypatch.setattr(_sweep_engine, "evaluate_case", counting)
     res = jf.sweep(cases, fixed={"minutes": 4.0}, grid=False)
     assert res.valid.all()
+    # One compiled group without rests, one for every schedule with rests (counts traced).
+    assert len(traces) == 2
     for i in range(4):
         task = jf.Task(t_push=cases["t_push"][i], duration=240.0)
         task = jf.Task(

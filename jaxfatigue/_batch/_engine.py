@@ -98,6 +98,8 @@ class Static(eqx.Module):
     sex: str = eqx.field(static=True)
     mode: str = eqx.field(static=True)
     mvc: str = eqx.field(static=True)
+    #: Cycles between rests (0: none). With a `rest_cycles` parameter (the periodic engine)
+    #: only whether there are rests (1): the count is each case's own (traced).
     rest_every: int = eqx.field(static=True)
     n_phases: int = eqx.field(static=True)
     samples_per_phase: int = eqx.field(static=True)
@@ -198,7 +200,8 @@ def lunch_start(p, st: Static):
     """Clock time (s) at which a case's lunch starts (`Task.lunch_start` from the case's
     parameters, its `lunch_cycles` where it has one; NumPy or JAX arrays)."""
     n = p.get("lunch_cycles", st.lunch_after)
-    return lunch_start_time(n, p["t_push"] + p["t_pull"], st.rest_every, p["rest_duration"])
+    every = p["rest_cycles"] if st.rest_every and "rest_cycles" in p else st.rest_every
+    return lunch_start_time(n, p["t_push"] + p["t_pull"], every, p["rest_duration"])
 
 
 def _mvc_flag(task, operator):
@@ -228,8 +231,11 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
         strength = ScaledStrength(strength, jnp.stack([safe_p[k] for k in STRENGTH_KEYS]))
     if st.method in ("periodic", "piecewise"):
         extra = {"max_phases": st.n_phases, "loop": "while"} if st.method == "piecewise" else {}
+        # Traced counts, one program for every lunch and every rest schedule.
         if st.lunch_after and "lunch_cycles" in safe_p:
             extra["lunch_cycles"] = safe_p["lunch_cycles"]
+        if st.rest_every and "rest_cycles" in safe_p:
+            extra["rest_cycles"] = safe_p["rest_cycles"]
         s = periodic_summary_unchecked(
             task, operator, model, strength, mode=st.mode, mvc=st.mvc, max_roots=st.max_roots,
             **extra,
@@ -271,6 +277,8 @@ def _safe_value(key: str, st: Static):
         return _SAFE["duration"] + 10.0 * st.lunch_after
     if key == "lunch_cycles":
         return float(st.lunch_after)
+    if key == "rest_cycles":
+        return float(st.rest_every)
     if key in _SAFE:
         return _SAFE[key]
     return getattr(get_model(st.model).preset(), key)

@@ -495,10 +495,15 @@ def sweep(
         num["lunch_cycles"] = np.asarray(num["lunch_after"], dtype=float)
         param_keys = (*param_keys, "lunch_cycles")
         lunch_group = np.minimum(num["lunch_after"], 1)
+    rest_group = num["rest_every"]
+    if method == "periodic" and np.any(num["rest_every"] > 0):
+        # Likewise the cycles between rests: one group for every schedule with rests (its
+        # static `rest_every` then only says that there are rests).
+        num["rest_cycles"] = np.asarray(num["rest_every"], dtype=float)
+        param_keys = (*param_keys, "rest_cycles")
+        rest_group = np.minimum(num["rest_every"], 1)
 
-    groups = group_cases(
-        (table["sex"], table["mode"], table["mvc"], num["rest_every"], lunch_group)
-    )
+    groups = group_cases((table["sex"], table["mode"], table["mvc"], rest_group, lunch_group))
     n_phases, max_steps = ode_budget(num, model) if method != "periodic" else (0, 1024)
     matrix = np.stack([np.asarray(num[k], dtype=float) for k in param_keys])  # (K, n)
 

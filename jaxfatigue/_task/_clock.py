@@ -94,6 +94,7 @@ def cycle_start_time(c, period, every, rest, *, has_rest):
 def lunch_start_time(n, period, every: int, rest):
     """Clock time (s) at which a lunch after `n` >= 1 cycles starts: the end of cycle `n`,
     the rests before it included (a rest due then is part of the lunch). `n`, `period`,
-    `rest`: numbers or arrays, traced or not; `every`: a static int."""
-    rests = (n - 1) // every if every else 0
+    `rest`: numbers or arrays, traced or not; `every`: a static int (0: no rests), or traced
+    (> 0: a schedule with rests)."""
+    rests = (n - 1) // every if not isinstance(every, int) or every else 0
     return n * period + rests * rest

@@ -64,9 +64,10 @@ from . import _recovery_periodic as _rp
 _CROSSING_STEPS = 8  # Illinois steps for a risk crossing within a sample interval
 
 
-def _cycle_start(task: Task, c):
+def _cycle_start(task: Task, c, every=None):
     m = task.rest_every
-    return cycle_start_time(c, task.period, m, task.rest_duration, has_rest=m != 0)
+    every = m if every is None else every
+    return cycle_start_time(c, task.period, every, task.rest_duration, has_rest=m != 0)
 
 
 def _crossings(ph: PhaseSamples, first, level, cols, k, duration, vinv: np.ndarray):
@@ -264,6 +265,7 @@ def periodic_summary_unchecked(
     loop: str = "scan",
     cem0: Array | None = None,
     lunch_cycles: Array | None = None,
+    rest_cycles: Array | None = None,
 ) -> Summary:
     """`periodic_summary` without input checks (the sweep and the layout search mask
     invalid cases themselves). For the three-compartment model `max_phases` is required
@@ -272,13 +274,18 @@ def periodic_summary_unchecked(
     rested Γ_MVC, or a function giving it from the rested Γ_MVC `(2, 2)` (Ma2009) or from
     the cycle (`_recovery_periodic.Cycle`, MaRecovery). `lunch_cycles` (a task with a
     lunch): the cycles before the lunch as a (traced) number instead of the static
-    `task.lunch_after`, so that one compiled program serves every lunch (the sweep)."""
+    `task.lunch_after`, so that one compiled program serves every lunch (the sweep).
+    `rest_cycles` (Ma's models, a task with rests): likewise the cycles between rests,
+    traced, in place of the static `task.rest_every` (which then says only that there are
+    rests): one program serves every rest schedule."""
+    if rest_cycles is not None and (task.rest_every == 0 or isinstance(model, ThreeCompartment)):
+        raise ValueError("rest_cycles needs a task with rests (rest_every > 0) and Ma's models")
     if task.lunch_after:
         if isinstance(model, ThreeCompartment):
             raise ValueError(_NO_LUNCH_3CC)
         return _lunch_summary(
             task, operator, model, strength, lunch_cycles, mode=mode, mvc=mvc, pieces=pieces,
-            nodes=nodes, max_roots=max_roots,
+            nodes=nodes, max_roots=max_roots, rest_cycles=rest_cycles,
         )  # fmt: skip
     if isinstance(model, ThreeCompartment):
         return _cp.summary(
@@ -289,11 +296,11 @@ def periodic_summary_unchecked(
     if isinstance(model, MaRecovery):
         return _recovery_summary(
             task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
-            max_roots=max_roots, cem0=cem0,
+            max_roots=max_roots, cem0=cem0, every=rest_cycles,
         )  # fmt: skip
     mvc_c = initial_constant_mvc(task, operator, strength, mvc)
     k = model.k_per_second  # (2, 1)
-    c_end, kind_end, u_end = _locate(task, task.duration)
+    c_end, kind_end, u_end = _locate(task, task.duration, rest_cycles)
     # The last phase to the shift's end: one piece of the phase that holds it, rather than a
     # breakpoint at the end in both phases.
     phases, end = _shift_samples(
@@ -347,7 +354,9 @@ def periodic_summary_unchecked(
 
         u_star = _crossings(ph, first, level, cols, k, dur, vinv)
         t_star = (
-            _cycle_start(task, c_star) + jnp.where(kind == PULL, task.t_push, 0.0) + (u_star * dur)
+            _cycle_start(task, c_star, rest_cycles)
+            + jnp.where(kind == PULL, task.t_push, 0.0)
+            + (u_star * dur)
         )
         # A phase that would start exactly at the end of the shift does not happen.
         in_time = (t_star < task.duration) | ((t_star <= task.duration) & (u_star > 0))
@@ -461,10 +470,12 @@ def recovery_cycle(
 
 
 def _recovery_summary(
-    task, operator, model, strength, *, mode, mvc, pieces, nodes, max_roots, cem0=None
+    task, operator, model, strength, *, mode, mvc, pieces, nodes, max_roots, cem0=None,
+    every=None,
 ):  # fmt: skip
     """`periodic_summary_unchecked` for [`jaxfatigue.MaRecovery`][] (see `_recovery_periodic`);
-    `cem0`: Γcem at the start, or a function of the cycle giving it (default: Γ_MVC)."""
+    `cem0`: Γcem at the start, or a function of the cycle giving it (default: Γ_MVC);
+    `every`: the cycles between rests, traced (default: the static `task.rest_every`)."""
     cyc, push, pull = recovery_cycle(
         task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
         max_roots=max_roots,
@@ -472,8 +483,11 @@ def _recovery_summary(
     mvc0 = cyc.mvc0
     if cem0 is not None:
         cyc = eqx.tree_at(lambda c: c.mvc0, cyc, cem0(cyc) if callable(cem0) else cem0)
-    out = _rp.outcome(cyc, task.duration, float(task.rest_every), task.rest_duration, mode=mode)
-    c_end, kind_end, u_end = _locate(task, task.duration)
+    out = _rp.outcome(
+        cyc, task.duration, float(task.rest_every) if every is None else every,
+        task.rest_duration, mode=mode, has_rest=None if every is None else True,
+    )  # fmt: skip
+    c_end, kind_end, u_end = _locate(task, task.duration, every)
     peak, peak_torque = _peaks((push, pull), c_end, kind_end, u_end, mode)
     return Summary(
         mvc_initial=mvc0,
@@ -504,11 +518,13 @@ def _lunch_summary(task, operator, model, strength, lunch_cycles=None, **options
     twice (about half the compile time). `lunch_cycles`: the cycles before the lunch, traced
     (default: the static `task.lunch_after`)."""
     lunch = task.lunch_duration
-    if lunch_cycles is None:
+    every = options.get("rest_cycles")
+    if lunch_cycles is None and every is None:
         n, start = task.lunch_after, task.lunch_start
     else:
-        n = lunch_cycles
-        start = lunch_start_time(n, task.period, task.rest_every, task.rest_duration)
+        n = task.lunch_after if lunch_cycles is None else lunch_cycles
+        every = task.rest_every if every is None else every
+        start = lunch_start_time(n, task.period, every, task.rest_duration)
     recovers = isinstance(model, MaRecovery)
 
     def part(after, xs):

@@ -267,6 +267,7 @@ def outcome(
     load_factor: Float[Array, ""] = 1.0,
     refine: bool = True,
     mode: str = "torque_direction",
+    has_rest: bool | None = None,
 ) -> Outcome:
     """The shift's outcome for a schedule (a rest of `rest` s after every `every` cycles;
     `every = 0`: none) and a load factor (risk where `Γcem ≤ load_factor · Γ_joint`).
@@ -274,8 +275,12 @@ def outcome(
     risk (cheaper to compile; the risk time is then late by up to one sample interval).
     `mode` (static) says which groups can work in which phase (`phase`, `phase_signed`:
     the phase's own; `torque_direction`, the default: any), so that only their crossings
-    are located."""
-    static = None if isinstance(every, jax.Array) else bool(every > 0)
+    are located. `has_rest` (static): whether there are rests, where `every` is traced but
+    the schedule's kind is known (only that branch is then built)."""
+    if has_rest is not None:  # static, with a traced `every` (the sweep's rest schedules)
+        static = has_rest
+    else:
+        static = None if isinstance(every, jax.Array) else bool(every > 0)
     sch = Schedule(cyc, jnp.asarray(every, float), jnp.asarray(rest, float), static)
     c_end, kind_end, u_end, nb_end, cb_end, elapsed = sch.locate(duration)
 

@@ -132,13 +132,15 @@ def piece_nodes(samples, n_p: int, nodes: int):
     return jnp.concatenate([inner, ends], axis=1)
 
 
-def locate(task: Task, t):
+def locate(task: Task, t, every=None):
     """Completed cycles before time `t` (s), the phase kind at `t` and its normalised time
-    (`_task._clock.locate`, the phase clock, for a task without lunch)."""
+    (`_task._clock.locate`, the phase clock, for a task without lunch). `every`: the cycles
+    between rests, traced, in place of the static `task.rest_every` (which is then > 0)."""
     m = task.rest_every
     c, kind, u, _, _, _ = clock_locate(
-        t, task.t_push, task.t_pull, m, task.rest_duration, has_rest=m != 0
-    )
+        t, task.t_push, task.t_pull, m if every is None else every, task.rest_duration,
+        has_rest=m != 0,
+    )  # fmt: skip
     return c, kind, u
 
 
