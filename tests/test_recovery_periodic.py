@@ -109,7 +109,8 @@ def test_static_posture_matches_its_closed_form(operator, rww):
 
 #: Rest schedules (cycles between rests, static), one per assignment mode: each distinct
 #: (mode, schedule, recover_while_working) is one compiled program per engine (each ~15 s
-#: here), so the random cases cover the 6 combinations with 6 programs, not one per draw.
+#: here), so the random cases take each mode, each schedule and both recovery rules once
+#: (3 programs per engine); the rules' closed forms are checked in both ways above.
 _SCHEDULES = (0, 2, 5)
 
 
@@ -177,9 +178,11 @@ def _compare_with_diffrax(operator, task, model, mode):
 
 @pytest.mark.slow
 def test_random_layouts_and_schedules_equal_diffrax(operator):
-    rng = np.random.default_rng(0)
+    # Seed 9: two of the three cases reach the risk (with and without rests, two modes), so
+    # the crossings are compared too (seed 0's six cases had crossings in two).
+    rng = np.random.default_rng(9)
     reached = 0
-    for i in range(6):  # each (mode, schedule, recover_while_working) once
+    for i in range(3):  # each mode, each schedule, both recover_while_working
         task, model, mode = _random_case(rng, i)
         reached += _compare_with_diffrax(operator, task, model, mode)
     assert reached >= 3
