@@ -99,8 +99,7 @@ def closed_form_dynamics(
 ) -> Float[Array, "2"]:
     """The same torques as [`jaxfatigue.body.inverse_dynamics`][], `Γ = M(q) q̈ + C(q, q̇) + G(q)
     + Jᵀ F`, from the textbook two-link terms written out (about half the floating-point work
-    of the autodiff form, and half its tracing time; every engine uses it, and the tests
-    check it against the autodiff form).
+    of the autodiff form; the sweeps' fast path uses it, and the tests check that both agree).
 
     Arguments, returns and units as [`jaxfatigue.body.inverse_dynamics`][].
 

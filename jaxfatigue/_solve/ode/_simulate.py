@@ -11,7 +11,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
 from ..._body._anthropometry import Operator
-from ..._body._dynamics import closed_form_dynamics
+from ..._body._dynamics import inverse_dynamics
 from ..._body._kinematics import (
     check_path_reachable,
     inverse_kinematics,
@@ -94,7 +94,7 @@ def point_state(
     cases themselves)."""
     hand = hand_state(task, phase, u)
     js = joint_motion(hand.p, hand.v, hand.a, operator.arm, name="hand position", check=check)
-    torque = closed_form_dynamics(
+    torque = inverse_dynamics(
         js.q, js.qd, js.qdd, operator.arm, tool_mass=task.tool_mass, hand_force=hand.force
     )
     mvc = strength(js.q) if mvc_constant is None else mvc_constant
