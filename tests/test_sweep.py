@@ -85,9 +85,8 @@ def test_path_through_the_inner_disc_is_flagged():
     assert not r.valid[0] and "inner disc" in r.reason[0]
 
 
-def test_chunked_equals_unchunked_and_no_recompilation(monkeypatch):
-    axes = {"p0_x": {"start": 0.3, "stop": 0.45, "num": 4}, "p0_z": [0.0, 0.1, 0.2]}
-    whole = jf.sweep(axes)
+def _count_traces(monkeypatch) -> list:
+    """A list that grows by one each time the sweep's case function is traced."""
     traces = []
     inner = _sweep_engine.evaluate_case
 
@@ -96,6 +95,13 @@ def test_chunked_equals_unchunked_and_no_recompilation(monkeypatch):
         return inner(*a, **k)
 
     monkeypatch.setattr(_sweep_engine, "evaluate_case", counting)
+    return traces
+
+
+def test_chunked_equals_unchunked_and_no_recompilation(monkeypatch):
+    axes = {"p0_x": {"start": 0.3, "stop": 0.45, "num": 4}, "p0_z": [0.0, 0.1, 0.2]}
+    whole = jf.sweep(axes)
+    traces = _count_traces(monkeypatch)
     seen = []
     parts = jf.sweep(axes, chunk=5, progress=lambda d, n: seen.append((d, n)))
     assert seen == [(5, 12), (10, 12), (12, 12)]
@@ -267,14 +273,7 @@ def test_rest_schedules_per_case(operator, monkeypatch):
         "k_shoulder": [6.0, 6.0, 6.0, 6.0],
         "k_elbow": [8.0, 8.0, 8.0, 8.0],
     }
-    traces = []
-    inner = _sweep_engine.evaluate_case
-
-    def counting(*a, **k):
-        traces.append(1)
-        return inner(*a, **k)
-
-    monkeypatch.setattr(_sweep_engine, "evaluate_case", counting)
+    traces = _count_traces(monkeypatch)
     res = jf.sweep(cases, fixed={"minutes": 4.0}, grid=False)
     assert res.valid.all()
     # One compiled group without rests, one for every schedule with rests (counts traced).
