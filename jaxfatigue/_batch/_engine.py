@@ -200,8 +200,15 @@ def lunch_start(p, st: Static):
     """Clock time (s) at which a case's lunch starts (`Task.lunch_start` from the case's
     parameters, its `lunch_cycles` where it has one; NumPy or JAX arrays)."""
     n = p.get("lunch_cycles", st.lunch_after)
-    every = p["rest_cycles"] if st.rest_every and "rest_cycles" in p else st.rest_every
+    every = _rest_cycles(p, st)
+    every = st.rest_every if every is None else every
     return lunch_start_time(n, p["t_push"] + p["t_pull"], every, p["rest_duration"])
+
+
+def _rest_cycles(p, st: Static):
+    """A case's cycles between rests where the group takes them per case (a `rest_cycles`
+    parameter, traced), else `None` (the static `st.rest_every`)."""
+    return p["rest_cycles"] if st.rest_every and "rest_cycles" in p else None
 
 
 def _mvc_flag(task, operator):
@@ -234,8 +241,8 @@ def evaluate_case(p: dict, st: Static, model_keys: tuple[str, ...]) -> dict:
         # Traced counts, one program for every lunch and every rest schedule.
         if st.lunch_after and "lunch_cycles" in safe_p:
             extra["lunch_cycles"] = safe_p["lunch_cycles"]
-        if st.rest_every and "rest_cycles" in safe_p:
-            extra["rest_cycles"] = safe_p["rest_cycles"]
+        if _rest_cycles(safe_p, st) is not None:
+            extra["rest_cycles"] = _rest_cycles(safe_p, st)
         s = periodic_summary_unchecked(
             task, operator, model, strength, mode=st.mode, mvc=st.mvc, max_roots=st.max_roots,
             **extra,

@@ -91,7 +91,7 @@ def cycle_start_time(c, period, every, rest, *, has_rest):
     return c * period + rests
 
 
-def lunch_start_time(n, period, every: int, rest):
+def lunch_start_time(n, period, every, rest):
     """Clock time (s) at which a lunch after `n` >= 1 cycles starts: the end of cycle `n`,
     the rests before it included (a rest due then is part of the lunch). `n`, `period`,
     `rest`: numbers or arrays, traced or not; `every`: a static int (0: no rests), or traced
