@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import jaxfatigue as jf
+from jaxfatigue._rest import _design
 from jaxfatigue._solve.ode._simulate import point_state
 
 STRENGTH = jf.ChaffinStrength()
@@ -79,26 +80,6 @@ def test_least_rest_equals_the_closed_form(operator, static_case):
 
 
 @pytest.mark.slow
-def test_found_schedule_is_safe_and_tight_in_the_ode_engine(operator):
-    task = jf.Task(push_force=70.0, pull_force=30.0, duration=1800.0)
-    model = jf.MaRecovery(2.0, 2.0, 0.2, 0.2)
-    assert np.isfinite(jf.periodic_summary(task, operator, model, STRENGTH).risk_time).any()
-    d = jf.design_rest(task, operator, model, every_cycles=30)
-    assert d.verified is True and d.less_rest_at_risk is True
-    assert d.less_rest_s == pytest.approx(0.9 * d.rest_s)  # below what it recommends
-    assert d.rest_s >= d.rest_bound_s and d.margin_min >= 0
-    assert (d.task.rest_every, float(d.task.rest_duration)) == (30, d.rest_s)
-    out = d.to_dict()
-    assert out["rest"] == f"{d.rest_s:g}s every 30 cycles"
-    assert jf.rest_schedule(out["rest"], task) == {"rest_duration": d.rest_s, "rest_every": 30}
-    assert out["rest_fraction"] == pytest.approx(out["total_rest_s"] / 1800.0)
-    assert out["rest_min_per_hour"] == pytest.approx(60 * out["rest_fraction"])
-    # With a margin the rest grows, and the margin holds in the simulation.
-    dm = jf.design_rest(task, operator, model, every_cycles=30, margin=0.1)
-    assert dm.rest_s > d.rest_s and dm.verified and dm.margin_min >= 0.1 - 1e-6
-
-
-@pytest.mark.slow
 def test_fixed_rest_gives_the_most_cycles_between_rests(operator):
     task = jf.Task(push_force=70.0, pull_force=30.0, duration=1800.0)
     model = jf.MaRecovery(2.0, 2.0, 0.2, 0.2)
@@ -155,30 +136,37 @@ def test_infeasible_requests(operator):
 
 
 @pytest.mark.slow
-def test_a_lunch_keeps_the_steady_state_rest(operator, static_case):
+def test_schedule_with_a_lunch_keeps_the_steady_state_rest_and_is_safe_in_the_ode(
+    operator, static_case, monkeypatch
+):
     """With a lunch after 2 h the afternoon starts from a rested capacity and reaches the
     same block-periodic steady state within the 4-h shift: the least rest is still the
-    closed form's (the search runs on the morning, the lunch and the afternoon)."""
+    closed form's (the search runs on the morning, the lunch and the afternoon). `simulate`
+    replays it through the lunch (the ODE's phase clock): safe, and 10 % less rest is not;
+    with a margin the rest grows and the margin holds in the simulation, and the search
+    does not compile again (the margin is a traced input of its programs)."""
     task, model = static_case
     lunch = dataclasses.replace(task, **jf.lunch_break("30min after 2h", task))
-    d = jf.design_rest(
-        lunch, operator, model, every_cycles=12, verify=False, range_of_motion=False
-    )
+    d = jf.design_rest(lunch, operator, model, every_cycles=12, range_of_motion=False)
     assert d.rest_bound_s == pytest.approx(_steady_state_rest(task, operator, model, 12), rel=1e-6)
     assert d.task.lunch_after == lunch.lunch_after and d.task.rest_every == 12
-
-
-@pytest.mark.slow
-def test_schedule_with_a_lunch_is_safe_and_tight_in_the_ode_engine(operator):
-    """The fast search with a lunch against `simulate` through the lunch (the ODE's phase
-    clock): the schedule found is safe there, and 10 % less rest is not."""
-    task = jf.Task(
-        push_force=70.0, pull_force=30.0, duration=2400.0, **jf.lunch_break("10min after 15min")
+    assert d.verified is True and d.less_rest_at_risk is True
+    assert d.less_rest_s == pytest.approx(0.9 * d.rest_s)  # below what it recommends
+    assert d.rest_s >= d.rest_bound_s and d.margin_min >= 0
+    assert (d.task.rest_every, float(d.task.rest_duration)) == (12, d.rest_s)
+    out = d.to_dict()
+    assert out["rest"] == f"{d.rest_s:g}s every 12 cycles"
+    assert jf.rest_schedule(out["rest"], task) == {"rest_duration": d.rest_s, "rest_every": 12}
+    assert out["rest_min_per_hour"] == pytest.approx(60 * out["rest_fraction"])
+    traces = []
+    evaluate = _design._evaluate
+    monkeypatch.setattr(
+        _design, "_evaluate", lambda *a, **k: traces.append(1) or evaluate(*a, **k)
     )
-    model = jf.MaRecovery(2.0, 2.0, 0.2, 0.2)
-    d = jf.design_rest(task, operator, model, every_cycles=30)
-    assert d.rest_s > 0 and d.verified is True and d.less_rest_at_risk is True
-    assert d.task.lunch_after == 90 and float(d.task.lunch_duration) == 600.0
+    dm = jf.design_rest(lunch, operator, model, every_cycles=12, margin=0.1,
+                        range_of_motion=False)  # fmt: skip
+    assert traces == []
+    assert dm.rest_s > d.rest_s and dm.verified and dm.margin_min >= 0.1 - 1e-6
 
 
 @pytest.mark.slow  # ≈ 32–48 s of compiles: with the slow set (default suite < 5 min)

@@ -110,7 +110,7 @@ class Searcher:
         self.n = max_phases(task)
         self.no_rest = self.n  # `every` so large that no rest falls within the shift
         self._args = (task, operator, model, strength)
-        self._factor = float(factor)
+        self._factor = jnp.asarray(float(factor))  # traced: another margin, same program
         self._options = dict(
             mode=mode, mvc_c=mvc_c, n=self.n, pieces=pieces, nodes=nodes, max_roots=max_roots
         )

@@ -332,7 +332,8 @@ def design_rest(
         )  # fmt: skip
     cyc, flags = _cycle(base, operator, model, strength, mode=mode, mvc=mvc)
     raise_flags(int(flags), MAX_ROOTS)
-    factor = 1.0 + margin
+    # Traced, not static: another margin reuses the compiled search.
+    factor = jnp.asarray(1.0 + margin)
     dur = jnp.asarray(duration)
     if bool(
         _padded(
@@ -433,7 +434,9 @@ def _with_rest(task, every, rest):
 def _fast_outcome(cyc, duration, every, rest, margin, mode, lunch=None):
     """The fast path's least margin, per group `(2, 2)`, and the rest in the shift (s)."""
     _, margin_fast, total, per_group = _padded(
-        lambda e, r: _safe_many(cyc, jnp.asarray(duration), e, r, 1.0 + margin, mode, lunch),
+        lambda e, r: _safe_many(
+            cyc, jnp.asarray(duration), e, r, jnp.asarray(1.0 + margin), mode, lunch
+        ),
         np.array([float(every)]),
         np.array([rest]),
     )
