@@ -9,6 +9,7 @@ import pytest
 from jax.test_util import check_grads
 
 import jaxfatigue as jf
+from jaxfatigue._solve.periodic._periodic import _periodic_summary_jit
 
 STRENGTH = jf.ChaffinStrength()
 FAST = eqx.filter_jit(jf.periodic_summary)
@@ -285,25 +286,31 @@ def test_ma2009_lunch_only_pauses_the_shift(operator, rest, replaced):
     takes the rest's place) is followed by the same cycles: the shift with a lunch of L s is
     the lunch-free shift L − (the replaced rest) s shorter, its risk times after the lunch
     shifted by that much. Both numbers come from lunch-free shifts of the fast path."""
-    lunch, after, duration = 1800.0, 600, 5 * 3600.0
-    task = jf.Task(duration=duration, lunch_after=after, lunch_duration=lunch, **_LIGHT, **rest)
+    lunch, duration = 1800.0, 5 * 3600.0
     shift = lunch - replaced
     plain = jf.Task(duration=duration - shift, **_LIGHT, **rest)
-    with_lunch = jf.periodic_summary(task, operator, jf.Ma2009(), STRENGTH)
     without = jf.periodic_summary(plain, operator, jf.Ma2009(), STRENGTH)
-    for field in ("cem_final", "least_margin", "peak_load", "torque_peak", "mvc_initial"):
-        np.testing.assert_allclose(
-            getattr(with_lunch, field), getattr(without, field), rtol=1e-12, err_msg=field
+    assert np.isfinite(without.risk_time[0]).all()
+    for after in (600, 300):  # the second reuses the first's program: the count is traced
+        task = jf.Task(
+            duration=duration, lunch_after=after, lunch_duration=lunch, **_LIGHT, **rest
         )
-    start = float(task.lunch_start)
-    assert start == after * 10.0 + (replaced and (after // 100 - 1) * 120.0)
-    late = without.risk_time >= start
-    assert late[0].all() and np.isfinite(without.risk_time[0]).all()  # shoulder after lunch
-    expected = np.where(late, without.risk_time + shift, without.risk_time)
-    np.testing.assert_allclose(with_lunch.risk_time, expected, rtol=1e-12)
-    np.testing.assert_allclose(
-        with_lunch.risk_cycles, without.risk_cycles, rtol=1e-12
-    )  # the same cycles of work
+        compiled = _periodic_summary_jit._cached._cache_size()
+        with_lunch = jf.periodic_summary(task, operator, jf.Ma2009(), STRENGTH)
+        assert after == 600 or _periodic_summary_jit._cached._cache_size() == compiled
+        for field in ("cem_final", "least_margin", "peak_load", "torque_peak", "mvc_initial"):
+            np.testing.assert_allclose(
+                getattr(with_lunch, field), getattr(without, field), rtol=1e-12, err_msg=field
+            )
+        start = float(task.lunch_start)
+        assert start == after * 10.0 + (replaced and (after // 100 - 1) * 120.0)
+        late = without.risk_time >= start
+        assert late[0].all()  # the shoulder's risks come after the lunch
+        expected = np.where(late, without.risk_time + shift, without.risk_time)
+        np.testing.assert_allclose(with_lunch.risk_time, expected, rtol=1e-12)
+        np.testing.assert_allclose(
+            with_lunch.risk_cycles, without.risk_cycles, rtol=1e-12
+        )  # the same cycles of work
 
 
 @pytest.mark.slow

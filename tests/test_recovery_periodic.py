@@ -249,8 +249,9 @@ def test_sweep_uses_the_fast_path_for_ma_recovery():
 
 @pytest.mark.slow  # 22 s: the default suite's budget
 def test_static_schedule_equals_the_traced_one(operator):
-    """A schedule known when tracing (the sweep, `periodic_summary`) compiles only its own
-    closed forms; one traced (the rest search) selects between them: the same outcome."""
+    """A schedule known when tracing (the layout search, `simulate`'s exact derivatives)
+    compiles only its own closed forms; one traced (`periodic_summary`, the sweep, the rest
+    search) selects between them: the same outcome."""
     task = jf.Task(push_force=60.0, duration=1000.0)
     model = jf.MaRecovery(15.0, 6.0, 1.0, 1.5)
     cyc, _, _ = recovery_cycle(task, operator, model, STRENGTH, mode="phase", mvc="variable")

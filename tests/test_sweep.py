@@ -263,10 +263,21 @@ def test_part_splits_the_cases():
         jf.sweep(axes, part=(2, 2))
 
 
+def _work_time(duration, period, every, rest):
+    """Seconds of work in a shift of `duration` s with a rest of `rest` s after every `every`
+    cycles of `period` s: a walk through the blocks, written here."""
+    t = work = 0.0
+    while t < duration:
+        block = min(every * period if every else duration, duration - t)
+        work, t = work + block, t + block + (rest if every else 0.0)
+    return work
+
+
 @pytest.mark.slow
 def test_rest_schedules_per_case(operator, monkeypatch):
     """Cases with different rest specs and cycle periods each get their own schedule
-    (`rest_schedule` with that case's period), as a loop of `simulate` shows."""
+    (`rest_schedule` with that case's period). Ma2009 does not recover, so each case's
+    shift equals the rest-free shift of its work time (counted here)."""
     cases = {
         "rest": ["none", "30s every 1min", "30s every 1min", "20s every 3 cycles"],
         "t_push": [5.0, 4.0, 6.0, 5.0],
@@ -279,12 +290,13 @@ def test_rest_schedules_per_case(operator, monkeypatch):
     # One compiled group without rests, one for every schedule with rests (counts traced).
     assert len(traces) == 2
     for i in range(4):
-        task = jf.Task(t_push=cases["t_push"][i], duration=240.0)
-        task = jf.Task(
-            t_push=cases["t_push"][i], duration=240.0, **jf.rest_schedule(cases["rest"][i], task)
-        )
-        s = jf.simulate(task, operator, jf.Ma2009(6.0, 8.0), rtol=1e-12, atol=1e-12).summary
-        np.testing.assert_allclose(res.cem_final[i], s.cem_final, rtol=1e-7)
+        tp = cases["t_push"][i]
+        rest = jf.rest_schedule(cases["rest"][i], jf.Task(t_push=tp, duration=240.0))
+        work = _work_time(240.0, tp + 5.0, rest.get("rest_every", 0), rest.get("rest_duration", 0))
+        assert (work < 240.0) == (i > 0)
+        plain = jf.Task(t_push=tp, duration=work)
+        s = jf.periodic_summary(plain, operator, jf.Ma2009(6.0, 8.0), jf.ChaffinStrength())
+        np.testing.assert_allclose(res.cem_final[i], s.cem_final, rtol=1e-10)
     # The schedules differ: 1 min of 9 s or 11 s cycles is 6 or 5 cycles before each rest.
     assert not np.allclose(res.cem_final[1], res.cem_final[2])
 

@@ -141,14 +141,17 @@ class Task(eqx.Module):
             check("lunch_duration", self.lunch_duration, non_negative, ">= 0 s"),
         ]
 
-    def validated(self) -> "Task":
+    def validated(self, *, lunch_start: Float[ArrayLike, ""] | None = None) -> "Task":
         """The task with its checks compiled in (`eqx.error_if`) when its values are traced;
-        concrete values were already checked at construction."""
+        concrete values were already checked at construction. `lunch_start`: the lunch's
+        clock time where `lunch_after` is only a marker and the count is traced (default:
+        `self.lunch_start`)."""
         if not is_traced(self):
             return self
         fields = self._checked_fields()
         if self.lunch_after:
-            late = self.lunch_start + self.lunch_duration >= self.duration
+            start = self.lunch_start if lunch_start is None else lunch_start
+            late = start + self.lunch_duration >= self.duration
             fields[6] = eqx.error_if(
                 fields[6], late, "the lunch must end before the shift does (duration)"
             )

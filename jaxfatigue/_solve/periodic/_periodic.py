@@ -15,6 +15,8 @@ that it too is smooth. The same nodes carry a polynomial interpolant per piece, 
 the first risk crossing is located by bracketed secant steps, to well below a microsecond.
 """
 
+import dataclasses
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -138,8 +140,10 @@ def periodic_summary(
     Differentiable, and cheap to `vmap`: for Ma's models the cost of a case does not grow
     with `task.duration`; for the three-compartment model it grows with the number of
     phases, by a closed-form update per piece (see [`jaxfatigue.simulate`][]'s
-    `method="piecewise"`). Checks its inputs as [`jaxfatigue.simulate`][] does (eagerly for
-    concrete values, compiled in with `eqx.error_if` under a trace);
+    `method="piecewise"`). For Ma's models the cycles between rests and before the lunch
+    are traced: another rest schedule or lunch reuses the compiled program (one each for a
+    task with rests, a lunch, or both). Checks its inputs as [`jaxfatigue.simulate`][] does
+    (eagerly for concrete values, compiled in with `eqx.error_if` under a trace);
     [`jaxfatigue.sweep`][] flags bad cases instead of raising.
 
     **Arguments:**
@@ -197,12 +201,13 @@ def periodic_summary(
     check_choice("mode", mode, MODES)
     check_choice("mvc", mvc, MVC_MODES)
     _check_quadrature(pieces, nodes, max_roots)
+    task, counts = traced_schedule(task, model)
     if is_traced((task, operator, model, strength)):
         # One compiled program with its checks: under an eager `jax.grad` or `jax.vmap` the
         # checks would otherwise run (and compile) operation by operation.
         return _checked_summary(
-            task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
-            max_roots=max_roots, max_phases=max_phases, throw=bool(throw),
+            task, operator, model, strength, counts, mode=mode, mvc=mvc, pieces=pieces,
+            nodes=nodes, max_roots=max_roots, max_phases=max_phases, throw=bool(throw),
         )  # fmt: skip
     check_path_reachable(task.p0, task.pf, operator.arm)
     warn_outside_range(task, operator, resolve_range_of_motion(range_of_motion))
@@ -217,6 +222,7 @@ def periodic_summary(
         nodes=nodes,
         max_roots=max_roots,
         max_phases=max_phases,
+        **counts,
     )
     return raise_result(s, s.result, roots_detail(max_roots)) if throw else s
 
@@ -239,6 +245,22 @@ def _phase_count(task, max_phases):
             "the task's durations are traced"
         )
     return check_phase_count(task)
+
+
+def traced_schedule(task: Task, model) -> tuple[Task, dict]:
+    """For Ma's models: `task` with its static counts of cycles between rests and before
+    the lunch reduced to markers (1: there are rests, a lunch), and the counts themselves as
+    arrays for [`periodic_summary_unchecked`][]'s `rest_cycles` and `lunch_cycles`, so that
+    one compiled program serves every rest schedule and lunch of a model and mode (3 in all:
+    rests, a lunch, both). The three-compartment engine keeps them static."""
+    if isinstance(model, ThreeCompartment):
+        return task, {}
+    counts, markers = {}, {}
+    if task.rest_every:
+        counts["rest_cycles"], markers["rest_every"] = jnp.asarray(task.rest_every), 1
+    if task.lunch_after:
+        counts["lunch_cycles"], markers["lunch_after"] = jnp.asarray(task.lunch_after), 1
+    return (dataclasses.replace(task, **markers) if markers else task), counts
 
 
 def _check_quadrature(pieces, nodes, max_roots):
@@ -570,14 +592,20 @@ _periodic_summary_jit = eqx.filter_jit(periodic_summary_unchecked)
 
 @eqx.filter_jit
 def _checked_summary(
-    task, operator, model, strength, *, mode, mvc, pieces, nodes, max_roots, max_phases, throw
+    task, operator, model, strength, counts, *, mode, mvc, pieces, nodes, max_roots, max_phases,
+    throw,
 ):  # fmt: skip
-    """[`periodic_summary`][] for traced inputs: the checks compiled in (`eqx.error_if`)."""
-    task, model = task.validated(), model.validated()
+    """[`periodic_summary`][] for traced inputs: the checks compiled in (`eqx.error_if`);
+    `counts` as [`traced_schedule`][] gives them."""
+    start = None
+    if "lunch_cycles" in counts:
+        every = counts.get("rest_cycles", 0)
+        start = lunch_start_time(counts["lunch_cycles"], task.period, every, task.rest_duration)
+    task, model = task.validated(lunch_start=start), model.validated()
     task = reach_checked(task, operator)
     s = periodic_summary_unchecked(
         task, operator, model, strength, mode=mode, mvc=mvc, pieces=pieces, nodes=nodes,
-        max_roots=max_roots, max_phases=max_phases,
+        max_roots=max_roots, max_phases=max_phases, **counts,
     )  # fmt: skip
     return s.result.error_if(s, s.result != RESULTS.successful) if throw else s
 
