@@ -66,7 +66,9 @@ def main():
         for model_name in jf.fatigue.MODELS:
             model = jf.fatigue.get_model(model_name).preset()
             for mode in MODES:
-                sim = jf.simulate(task, model=model, mode=mode, samples_per_phase=9)
+                sim = jf.simulate(
+                    task, model=model, assignment=jf.Assignment(mode), samples_per_phase=9
+                )
                 results[tname, model_name, mode] = sim
                 print(tname, model_name, mode, flush=True)
 

@@ -42,11 +42,13 @@ def main():
     op = jf.winter_operator()
     t20, t10 = jf.paper_task("20cm"), jf.paper_task("10cm")
     s20 = jf.simulate(t20, op)
-    s20c = jf.simulate(t20, op, mvc="constant")
+    s20c = jf.simulate(t20, op, assignment=jf.Assignment(mvc="constant"))
     s10 = jf.simulate(t10, op)
-    s20_signed = jf.simulate(t20, op, mode="phase_signed")
+    s20_signed = jf.simulate(t20, op, assignment=jf.Assignment("phase_signed"))
     long20 = jf.simulate(jf.Task(duration=180 * 60.0), op)
-    long20c = jf.simulate(jf.Task(duration=180 * 60.0), op, mvc="constant")
+    long20c = jf.simulate(
+        jf.Task(duration=180 * 60.0), op, assignment=jf.Assignment(mvc="constant")
+    )
 
     # Figures 5–7: joint motion, torques and Γ_MVC over one cycle (20 cm task).
     save(plotting.figure_joint_motion(s20), "fig05_joint_motion_one_cycle")

@@ -46,7 +46,6 @@ from ._population._risk import population_risk as population_risk
 from ._rest._design import RestDesign as RestDesign
 from ._rest._design import design_rest as design_rest
 from ._solve import RESULTS as RESULTS
-from ._solve import PeriodicSummary as PeriodicSummary
 from ._solve import Simulation as Simulation
 from ._solve import Summary as Summary
 from ._solve import capacity_at as capacity_at
@@ -56,6 +55,7 @@ from ._solve import periodic_summary as periodic_summary
 from ._solve import simulate as simulate
 from ._sweep._sweep import SweepResult as SweepResult
 from ._sweep._sweep import sweep as sweep
+from ._task._assignment import Assignment as Assignment
 from ._task._groups import GROUPS as GROUPS
 from ._task._groups import JOINTS as JOINTS
 from ._task._trajectory import Task as Task

@@ -18,9 +18,9 @@ from ._body._strength import ChaffinStrength, ScaledStrength
 from ._fatigue._ma import AbstractFatigueModel, Ma2009
 from ._population._quantile import smooth_quantile
 from ._solve import RESULTS, periodic_summary_unchecked
-from ._task._groups import MODES, MVC_MODES
+from ._task._assignment import Assignment, assignment_options
 from ._task._trajectory import Task
-from ._validation import check_choice, check_int
+from ._validation import check_int
 
 LAYOUT_PARAMS = ("p0_x", "p0_z", "amplitude")
 DEFAULT_BOUNDS = {"p0_x": (0.1, 0.6), "p0_z": (-0.4, 0.4), "amplitude": (0.1, 0.3)}
@@ -71,8 +71,7 @@ def optimize_layout(
     *,
     params: tuple[str, ...] = LAYOUT_PARAMS,
     bounds: Mapping[str, tuple[float, float]] | None = None,
-    mode: str = "phase",
-    mvc: str = "variable",
+    assignment: Assignment | None = None,
     steps: int = 300,
     learning_rate: float = 0.02,
     reach_margin: float = 0.01,
@@ -98,7 +97,8 @@ def optimize_layout(
     - `params`: which of `"p0_x"`, `"p0_z"`, `"amplitude"` to optimise (the others stay).
     - `bounds`: `{name: (low, high)}` in m (defaults `p0_x` 0.1–0.6, `p0_z` −0.4–0.4,
       `amplitude` 0.1–0.3).
-    - `mode`, `mvc`: as in [`jaxfatigue.simulate`][].
+    - `assignment`: the [`jaxfatigue.Assignment`][] (group assignment and MVC; default
+      `Assignment()`: by phase, MVC at the current posture).
     - `steps`, `learning_rate`: Adam steps and initial rate (in units of each bound's
       width), with a cosine decay to 1 % of it.
     - `reach_margin`: keep `p0`, `pf` and the path this far (m) inside the reach.
@@ -128,6 +128,7 @@ def optimize_layout(
     2015, arXiv:1412.6980; F. E. Harrell, C. E. Davis, Biometrika 69(3):635-640, 1982,
     doi:10.1093/biomet/69.3.635 (the smooth quantile).
     """
+    mode, mvc = assignment_options(assignment)
     task = Task() if task is None else task
     operator = winter_operator() if operator is None else operator
     model = Ma2009() if model is None else model
@@ -151,8 +152,6 @@ def optimize_layout(
         if not (number and math.isfinite(value) and (value > 0 or (low_ok and value == 0))):
             raise ValueError(f"{name} must be a finite number {need}, got {value!r}")
     steps = check_int("steps", steps)
-    check_choice("mode", mode, MODES)
-    check_choice("mvc", mvc, MVC_MODES)
     rom = resolve_range_of_motion(range_of_motion)
     box = {**DEFAULT_BOUNDS, **(bounds or {})}
     for name in box:

@@ -131,7 +131,7 @@ def test_piecewise_engine_matches_a_tight_ode_solve(name):
     task, model, mode, mvc = CASES[name]
     # 257 samples per phase: dense enough for the least margin's reference below, so one tight
     # ODE solve (one compile) serves every comparison.
-    kw = dict(mode=mode, mvc=mvc, samples_per_phase=257)
+    kw = dict(assignment=jf.Assignment(mode, mvc), samples_per_phase=257)
     fast = jf.simulate(task, OPERATOR, model, method="piecewise", **kw)
     ode = jf.simulate(
         task, OPERATOR, model, method="ode", rtol=1e-12, atol=1e-12, max_steps=400_000, **kw
@@ -144,7 +144,7 @@ def test_piecewise_engine_matches_a_tight_ode_solve(name):
         assert np.isfinite(np.asarray(ode.summary.risk_time)).any()  # the risk is crossed
     # The summary path: the same final capacity, and the exact crossing times, which the
     # samples' linear interpolation brackets to within one sample interval.
-    s = jf.periodic_summary(task, OPERATOR, model, STRENGTH, mode=mode, mvc=mvc)
+    s = jf.periodic_summary(task, OPERATOR, model, STRENGTH, assignment=jf.Assignment(mode, mvc))
     np.testing.assert_allclose(s.cem_final, ode.summary.cem_final, rtol=1e-8)
     r_exact, r_samples = np.asarray(s.risk_time), np.asarray(ode.summary.risk_time)
     assert np.array_equal(np.isfinite(r_exact), np.isfinite(r_samples))
@@ -162,9 +162,10 @@ def test_piecewise_engine_matches_a_tight_ode_solve(name):
 def test_exact_crossing_against_a_finely_sampled_ode():
     _, model, mode, _ = CASES["failing torque_direction"]
     task = jf.Task(duration=60.0, push_force=40.0)
-    s = jf.periodic_summary(task, OPERATOR, model, STRENGTH, mode=mode)
+    s = jf.periodic_summary(task, OPERATOR, model, STRENGTH, assignment=jf.Assignment(mode))
     ode = jf.simulate(
-        task, OPERATOR, model, method="ode", mode=mode, rtol=1e-12, atol=1e-12,
+        task, OPERATOR, model, method="ode", assignment=jf.Assignment(mode), rtol=1e-12,
+        atol=1e-12,
         samples_per_phase=2049, max_steps=400_000,
     )  # fmt: skip
     finite = np.isfinite(np.asarray(s.risk_time))

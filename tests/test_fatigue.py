@@ -62,7 +62,9 @@ def test_static_risk_time_is_the_maximum_endurance_time():
 def test_switching_task_equals_scipy_solve_ivp(which, mode):
     base = jf.paper_task(which)
     task = jf.Task(p0=base.p0, pf=base.pf, duration=40.0)
-    sim = jf.simulate(task, model=jf.Ma2009(*K), mode=mode, samples_per_phase=9)
+    sim = jf.simulate(
+        task, model=jf.Ma2009(*K), assignment=jf.Assignment(mode), samples_per_phase=9
+    )
     path = (np.asarray(base.p0), np.asarray(base.pf), 5.0, 5.0, 20.0, 10.0)
     _, ys = ref.simulate_scipy(
         {"path": path, "tool_mass": 2.0}, ref.winter(), K, 8, signed=mode == "phase_signed"
@@ -85,7 +87,9 @@ def test_groups_rest_outside_their_phase():
 def test_phase_signed_capacity_grows_under_negative_load():
     # Shoulder pull group: the shoulder torque stays in flexion while pulling, so the paper's
     # literal reading makes the pull group's capacity grow.
-    sim = jf.simulate(jf.Task(duration=20.0), mode="phase_signed", samples_per_phase=9)
+    sim = jf.simulate(
+        jf.Task(duration=20.0), assignment=jf.Assignment("phase_signed"), samples_per_phase=9
+    )
     assert sim.summary.torque_peak[0, 1] < 0
     assert sim.summary.cem_final[0, 1] > sim.summary.mvc_initial[0, 1]
 

@@ -63,13 +63,15 @@ def build(v, rest=False, model="ma2009"):
 
 
 def objective(engine, mode="phase", rest=False, model="ma2009"):
+    a = jf.Assignment(mode)
+
     def f(v):
         task, op, model_ = build(v, rest, model)
         if engine == "ode":
             phases = MAX_PHASES + (MAX_PHASES // 4 if rest else 0)
-            s = jf.simulate(task, op, model_, mode=mode, max_phases=phases).summary
+            s = jf.simulate(task, op, model_, assignment=a, max_phases=phases).summary
         else:
-            s = jf.periodic_summary(task, op, model_, jf.ChaffinStrength(), mode=mode)
+            s = jf.periodic_summary(task, op, model_, jf.ChaffinStrength(), assignment=a)
         return jnp.sum(WEIGHTS * s.cem_final)
 
     return f

@@ -42,7 +42,6 @@ def test_layout_errors():
         (dict(steps=0), "steps must be an int >= 1, got 0"),
         (dict(params=()), "params must be a non-empty tuple"),
         (dict(bounds={"p0_y": (0, 1)}), "bounds: unknown 'p0_y'"),
-        (dict(mode="phased"), "mode must be one of"),
     ],
 )
 def test_bad_options(kw, match):

@@ -40,7 +40,9 @@ def _random_cases(seed, n):
 @pytest.mark.parametrize("mode", ["phase", "torque_direction"])
 def test_fast_path_equals_diffrax_on_random_cases(operator, mode):
     """Γcem at the end, the risk times and Γcem(0) agree with diffrax to 1e-6 relative."""
-    fast = jax.jit(lambda t, m: jf.periodic_summary(t, operator, m, STRENGTH, mode=mode))
+    fast = jax.jit(
+        lambda t, m: jf.periodic_summary(t, operator, m, STRENGTH, assignment=jf.Assignment(mode))
+    )
     reached = 0
     for task, model in _random_cases(1, 3):
         ps = fast(task, model)
@@ -48,7 +50,7 @@ def test_fast_path_equals_diffrax_on_random_cases(operator, mode):
             task,
             operator,
             model,
-            mode=mode,
+            assignment=jf.Assignment(mode),
             samples_per_phase=257,
             max_phases=150,
             rtol=1e-12,
@@ -100,7 +102,9 @@ def test_quadrature_converged_at_defaults(operator):
     def integrals(x, z, a, pieces, nodes, mode):
         task = jf.Task(p0=jnp.stack([x, z]), pf=jnp.stack([x + a, z]))
         kw = {} if pieces is None else {"pieces": pieces, "nodes": nodes}
-        s = jf.periodic_summary(task, operator, jf.Ma2009(), STRENGTH, mode=mode, **kw)
+        s = jf.periodic_summary(
+            task, operator, jf.Ma2009(), STRENGTH, assignment=jf.Assignment(mode), **kw
+        )
         return s.cycle_integral
 
     rng = np.random.default_rng(3)
@@ -191,8 +195,6 @@ def test_bad_quadrature_options(operator, kw, match):
 @pytest.mark.parametrize(
     "task, kw, match",
     [
-        (jf.Task(), dict(mode="phased"), r"mode must be one of 'phase'"),
-        (jf.Task(), dict(mvc="constnt"), r"mvc must be one of 'variable', 'constant'"),
         (jf.Task(p0=(0.9, 0.1)), {}, r"p0 \[0.9, 0.1\] m is out of reach"),
         (jf.Task(pf=(0.9, 0.1)), {}, r"pf \[0.9, 0.1\] m is out of reach"),
         (

@@ -152,10 +152,12 @@ def _load_at(task, operator, t, mode):
 
 
 def _compare_with_diffrax(operator, task, model, mode):
-    s = FAST(task, operator, model, STRENGTH, mode=mode, range_of_motion=False)
+    s = FAST(
+        task, operator, model, STRENGTH, assignment=jf.Assignment(mode), range_of_motion=False
+    )
     sim = jf.simulate(
-        task, operator, model, mode=mode, samples_per_phase=129, rtol=1e-12, atol=1e-12,
-        range_of_motion=False,
+        task, operator, model, assignment=jf.Assignment(mode), samples_per_phase=129,
+        rtol=1e-12, atol=1e-12, range_of_motion=False,
     ).summary  # fmt: skip
     np.testing.assert_allclose(s.mvc_initial, sim.mvc_initial, rtol=1e-12)
     np.testing.assert_allclose(s.cem_final, sim.cem_final, rtol=1e-8)
@@ -167,8 +169,8 @@ def _compare_with_diffrax(operator, task, model, mode):
     # ... so the crossing itself is checked with diffrax's capacity at the fast path's time.
     for j, g in zip(*np.nonzero(fin), strict=True):
         cap = jf.capacity_at(
-            task, operator, model, jnp.array([risk[j, g]]), mode=mode, rtol=1e-12, atol=1e-12,
-            range_of_motion=False,
+            task, operator, model, jnp.array([risk[j, g]]), assignment=jf.Assignment(mode),
+            rtol=1e-12, atol=1e-12, range_of_motion=False,
         )[0]  # fmt: skip
         load = _load_at(task, operator, risk[j, g], mode)
         # (Γcem/Γ_joint changes by ~1e-4 per ms here: 1e-7 is well under a microsecond.)

@@ -115,7 +115,7 @@ def test_no_rest_needed(operator):
         ({"every_s": 3.0}, "shorter than one cycle"),
         ({"max_every_cycles": 10_000}, "max_every_cycles must be <= 4096"),
         ({"task": jf.Task(p0=(0.9, 0.5))}, r"p0 \[0.9, 0.5\] m is out of reach"),
-        ({"mode": "both"}, "mode must be one of"),
+        ({"assignment": "both"}, "assignment must be a jaxfatigue.Assignment"),
     ],
 )
 def test_bad_requests(operator, kw, match):

@@ -40,7 +40,7 @@ def test_summary_is_consistent_with_the_series():
 @pytest.mark.slow
 def test_constant_mvc_fatigues_more():
     var = jf.simulate(SHORT, samples_per_phase=17)
-    const = jf.simulate(SHORT, mvc="constant", samples_per_phase=17)
+    const = jf.simulate(SHORT, assignment=jf.Assignment(mvc="constant"), samples_per_phase=17)
     mvc = np.asarray(const.mvc)
     np.testing.assert_allclose(mvc, np.broadcast_to(mvc[:1], mvc.shape))  # constant in time
     np.testing.assert_allclose(mvc[0, :, 0], mvc[0, :, 1])  # both groups of a joint
@@ -143,11 +143,6 @@ def test_no_recompilation_on_second_call(monkeypatch):
     [
         (dict(task=jf.Task(p0=(1.5, 0.1))), r"p0 \[1.5, 0.1\] m is out of reach"),
         (dict(task=jf.Task(pf=(0.0, 0.9))), r"pf \[0.0, 0.9\] m is out of reach"),
-        (
-            dict(mode="torque"),
-            "mode must be one of 'phase', 'phase_signed', 'torque_direction', got",
-        ),
-        (dict(mvc="fixed"), "mvc must be one of 'variable', 'constant', got 'fixed'"),
         (dict(samples_per_phase=1), "samples_per_phase must be an int >= 2"),
     ],
 )
@@ -218,7 +213,8 @@ def test_torque_direction_assigns_groups_by_torque_sign():
     """Fixed posture: in each phase the group producing each joint's torque works, with |Γ|."""
     task = jf.Task(p0=(0.4, 0.1), pf=(0.4, 0.1), duration=20.0)
     k = np.array([2.0, 3.0])
-    sim = jf.simulate(task, model=jf.Ma2009(*k), mode="torque_direction", samples_per_phase=5)
+    sim = jf.simulate(task, model=jf.Ma2009(*k), assignment=jf.Assignment("torque_direction"),
+                      samples_per_phase=5)  # fmt: skip
     mvc, taus = _static_ratios()
     rate = np.zeros((2, 2))  # accumulated k f per second of each phase kind → per cycle
     for tau in taus:  # 5 s of push, then 5 s of pull

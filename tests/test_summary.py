@@ -22,7 +22,6 @@ def both(operator):
 def test_both_engines_return_one_type(both):
     sim, per = both
     assert type(sim) is jf.Summary and type(per) is jf.Summary
-    assert jf.PeriodicSummary is jf.Summary  # the former name still works
     assert sim.result == jf.RESULTS.successful and per.result == jf.RESULTS.successful
 
 

@@ -35,7 +35,11 @@ def _simulate_loop(cases, operator, **kw):
             duration=120.0,
         )
         model = jf.Ma2009(cases["k_shoulder"][i], cases["k_elbow"][i])
-        out.append(jf.simulate(task, operator, model, mode=cases["mode"][i], **kw).summary)
+        out.append(
+            jf.simulate(
+                task, operator, model, assignment=jf.Assignment(cases["mode"][i]), **kw
+            ).summary
+        )
     return out
 
 

@@ -25,7 +25,7 @@ from .._solve import (
     endurance_time_compiled,
     simulation_options,
 )
-from .._task._groups import Mode, MvcMode
+from .._task._assignment import Assignment, assignment_options
 from .._task._trajectory import Task
 from .._validation import (
     as_array,
@@ -443,8 +443,7 @@ def fit(
     task: Task | None = None,
     operator: Operator | None = None,
     strength: AbstractStrength | None = None,
-    mode: Mode = "phase",
-    mvc: MvcMode = "variable",
+    assignment: Assignment | None = None,
     rtol: float | None = None,
     atol: float | None = None,
     horizon: float = DEFAULT_HORIZON,
@@ -485,7 +484,7 @@ def fit(
       `xtol`: L-BFGS also stops, converged, once its quasi-Newton step in `u = log θ` is
       below `xtol` (the parameters are then known to that relative precision, even where
       solver noise keeps the gradient above `gtol`).
-    - `task`, `operator`, `strength`, `mode`, `mvc`: the task during which capacity data were
+    - `task`, `operator`, `strength`, `assignment`: the task during which capacity data were
       measured (defaults as in [`jaxfatigue.simulate`][]); unused for endurance data.
     - `rtol`, `atol`: solver tolerances (default 1e-10 in float64, 1e-6 in float32).
     - `horizon`: longest endurance time considered, s.
@@ -502,6 +501,7 @@ def fit(
     doi:10.1016/j.ergon.2008.04.004 (the model and its MET); L. A. Frey-Law, K. G. Avin,
     Ergonomics 53(1):109-129, 2010, doi:10.1080/00140130903389068 (log-normal endurance).
     """
+    mode, mvc = assignment_options(assignment)
     warn_if_float32()
     check_choice("loss", loss, ("least_squares", "huber"))
     check_choice("optimizer", optimizer, ("lbfgs", "adam"))

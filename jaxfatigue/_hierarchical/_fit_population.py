@@ -17,7 +17,7 @@ from .._fatigue._three_compartment import ThreeCompartment
 from .._fit._data import CapacityData, EnduranceData
 from .._fit._fit import check_fit_inputs, stack_data
 from .._solve import DEFAULT_HORIZON, simulation_options
-from .._task._groups import Mode, MvcMode
+from .._task._assignment import Assignment, assignment_options
 from .._task._trajectory import Task
 from .._validation import check_int, default_tolerances, warn_if_float32
 from ._diagnostics import ess_bulk, split_rhat
@@ -113,8 +113,7 @@ def fit_population(
     task: Task | None = None,
     operator: Operator | None = None,
     strength: AbstractStrength | None = None,
-    mode: Mode = "phase",
-    mvc: MvcMode = "variable",
+    assignment: Assignment | None = None,
     rtol: float | None = None,
     atol: float | None = None,
     horizon: float = DEFAULT_HORIZON,
@@ -159,7 +158,7 @@ def fit_population(
       adaptation runs one Cholesky factorisation and a triangular solve per window, in
       sequence (never two LAPACK calls at once: MODEL.md's XLA deadlock needs concurrent
       ones; the `jaxfatigue` command also sets the XLA flag that rules it out).
-    - `task`, `operator`, `strength`, `mode`, `mvc`, `rtol`, `atol`, `horizon`: as in
+    - `task`, `operator`, `strength`, `assignment`, `rtol`, `atol`, `horizon`: as in
       [`jaxfatigue.fit`][] (the task of capacity data; the solves without a closed form).
 
     **Returns:** a [`jaxfatigue.PopulationFit`][]: draws, the population median `exp(μ)` and
@@ -176,6 +175,7 @@ def fit_population(
     Bayesian Anal. 16(2):667-718, 2021, doi:10.1214/20-BA1221 (R-hat, ESS); L. Ma et al.,
     Int. J. Ind. Ergon. 39(1):211-220, 2009, doi:10.1016/j.ergon.2008.04.004.
     """
+    mode, mvc = assignment_options(assignment)
     import numpyro.distributions as dist
 
     warn_if_float32()

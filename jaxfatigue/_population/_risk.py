@@ -15,7 +15,8 @@ from .._fatigue._ma import AbstractFatigueModel, Ma2009
 from .._fatigue._models import MODELS, registered_name
 from .._io import output_transaction, write_csv_units, write_text
 from .._solve import piecewise_applies
-from .._task._groups import GROUPS, JOINTS, MODES, MVC_MODES
+from .._task._assignment import Assignment, assignment_options
+from .._task._groups import GROUPS, JOINTS
 from .._task._trajectory import Task
 from .._validation import (
     check_choice,
@@ -175,8 +176,7 @@ def population_risk(
     *,
     n: int = 10_000,
     key=0,
-    mode: str = "phase",
-    mvc: str = "variable",
+    assignment: Assignment | None = None,
     method: str = "auto",
     range_of_motion: RangeOfMotion | bool | None = None,
     chunk: int | None = None,
@@ -203,7 +203,8 @@ def population_risk(
       for the fields the population does not vary.
     - `n`: operators (stratified over a mix's members); `key`: a `jax.random` key or an int
       seed (the same key gives the same operators).
-    - `mode`, `mvc`: as in [`jaxfatigue.simulate`][].
+    - `assignment`: the [`jaxfatigue.Assignment`][] (group assignment and MVC; default
+      `Assignment()`: by phase, MVC at the current posture).
     - `method`: `"auto"` (periodic for Ma2009 and MaRecovery, piecewise for the
       three-compartment models), `"periodic"`, `"piecewise"` or `"ode"` (see
       [`jaxfatigue.sweep`][]).
@@ -223,6 +224,7 @@ def population_risk(
     G. B. J. Andersson, B. J. Martin, *Occupational Biomechanics*, 3rd ed., Wiley 1999
     (percent capable of a population, as in 3DSSPP).
     """
+    mode, mvc = assignment_options(assignment)
     warn_if_float32()
     refuse_traced(
         "population_risk",
@@ -234,8 +236,6 @@ def population_risk(
     model = Ma2009() if model is None else model
     if not isinstance(model, AbstractFatigueModel):
         raise TypeError(f"model must be a fatigue model, got {type(model).__name__}")
-    check_choice("mode", mode, MODES)
-    check_choice("mvc", mvc, MVC_MODES)
     check_choice("method", method, ("auto", "periodic", "piecewise", "ode"))
     name = registered_name(model, "population_risk")
     exact = MODELS[name].exact_periodic

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 import equinox as eqx
 import numpy as np
 
+from .._task._assignment import Assignment, assignment_options
 from . import _advice
 from ._summary import GROUPS, HORIZON, JOINTS, earliest, summary
 
@@ -70,8 +71,7 @@ def build_report(
     stature: float = 1.88,
     mass: float = 90.0,
     sex: str = "male",
-    mode: str = "phase",
-    mvc: str = "variable",
+    assignment: Assignment | None = None,
     population=None,
     n: int = 2000,
     key: int = 0,
@@ -90,7 +90,8 @@ def build_report(
       `{"k_shoulder": 1.0}`, 1/min).
     - `stature` (m), `mass` (kg), `sex`: the operator ([`jaxfatigue.winter_operator`][],
       Chaffin's strength).
-    - `mode`, `mvc`: as in [`jaxfatigue.simulate`][].
+    - `assignment`: the [`jaxfatigue.Assignment`][] (group assignment and MVC; default
+      `Assignment()`: by phase, MVC at the current posture).
     - `population`: a [`jaxfatigue.Population`][] or [`jaxfatigue.PopulationMix`][]
       (`None`: the section "who is at risk" is left out); `n` operators sampled with the
       seed `key`.
@@ -106,6 +107,7 @@ def build_report(
     a negative duration, k ≤ 0, …), before any long computation; `ValueError` for `box ≤ 0`
     or a `grid` that is not an odd int ≥ 3.
     """
+    mode, mvc = assignment_options(assignment)
     import time
 
     import jax
@@ -140,10 +142,10 @@ def build_report(
             )
         fatigue_model = info.preset(**params)
         operator = jf.winter_operator(stature, mass, sex=sex)
-        jf.check_inputs(task, operator, fatigue_model, mode=mode, mvc=mvc)
+        kw = {"assignment": Assignment(mode, mvc)}
+        jf.check_inputs(task, operator, fatigue_model, **kw)
         shoulder_height = float(jf.body.shoulder_height(stature))
         settings = _settings(task, model, info, fatigue_model, stature, mass, sex, mode, mvc)
-        kw = {"mode": mode, "mvc": mvc}
 
         sim = jf.simulate(task, operator, fatigue_model, **kw)
         step()

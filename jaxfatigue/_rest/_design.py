@@ -25,9 +25,10 @@ from .._solve import (
     recovery_outcome_with_lunch,
     simulate,
 )
-from .._task._groups import GROUPS, JOINTS, MODES, MVC_MODES
+from .._task._assignment import Assignment, assignment_options
+from .._task._groups import GROUPS, JOINTS
 from .._task._trajectory import Task
-from .._validation import check_choice, check_int, refuse_traced, warn_if_float32
+from .._validation import check_int, refuse_traced, warn_if_float32
 from . import _compartment as rdc
 from ._search import least_total, no_rest_helps, rest_too_short
 
@@ -221,8 +222,7 @@ def design_rest(
     model: AbstractFatigueModel,
     *,
     strength: AbstractStrength | None = None,
-    mode: str = "phase",
-    mvc: str = "variable",
+    assignment: Assignment | None = None,
     every_cycles: int | None = None,
     every_s: float | None = None,
     rest_s: float | None = None,
@@ -270,7 +270,8 @@ def design_rest(
       [`jaxfatigue.ThreeCompartment`][] with `LD == LR` and `r_rule="rest"` (`3cc`,
       `3cc-r`: every preset). Ma2009 has no recovery: rest cannot help it.
     - `strength`: default [`jaxfatigue.ChaffinStrength`][] of the operator's sex.
-    - `mode`, `mvc`: as in [`jaxfatigue.simulate`][].
+    - `assignment`: the [`jaxfatigue.Assignment`][] (group assignment and MVC; default
+      `Assignment()`: by phase, MVC at the current posture).
     - `every_cycles`, `every_s`, `rest_s`: the fixed part of the schedule (see above).
     - `margin`: safety margin ≥ 0: capacity ≥ (1 + margin) × load (default 0).
     - `max_every_cycles`: the largest number of cycles between rests considered.
@@ -294,6 +295,7 @@ def design_rest(
     doi:10.1080/17452759.2010.504056 (the recovery model); T. Xia, L. A. Frey-Law,
     J. Biomech. 41(14):3046-3052, 2008, doi:10.1016/j.jbiomech.2008.07.013 (3CC)
     """
+    mode, mvc = assignment_options(assignment)
     warn_if_float32()
     refuse_traced(
         "design_rest",
@@ -302,8 +304,6 @@ def design_rest(
         task, operator, model, strength,
     )  # fmt: skip
     _check_options(model, margin, resolution, every_cycles, every_s, rest_s, max_every_cycles)
-    check_choice("mode", mode, MODES)
-    check_choice("mvc", mvc, MVC_MODES)
     if not isinstance(task, Task):
         raise TypeError(f"task must be a Task, got {type(task).__name__}")
     lunch = (task.lunch_after, task.lunch_duration) if task.lunch_after else None
@@ -455,8 +455,9 @@ def _result(
     verified = less = less_rest = None
     if verify:
         sim = simulate(
-            task, operator, model, strength=strength, mode=mode, mvc=mvc, range_of_motion=False
-        )
+            task, operator, model, strength=strength, assignment=Assignment(mode, mvc),
+            range_of_motion=False,
+        )  # fmt: skip
         margin_min, per_group = _min_margin(sim)
         verified = bool(
             np.all(np.isinf(np.asarray(sim.summary.risk_time))) and margin_min >= margin - 1e-6
@@ -468,7 +469,7 @@ def _result(
                 less_rest = 0.9 * rest
                 worse = _with_rest(base, every, less_rest)
             sim2 = simulate(
-                worse, operator, model, strength=strength, mode=mode, mvc=mvc,
+                worse, operator, model, strength=strength, assignment=Assignment(mode, mvc),
                 range_of_motion=False,
             )  # fmt: skip
             m2, _ = _min_margin(sim2)

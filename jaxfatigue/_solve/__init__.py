@@ -21,7 +21,6 @@ from ._summary import FLAG_ROM as FLAG_ROM
 from ._summary import FLAG_ROOTS as FLAG_ROOTS
 from ._summary import RESULT_FLAGS as RESULT_FLAGS
 from ._summary import RESULTS as RESULTS
-from ._summary import PeriodicSummary as PeriodicSummary
 from ._summary import Summary as Summary
 from ._summary import raise_flags as raise_flags
 from .ode._capacity import capacity_at as capacity_at

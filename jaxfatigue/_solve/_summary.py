@@ -197,7 +197,3 @@ class Summary(eqx.Module):
         else:
             shown = f"RESULTS.{result_name(self.result)}"
         return values_repr(self, units, {"result": shown})
-
-
-#: `Summary` under its former name (when `periodic_summary` had its own type).
-PeriodicSummary = Summary

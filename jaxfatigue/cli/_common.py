@@ -212,7 +212,7 @@ def defaults() -> dict:
     with jax.enable_x64(True):  # the defaults exactly as written (float64)
         task = jf.Task()
     op = {k: p.default for k, p in inspect.signature(jf.winter_operator).parameters.items()}
-    sim = {k: p.default for k, p in inspect.signature(jf.simulate).parameters.items()}
+    assignment = jf.Assignment()
     cfg = {
         k: float(getattr(task, k))
         for k in ("push_force", "pull_force", "t_push", "t_pull", "tool_mass")
@@ -224,8 +224,8 @@ def defaults() -> dict:
         stature=op["stature"],
         mass=op["mass"],
         sex=op["sex"],
-        mode=sim["mode"],
-        mvc=sim["mvc"],
+        mode=assignment.mode,
+        mvc=assignment.mvc,
         model="ma2009",
         assign=None,
         rest="none",
@@ -386,6 +386,13 @@ def cli_task(cfg: dict):
     if lunch["lunch_after"]:
         task = dataclasses.replace(task, **lunch)
     return task, jf.winter_operator(cfg["stature"], cfg["mass"], sex=cfg["sex"])
+
+
+def cli_assignment(cfg: dict):
+    """The [`jaxfatigue.Assignment`][] of the settings' `mode` and `mvc`."""
+    import jaxfatigue as jf
+
+    return jf.Assignment(cfg["mode"], cfg["mvc"])
 
 
 def cli_model(cfg: dict):

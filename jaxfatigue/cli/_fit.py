@@ -9,6 +9,7 @@ from ._common import (
     CliError,
     check_output_dir,
     check_output_file,
+    cli_assignment,
     cli_task,
     progress_bar,
     require_finite,
@@ -238,8 +239,7 @@ def run_fit(args) -> int:
                 optimizer=args.optimizer,
                 task=task,
                 operator=operator,
-                mode=cfg["mode"],
-                mvc=cfg["mvc"],
+                assignment=cli_assignment(cfg),
                 progress=progress,
             )
         # One transfer of the results, not one JAX op per printed number.
@@ -260,8 +260,7 @@ def run_fit(args) -> int:
                             operator,
                             res.subject_model(i),
                             ts,
-                            mode=cfg["mode"],
-                            mvc=cfg["mvc"],
+                            assignment=cli_assignment(cfg),
                         ),
                     )
                     for i in range(min(len(res.subjects), 8))

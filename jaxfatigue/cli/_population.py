@@ -12,6 +12,7 @@ from ._common import (
     check_output_dir,
     check_output_file,
     check_task_table,
+    cli_assignment,
     cli_model,
     cli_task,
     defaults,
@@ -168,8 +169,7 @@ def run_population(args) -> int:
                 model,
                 n=cfg["n"],
                 key=cfg["seed"],
-                mode=settings["mode"],
-                mvc=settings["mvc"],
+                assignment=cli_assignment(settings),
                 method=cfg["method"],
                 progress=progress,
             )

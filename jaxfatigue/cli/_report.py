@@ -7,6 +7,7 @@ from ._common import (
     add_task_options,
     check_output_file,
     check_task_table,
+    cli_assignment,
     cli_task,
     population_from_config,
     progress_bar,
@@ -130,7 +131,7 @@ def run_report(args) -> int:
         with progress_bar("report", "steps") as progress:
             report = reporting.build_report(
                 task, cfg["model"], params=params, stature=cfg["stature"], mass=cfg["mass"],
-                sex=cfg["sex"], mode=cfg["mode"], mvc=cfg["mvc"], population=population,
+                sex=cfg["sex"], assignment=cli_assignment(cfg), population=population,
                 n=n, key=seed, box=args.box, grid=args.grid, progress=progress,
             )  # fmt: skip
         path = reporting.write_report(report, out, force=args.force)

@@ -11,6 +11,7 @@ from ._common import (
     CliError,
     add_task_options,
     check_output_dir,
+    cli_assignment,
     cli_model,
     cli_task,
     task_settings,
@@ -138,7 +139,7 @@ def run_schedule(args) -> int:
         task, operator = cli_task(cfg)
         model = cli_model(cfg)
         design = jf.design_rest(
-            task, operator, model, mode=cfg["mode"], mvc=cfg["mvc"], margin=args.margin,
+            task, operator, model, assignment=cli_assignment(cfg), margin=args.margin,
             resolution=args.resolution, verify=not args.no_verify, **pattern,
         )  # fmt: skip
         d = design.to_dict()
@@ -151,7 +152,7 @@ def run_schedule(args) -> int:
         if args.plot:
             from jaxfatigue.plotting import plot_schedule
 
-            sim = jf.simulate(design.task, operator, model, mode=cfg["mode"], mvc=cfg["mvc"])
+            sim = jf.simulate(design.task, operator, model, assignment=cli_assignment(cfg))
             paths = plot_schedule(sim, Path(args.plot), design)
             if not args.json:
                 print(f"wrote {len(paths)} figure to {args.plot}")

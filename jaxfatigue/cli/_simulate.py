@@ -10,6 +10,7 @@ from ._common import (
     add_task_options,
     cached_program,
     check_output_dir,
+    cli_assignment,
     cli_model,
     cli_task,
     require_finite,
@@ -130,8 +131,8 @@ def _summary_arrays(cfg: dict, options: dict):
 
         def periodic(task, operator, model):
             s = jf.periodic_summary(
-                task, operator, model, jf.ChaffinStrength(operator.sex), mode=cfg["mode"],
-                mvc=cfg["mvc"], range_of_motion=False,
+                task, operator, model, jf.ChaffinStrength(operator.sex),
+                assignment=cli_assignment(cfg), range_of_motion=False,
             )  # fmt: skip
             arrays = (s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time)
             return (*arrays, s.elbow_displacement, s.least_margin)
@@ -143,8 +144,7 @@ def _summary_arrays(cfg: dict, options: dict):
             task,
             operator,
             model,
-            mode=cfg["mode"],
-            mvc=cfg["mvc"],
+            assignment=cli_assignment(cfg),
             range_of_motion=False,
             in_graph_checks=False,
             **options,
@@ -173,12 +173,10 @@ def run_simulate(args) -> int:
             if not (math.isfinite(value) and value > 0):
                 raise CliError(f"--{name} must be a finite number > 0, got {value!r}")
         options = jf.check_inputs(
-            task, operator, model, mode=cfg["mode"], mvc=cfg["mvc"], **tolerances
+            task, operator, model, assignment=cli_assignment(cfg), **tolerances
         )
         if args.plot:
-            sim = jf.simulate(
-                task, operator, model, mode=cfg["mode"], mvc=cfg["mvc"], **tolerances
-            )
+            sim = jf.simulate(task, operator, model, assignment=cli_assignment(cfg), **tolerances)
             s = sim.summary
             arrays = (s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time)
             arrays += (s.elbow_displacement, s.least_margin)

@@ -10,12 +10,11 @@ from jaxtyping import Array, ArrayLike, Float
 from ..._body._anthropometry import Operator
 from ..._body._strength import AbstractStrength
 from ..._fatigue._ma import AbstractFatigueModel
+from ..._task._assignment import Assignment, assignment_options
 from ..._task._trajectory import Task
 from ..._validation import check, finite, is_traced, non_negative, warn_if_float32
 from .._summary import RESULTS, either, first_result, raise_result
 from ._simulate import (
-    Mode,
-    MvcMode,
     _problem,
     check_range_of_motion,
     simulation_options,
@@ -48,8 +47,7 @@ def capacity_at(
     t: Float[ArrayLike, " N"],
     *,
     strength: AbstractStrength | None = None,
-    mode: Mode = "phase",
-    mvc: MvcMode = "variable",
+    assignment: Assignment | None = None,
     max_phases: int | None = None,
     rtol: float | None = None,
     atol: float | None = None,
@@ -65,7 +63,7 @@ def capacity_at(
 
     - `task`, `operator`, `model`: as for `simulate` (`None` for its defaults).
     - `t`: times, s, shape `(N,)`, sorted, in `[0, task.duration]`.
-    - `strength`, `mode`, `mvc`, `max_phases`, `rtol`, `atol`, `max_steps`: as for `simulate`.
+    - `strength`, `assignment`, `max_phases`, `rtol`, `atol`, `max_steps`: as for `simulate`.
     - `range_of_motion`: as for `simulate` (default: warn outside the AAOS ranges).
     - `adjoint`: diffrax adjoint (default `diffrax.RecursiveCheckpointAdjoint()`, for
       reverse mode); pass `diffrax.ForwardMode()` for `jax.jvp`/`jax.jacfwd` and for second
@@ -77,6 +75,7 @@ def capacity_at(
     **Raises:** `ValueError` for a time that is negative, NaN, after the end of the work or out
     of order, and for every bad input `simulate` rejects.
     """
+    mode, mvc = assignment_options(assignment)
     warn_if_float32()
     o = simulation_options(
         task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps

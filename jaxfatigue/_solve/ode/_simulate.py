@@ -22,6 +22,7 @@ from ..._body._range_of_motion import resolve as resolve_range_of_motion
 from ..._body._strength import AbstractStrength
 from ..._fatigue._ma import AbstractFatigueModel
 from ..._fatigue._three_compartment import CompartmentState
+from ..._task._assignment import Assignment, assignment_options
 from ..._task._groups import GROUPS as GROUPS
 from ..._task._groups import JOINTS as JOINTS
 from ..._task._groups import MODES as MODES
@@ -42,7 +43,6 @@ from ..._task._trajectory import (
 )
 from ..._validation import (
     check,
-    check_choice,
     check_int,
     default_tolerances,
     is_traced,
@@ -446,8 +446,7 @@ def simulate(
     model: AbstractFatigueModel | None = None,
     *,
     strength: AbstractStrength | None = None,
-    mode: Mode = "phase",
-    mvc: MvcMode = "variable",
+    assignment: Assignment | None = None,
     samples_per_phase: int = 65,
     max_phases: int | None = None,
     rtol: float | None = None,
@@ -492,13 +491,11 @@ def simulate(
     - `operator`: the [`jaxfatigue.Operator`][] (default: Winter male, 1.88 m, 90 kg).
     - `model`: the fatigue model (default [`jaxfatigue.Ma2009`][] with k = 0.17 / 0.24 min⁻¹).
     - `strength`: the strength model (default `ChaffinStrength(operator.sex)`).
-    - `mode`: how muscle groups are assigned: `"phase"` (group by phase, load `|Γ|`;
-      default), `"phase_signed"` (the paper read literally: the signed torque in the group's
-      direction) or `"torque_direction"` (at each instant the group that produces the
-      joint's torque works with `|Γ|`, whatever the phase; see `working_groups` in
-      `jaxfatigue/_task/_groups.py`). Every group rests during the task's rests.
-    - `mvc`: `"variable"` (Chaffin at the current posture; default) or `"constant"` (per
-      joint, the minimum over the cycle, both groups).
+    - `assignment`: the [`jaxfatigue.Assignment`][]: how the muscle groups are assigned
+      their load (`mode`: by phase, the default, `"phase_signed"` or `"torque_direction"`,
+      see `working_groups` in `jaxfatigue/_task/_groups.py`) and the MVC they are measured
+      against (`mvc`: `"variable"`, the default, or `"constant"`). Every group rests during
+      the task's rests.
     - `samples_per_phase`: time-series samples per phase, ≥ 2 (static).
     - `max_phases`: static number of phases to allocate; default: the task's own count
       (needs concrete durations — pass it when durations are traced or vmapped).
@@ -539,13 +536,15 @@ def simulate(
     path's and NaN here).
 
     **Raises:** `ValueError` (at once, for concrete inputs) naming the parameter: unreachable
-    `p0`/`pf`, non-positive durations, negative forces or tool mass, `k ≤ 0`, unknown `mode` or
-    `mvc`. Under `jit`/`vmap`/`grad` the same checks raise Equinox runtime errors.
+    `p0`/`pf`, non-positive durations, negative forces or tool mass, `k ≤ 0`; `TypeError` for
+    an `assignment` that is not an [`jaxfatigue.Assignment`][]. Under `jit`/`vmap`/`grad`
+    the same checks raise Equinox runtime errors.
 
     **References:** Sakka, Chablat, Ma & Bennis 2015, doi:10.1504/IJHFMS.2015.068117;
     Ma et al. 2009, doi:10.1016/j.ergon.2008.04.004; P. Kidger, *On Neural Differential
     Equations* (diffrax), 2021, arXiv:2202.02435.
     """
+    mode, mvc = assignment_options(assignment)
     warn_if_float32()
     o = simulation_options(
         task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps
@@ -579,8 +578,7 @@ def check_inputs(
     model: AbstractFatigueModel | None = None,
     *,
     strength: AbstractStrength | None = None,
-    mode: Mode = "phase",
-    mvc: MvcMode = "variable",
+    assignment: Assignment | None = None,
     max_phases: int | None = None,
     rtol: float | None = None,
     atol: float | None = None,
@@ -598,6 +596,7 @@ def check_inputs(
 
     **Raises:** the `ValueError`s of `simulate`; warns as it does.
     """
+    mode, mvc = assignment_options(assignment)
     o = simulation_options(
         task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps
     )
@@ -631,8 +630,6 @@ def simulation_options(
 ):
     """Defaults and eager checks shared by `simulate` and `capacity_at`."""
     task, operator, model, strength = default_inputs(task, operator, model, strength)
-    check_choice("mode", mode, MODES)
-    check_choice("mvc", mvc, MVC_MODES)
     durations_known = not is_traced((task.t_push, task.t_pull, task.duration, task.rest_duration))
     needed = check_phase_count(task) if durations_known else None
     if max_phases is None:

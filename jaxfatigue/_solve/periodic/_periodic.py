@@ -30,10 +30,10 @@ from ..._body._range_of_motion import resolve as resolve_range_of_motion
 from ..._body._strength import AbstractStrength
 from ..._fatigue._ma import Ma2009, MaRecovery
 from ..._fatigue._three_compartment import ThreeCompartment
+from ..._task._assignment import Assignment, assignment_options
 from ..._task._clock import cycle_start_time, lunch_start_time
-from ..._task._groups import MODES, MVC_MODES
 from ..._task._trajectory import PULL, PUSH, REST, Task
-from ..._validation import check_choice, check_int, is_traced, warn_if_float32
+from ..._validation import check_int, is_traced, warn_if_float32
 from .._engine import (
     check_phase_count,
     constant_mvc,
@@ -126,8 +126,7 @@ def periodic_summary(
     model: Ma2009 | MaRecovery | ThreeCompartment | None = None,
     strength: AbstractStrength | None = None,
     *,
-    mode: str = "phase",
-    mvc: str = "variable",
+    assignment: Assignment | None = None,
     pieces: int = PIECES,
     nodes: int = NODES,
     max_roots: int = MAX_ROOTS,
@@ -158,7 +157,8 @@ def periodic_summary(
       `risk_cycles` counts the cycles before the risk within the shift, `inf` beyond it).
     - `strength`: the strength model (default [`jaxfatigue.ChaffinStrength`][] of the
       operator's sex).
-    - `mode`, `mvc`: as in [`jaxfatigue.simulate`][] (keyword-only, static).
+    - `assignment`: the [`jaxfatigue.Assignment`][] (group assignment and MVC; default
+      `Assignment()`: by phase, MVC at the current posture).
     - `pieces`, `nodes`: uniform pieces per phase (`>= 1`) and Gauss–Lobatto nodes per
       piece (both ends included, `>= 3`); the phase is also cut at every torque zero (up to
       `max_roots` per phase, both joints together, `>= 0`) and at the shift's end (static).
@@ -175,8 +175,9 @@ def periodic_summary(
     **Returns:** a [`jaxfatigue.Summary`][] (its `elbow_displacement`, `cycle_integral`,
     `risk_cycles` and `result` included).
 
-    **Raises:** `TypeError` for another model; `ValueError` for an unknown `mode`
-    or `mvc`, `pieces`, `nodes` or `max_roots` out of range, an unreachable `p0`/`pf`, a path
+    **Raises:** `TypeError` for another model or an `assignment` that is not an
+    [`jaxfatigue.Assignment`][]; `ValueError` for `pieces`, `nodes` or `max_roots` out of
+    range, an unreachable `p0`/`pf`, a path
     through the arm's inner unreachable disc, and (with `throw=True`) Γ_MVC ≤ 0 on the path
     or more torque sign changes in a phase than `max_roots`. Under a trace the same checks
     are Equinox runtime errors.
@@ -185,6 +186,7 @@ def periodic_summary(
     J. H. Welsch, *Calculation of Gauss quadrature rules*, Math. Comp. 23:221-230, 1969,
     doi:10.1090/S0025-5718-69-99647-1 (Gauss–Lobatto: §4)
     """
+    mode, mvc = assignment_options(assignment)
     warn_if_float32()
     task, operator, model, strength = default_inputs(task, operator, model, strength)
     if isinstance(model, ThreeCompartment):
@@ -198,8 +200,6 @@ def periodic_summary(
             f"the periodic fast path needs a Ma2009, MaRecovery or ThreeCompartment model, "
             f"got {type(model).__name__}; use simulate (or sweep with method='ode')"
         )
-    check_choice("mode", mode, MODES)
-    check_choice("mvc", mvc, MVC_MODES)
     _check_quadrature(pieces, nodes, max_roots)
     task, counts = traced_schedule(task, model)
     if is_traced((task, operator, model, strength)):
