@@ -57,12 +57,14 @@ def test_fatigue_section_agrees_with_the_periodic_path(report, operator):
     groups = report.sections["fatigue"]["groups"]
     cem = np.array([g["cem_final"] for g in groups]).reshape(2, 2)
     np.testing.assert_allclose(cem, s.cem_final, rtol=1e-12)  # the summary is exact
-    short = jf.simulate(jf.Task(), operator, jf.Ma2009())  # diffrax, independently
-    np.testing.assert_allclose(cem, short.summary.cem_final, rtol=1e-6)
-    # no group at risk within the paper's 37 min; over 8 h the first one, by diffrax
+    # diffrax, independently: Γcem at 37 min (the end of a pull phase, a sample of the 8-h
+    # solve); no group at risk within the paper's 37 min; over 8 h the first one
+    long = jf.simulate(dataclasses.replace(jf.Task(), duration=8 * 3600.0), operator, jf.Ma2009())
+    at_37 = np.flatnonzero(np.asarray(long.t) == 37 * 60.0)
+    assert len(at_37) >= 1
+    np.testing.assert_allclose(cem, np.asarray(long.cem)[at_37[0]], rtol=1e-6)
     f = report.sections["fatigue"]
     assert f["limiting"] is None
-    long = jf.simulate(dataclasses.replace(jf.Task(), duration=8 * 3600.0), operator, jf.Ma2009())
     first = float(np.min(long.summary.risk_time))
     # (simulate's risk time interpolates linearly between its 65 samples per phase)
     assert f["extended_s"] == pytest.approx(first, rel=1e-5)
