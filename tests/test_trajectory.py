@@ -184,6 +184,26 @@ def test_lunch_end_is_checked_under_jit():
         jax.block_until_ready(f(150.0))
 
 
+def test_a_lunch_task_rebuilt_under_jit_is_checked_in_python_numbers():
+    """Rebuilding a Task with a lunch (`dataclasses.replace`) under `jit(grad(...))` from
+    concrete durations: its lunch check computes the start in Python numbers (under the
+    trace, arithmetic on the task's arrays is traced: a ConcretizationTypeError before), and
+    a lunch that does not fit is still refused there, with its values."""
+    import dataclasses
+
+    import equinox as eqx
+
+    task = jf.Task(duration=3600.0, lunch_after=120, lunch_duration=900.0)
+
+    def force(x, after):
+        t = eqx.tree_at(lambda t: t.push_force, task, x)
+        return dataclasses.replace(t, lunch_after=after).push_force
+
+    assert float(jax.jit(jax.grad(lambda x: force(x, 1)))(20.0)) == 1.0
+    with pytest.raises(ValueError, match=r"from t = 2700 s\) must end before the shift"):
+        jax.jit(jax.grad(lambda x: force(x, 270)))(20.0)
+
+
 def test_num_phases_of_a_concrete_task_inside_a_callers_jit():
     """A task built outside a user's `jit` is concrete inside it: its phase count (which
     sizes every simulation) is found there too, rests and lunch included, as eagerly."""

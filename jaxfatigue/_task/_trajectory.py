@@ -120,10 +120,17 @@ class Task(eqx.Module):
                 f"after lunch_after >= 1 cycles, got lunch_duration={lunch!r}, "
                 f"lunch_after={self.lunch_after!r}"
             )
-        if self.lunch_after and not float(self.lunch_start) + lunch < float(self.duration):
+        if not self.lunch_after:
+            return
+        # In Python numbers: under an outer `jit` even arithmetic on concrete arrays is traced.
+        period = float(self.t_push) + float(self.t_pull)
+        start = lunch_start_time(
+            self.lunch_after, period, self.rest_every, float(self.rest_duration)
+        )
+        if not start + lunch < float(self.duration):
             raise ValueError(
                 f"the lunch (lunch_duration={lunch:g} s after lunch_after={self.lunch_after} "
-                f"cycles, from t = {float(self.lunch_start):g} s) must end before the shift "
+                f"cycles, from t = {start:g} s) must end before the shift "
                 f"does (duration={float(self.duration):g} s)"
             )
 
