@@ -98,7 +98,7 @@ def main():
     fitted_values = {}
     for name in jf.fatigue.MODELS:
         preset = jf.fatigue.get_model(name).preset()
-        res = jf.fit(preset, data, params=FIT_PARAMS[name], rtol=1e-9, atol=1e-9)
+        res = jf.fit(preset, data, params=FIT_PARAMS[name], tolerances=jf.Tolerances(1e-9, 1e-9))
         fitted_values[name] = res.params(0)
         for label, model in (("preset", preset), ("fitted", res.subject_model(0))):
             row = [name, label]

@@ -48,6 +48,7 @@ from ._rest._design import design_rest as design_rest
 from ._solve import RESULTS as RESULTS
 from ._solve import Simulation as Simulation
 from ._solve import Summary as Summary
+from ._solve import Tolerances as Tolerances
 from ._solve import capacity_at as capacity_at
 from ._solve import check_inputs as check_inputs
 from ._solve import endurance_time as endurance_time

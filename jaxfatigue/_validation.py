@@ -138,16 +138,6 @@ def check_int(name: str, value, *, minimum: int = 1, unit: str = "") -> int:
     return int(value)
 
 
-def default_tolerances(rtol, atol) -> tuple[float, float]:
-    """The ODE solvers' tolerances `(rtol, atol)`: each one given, else 1e-10 with float64
-    enabled and 1e-6 in float32 (where 1e-10 is below the arithmetic's resolution)."""
-    default = 1e-10 if jax.config.jax_enable_x64 else 1e-6
-    return (
-        default if rtol is None else float(rtol),
-        default if atol is None else float(atol),
-    )
-
-
 def check_choice(name: str, value: str, choices: tuple[str, ...]) -> str:
     """Check a static string option against its allowed values."""
     if value not in choices:

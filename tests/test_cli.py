@@ -191,7 +191,9 @@ def test_ma_summary_agrees_with_a_tight_simulation(capsys):
 
     out = run_json(capsys, "--minutes", "5", "--k-shoulder", "1.19", "--k-elbow", "0.7")
     task = jf.Task(duration=300.0)
-    ref = jf.simulate(task, model=jf.Ma2009(1.19, 0.7), rtol=1e-12, atol=1e-12).summary
+    ref = jf.simulate(
+        task, model=jf.Ma2009(1.19, 0.7), tolerances=jf.Tolerances(1e-12, 1e-12)
+    ).summary
     for j, joint in enumerate(jf.JOINTS):
         for g, group in enumerate(jf.GROUPS):
             got = out["joints"][joint][group]
@@ -258,7 +260,7 @@ def test_ode_tolerances_reach_the_solver(capsys, tmp_path):
     b = loose["joints"]["shoulder"]["push"]["cem_final"]
     assert a != b and a == pytest.approx(b, rel=1e-2)
     assert main(["simulate", "--rtol", "-1"]) == 2
-    assert "--rtol must be a finite number > 0, got -1.0" in capsys.readouterr().err
+    assert "--rtol must be a number in (0, 1), got -1.0" in capsys.readouterr().err
 
 
 def test_bench_frame_is_the_shoulder_frame_moved_to_the_bench(capsys):

@@ -134,7 +134,7 @@ def test_piecewise_engine_matches_a_tight_ode_solve(name):
     kw = dict(assignment=jf.Assignment(mode, mvc), samples_per_phase=257)
     fast = jf.simulate(task, OPERATOR, model, method="piecewise", **kw)
     ode = jf.simulate(
-        task, OPERATOR, model, method="ode", rtol=1e-12, atol=1e-12, max_steps=400_000, **kw
+        task, OPERATOR, model, method="ode", tolerances=jf.Tolerances(1e-12, 1e-12, 400_000), **kw
     )
     v = np.asarray(fast.valid)
     cem, ref = np.asarray(fast.cem)[v], np.asarray(ode.cem)[v]
@@ -164,9 +164,8 @@ def test_exact_crossing_against_a_finely_sampled_ode():
     task = jf.Task(duration=60.0, push_force=40.0)
     s = jf.periodic_summary(task, OPERATOR, model, STRENGTH, assignment=jf.Assignment(mode))
     ode = jf.simulate(
-        task, OPERATOR, model, method="ode", assignment=jf.Assignment(mode), rtol=1e-12,
-        atol=1e-12,
-        samples_per_phase=2049, max_steps=400_000,
+        task, OPERATOR, model, method="ode", assignment=jf.Assignment(mode),
+        tolerances=jf.Tolerances(1e-12, 1e-12, 400_000), samples_per_phase=2049,
     )  # fmt: skip
     finite = np.isfinite(np.asarray(s.risk_time))
     assert finite.any()

@@ -148,14 +148,9 @@ def test_three_compartment_just_above_the_ode_threshold_fails_after_hours():
     assert float(eq[0, 0]) == pytest.approx(threshold, rel=1e-12)
 
 
-def test_bad_horizon_and_solver_options():
-    for kw, match in [
-        (dict(horizon=float("inf")), r"horizon must be finite \(> 0 s\), got inf"),
-        (dict(rtol=0.0), "rtol must be a number in"),
-        (dict(max_steps=0), "max_steps must be an int >= 1"),
-    ]:
-        with pytest.raises(ValueError, match=match):
-            jf.endurance_time(jf.Ma2009(), "shoulder", 0.5, **kw)
+def test_an_infinite_horizon_is_refused():
+    with pytest.raises(ValueError, match=r"horizon must be finite \(> 0 s\), got inf"):
+        jf.endurance_time(jf.Ma2009(), "shoulder", 0.5, horizon=float("inf"))
 
 
 # --- the models' exact hold endurance times (method="exact") -----------------------------

@@ -127,7 +127,7 @@ def test_a_failed_trial_solve_is_a_rejected_point_not_an_error():
     the throwing residuals (a fit's start) still raise with the solver's message."""
     task = jf.Task(duration=60.0, rest_every=2, rest_duration=10.0)
     o = simulation_options(
-        task, None, jf.MaRecovery(), None, "phase", "variable", None, 1e-10, 1e-10, None
+        task, None, jf.MaRecovery(), None, "phase", "variable", None, jf.Tolerances(1e-10, 1e-10)
     )
     opts = {"task": o.task, "operator": o.operator, "strength": o.strength}
     static = ("phase", "variable", o.n, 1e-10, 1e-10, o.max_steps)
@@ -137,7 +137,7 @@ def test_a_failed_trial_solve_is_a_rejected_point_not_an_error():
     searching = eqx.filter_jit(lambda m: Residuals("capacity", opts, static, False).predict(m, d))
     stiff, fine = jf.MaRecovery(R_shoulder=1e6), jf.MaRecovery(k_shoulder=1.3, R_elbow=0.2)
     assert np.all(np.isnan(searching(stiff)[0]))
-    cem = np.asarray(jf.capacity_at(task, None, fine, t, rtol=1e-10, atol=1e-10))
+    cem = np.asarray(jf.capacity_at(task, None, fine, t, tolerances=jf.Tolerances(1e-10, 1e-10)))
     np.testing.assert_allclose(searching(fine)[0], cem[[0, 1, 2], [0, 0, 1], [0, 1, 0]], rtol=1e-9)
     throwing = eqx.filter_jit(lambda m: Residuals("capacity", opts, static).predict(m, d))
     with pytest.raises(Exception, match="maximum number of solver steps"):

@@ -332,7 +332,9 @@ def test_the_samplers_capacity_predictor_rejects_a_failed_solve():
 
     task = jf.Task(duration=60.0, rest_every=2, rest_duration=10.0)
     base = jf.MaRecovery()
-    o = simulation_options(task, None, base, None, "phase", "variable", None, 1e-10, 1e-10, None)
+    o = simulation_options(
+        task, None, base, None, "phase", "variable", None, jf.Tolerances(1e-10, 1e-10)
+    )
     static = ("phase", "variable", o.n, 1e-10, 1e-10, o.max_steps)
     d = {"t": jnp.array([0.0, 30.0, 60.0]), "joint": jnp.array([0, 0, 1])}
     d.update(group=jnp.array([0, 1, 0]), obs=jnp.ones(3))

@@ -224,7 +224,14 @@ def test_three_compartment_ode_gradient_matches_the_exact_engine():
     def f(v, method):
         task, op, _ = build(v)
         steps = 64 * int(DURATION) + 32 * MAX_PHASES + 1024  # duration traced under jit
-        s = jf.simulate(task, op, model, max_phases=MAX_PHASES, method=method, max_steps=steps)
+        s = jf.simulate(
+            task,
+            op,
+            model,
+            max_phases=MAX_PHASES,
+            method=method,
+            tolerances=jf.Tolerances(max_steps=steps),
+        )
         return jnp.sum(WEIGHTS * s.summary.cem_final)
 
     xs = layouts(2, seed=0)

@@ -53,8 +53,7 @@ def test_fast_path_equals_diffrax_on_random_cases(operator, mode):
             assignment=jf.Assignment(mode),
             samples_per_phase=257,
             max_phases=150,
-            rtol=1e-12,
-            atol=1e-12,
+            tolerances=jf.Tolerances(1e-12, 1e-12),
         ).summary
         np.testing.assert_allclose(ps.mvc_initial, sim.mvc_initial, rtol=1e-12)
         np.testing.assert_allclose(ps.cem_final, sim.cem_final, rtol=1e-6)
@@ -77,7 +76,9 @@ def test_fast_path_with_rests_and_a_partial_last_cycle(operator):
     task = jf.Task(duration=437.3, rest_duration=20.0, rest_every=4, t_push=4.0, t_pull=3.0)
     model = jf.Ma2009(4.0, 5.0)
     ps = FAST(task, operator, model, STRENGTH)
-    sim = jf.simulate(task, operator, model, samples_per_phase=257, rtol=1e-12, atol=1e-12)
+    sim = jf.simulate(
+        task, operator, model, samples_per_phase=257, tolerances=jf.Tolerances(1e-12, 1e-12)
+    )
     np.testing.assert_allclose(ps.cem_final, sim.summary.cem_final, rtol=1e-6)
     finite = np.isfinite(sim.summary.risk_time)
     assert finite.any()
@@ -89,7 +90,9 @@ def test_fast_path_with_rests_and_a_partial_last_cycle(operator):
 def test_shift_shorter_than_one_cycle(operator):
     task = jf.Task(duration=7.5)  # push, then half the pull
     ps = FAST(task, operator, jf.Ma2009(), STRENGTH)
-    sim = jf.simulate(task, operator, samples_per_phase=257, rtol=1e-12, atol=1e-12)
+    sim = jf.simulate(
+        task, operator, samples_per_phase=257, tolerances=jf.Tolerances(1e-12, 1e-12)
+    )
     np.testing.assert_allclose(ps.cem_final, sim.summary.cem_final, rtol=1e-9)
 
 
@@ -333,7 +336,9 @@ def test_lunch_matches_diffrax(operator, model, rest):
         t_push=4.0, t_pull=3.0, duration=900.3, lunch_after=30, lunch_duration=240.0, **rest
     )
     ps = FAST(task, operator, model, STRENGTH)
-    sim = jf.simulate(task, operator, model, samples_per_phase=257, rtol=1e-12, atol=1e-12).summary
+    sim = jf.simulate(
+        task, operator, model, samples_per_phase=257, tolerances=jf.Tolerances(1e-12, 1e-12)
+    ).summary
     np.testing.assert_allclose(ps.cem_final, sim.cem_final, rtol=1e-7)
     finite = np.isfinite(sim.risk_time)
     assert np.array_equal(np.isfinite(ps.risk_time), finite)
@@ -416,7 +421,7 @@ def test_least_margin_between_the_nodes_matches_a_dense_ode(operator):
     kw = dict(p0=[0.3061, -0.0044], pf=[0.4215, 0.1064], push_force=44.86, pull_force=34.77)
     task, model = jf.Task(duration=300.0, **kw), jf.Ma2009(1.0, 1.0)
     fast = FAST(task, operator, model, STRENGTH).least_margin
-    ode = jf.simulate(task, operator, model, strength=STRENGTH, samples_per_phase=257, rtol=1e-12,
-                      atol=1e-12).summary.least_margin  # fmt: skip
+    ode = jf.simulate(task, operator, model, strength=STRENGTH, samples_per_phase=257,
+                      tolerances=jf.Tolerances(1e-12, 1e-12)).summary.least_margin  # fmt: skip
     np.testing.assert_allclose(fast, ode, rtol=0, atol=2e-6)
     assert np.all(np.asarray(fast) <= np.asarray(ode) + 1e-9)

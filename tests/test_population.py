@@ -120,7 +120,9 @@ def test_fixed_population_equals_simulate():
     r = jf.population_risk(TASK, pop, n=2, key=0)
     op = jf.winter_operator(1.75, 80.0)
     strength = jf.ScaledStrength(jf.ChaffinStrength(), [0.9, 1.0])
-    sim = jf.simulate(TASK, op, jf.Ma2009(1.2, 0.7), strength=strength, rtol=1e-12, atol=1e-12)
+    sim = jf.simulate(
+        TASK, op, jf.Ma2009(1.2, 0.7), strength=strength, tolerances=jf.Tolerances(1e-12, 1e-12)
+    )
     want = np.asarray(sim.summary.risk_time)
     # simulate locates a risk time by interpolating its saved samples (65 per 5-s phase):
     # good to ~1e-3 s; the periodic path inside population_risk is exact.

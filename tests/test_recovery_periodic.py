@@ -157,7 +157,7 @@ def _compare_with_diffrax(operator, task, model, mode):
     )
     sim = jf.simulate(
         task, operator, model, assignment=jf.Assignment(mode), samples_per_phase=129,
-        rtol=1e-12, atol=1e-12, range_of_motion=False,
+        tolerances=jf.Tolerances(1e-12, 1e-12), range_of_motion=False,
     ).summary  # fmt: skip
     np.testing.assert_allclose(s.mvc_initial, sim.mvc_initial, rtol=1e-12)
     np.testing.assert_allclose(s.cem_final, sim.cem_final, rtol=1e-8)
@@ -170,7 +170,7 @@ def _compare_with_diffrax(operator, task, model, mode):
     for j, g in zip(*np.nonzero(fin), strict=True):
         cap = jf.capacity_at(
             task, operator, model, jnp.array([risk[j, g]]), assignment=jf.Assignment(mode),
-            rtol=1e-12, atol=1e-12, range_of_motion=False,
+            tolerances=jf.Tolerances(1e-12, 1e-12), range_of_motion=False,
         )[0]  # fmt: skip
         load = _load_at(task, operator, risk[j, g], mode)
         # (Γcem/Γ_joint changes by ~1e-4 per ms here: 1e-7 is well under a microsecond.)
@@ -282,7 +282,12 @@ def test_least_margin_between_the_nodes_matches_a_dense_ode(operator):
     task, model = jf.Task(duration=300.0, **kw), jf.MaRecovery(1.0, 1.0, 0.3, 0.3)
     fast = FAST(task, operator, model, STRENGTH).least_margin
     ode = jf.simulate(
-        task, operator, model, strength=STRENGTH, samples_per_phase=257, rtol=1e-12, atol=1e-12
+        task,
+        operator,
+        model,
+        strength=STRENGTH,
+        samples_per_phase=257,
+        tolerances=jf.Tolerances(1e-12, 1e-12),
     ).summary.least_margin
     np.testing.assert_allclose(fast, ode, rtol=0, atol=2e-6)
     assert np.all(np.asarray(fast) <= np.asarray(ode) + 1e-9)

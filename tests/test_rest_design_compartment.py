@@ -107,14 +107,18 @@ def test_infeasible_requests(operator, task, model, kw, match):
 def test_found_schedule_is_safe_and_tight_in_diffrax(operator, task, model):
     d = jf.design_rest(task, operator, model, every_cycles=3, margin=0.05)
     assert d.verified and d.less_rest_at_risk and d.margin_min >= 0.05 - 1e-6
-    ode = jf.simulate(d.task, operator, model, method="ode", rtol=1e-10, atol=1e-10)
+    ode = jf.simulate(
+        d.task, operator, model, method="ode", tolerances=jf.Tolerances(1e-10, 1e-10)
+    )
     assert np.all(np.isinf(np.asarray(ode.summary.risk_time)))
     mask = np.asarray(ode.active) & np.asarray(ode.valid)[:, None, None]
     mask &= np.asarray(ode.load) > 0
     ratio = np.where(mask, np.asarray(ode.cem) / np.where(mask, np.asarray(ode.load), 1), np.inf)
     assert ratio.min() - 1.0 >= 0.05 - 1e-4  # the margin holds between the engine's nodes
     less = dataclasses.replace(d.task, rest_duration=0.9 * d.rest_s)
-    worse = jf.simulate(less, operator, model, method="ode", rtol=1e-10, atol=1e-10)
+    worse = jf.simulate(
+        less, operator, model, method="ode", tolerances=jf.Tolerances(1e-10, 1e-10)
+    )
     w_mask = np.asarray(worse.active) & np.asarray(worse.valid)[:, None, None]
     w_mask &= np.asarray(worse.load) > 0
     w_ratio = np.where(

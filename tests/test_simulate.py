@@ -88,8 +88,8 @@ def test_traced_durations_need_and_accept_max_phases():
             jf.Task(t_push=t_push, duration=20.0),
             max_phases=max_phases,
             samples_per_phase=5,
-            rtol=1e-12,
-            atol=1e-12,  # tight, so that the finite difference is not solver noise
+            # tight, so that the finite difference is not solver noise
+            tolerances=jf.Tolerances(rtol=1e-12, atol=1e-12),
         ).summary.cem_final[0, 0]
 
     with pytest.raises(ValueError, match="pass max_phases="):
@@ -246,10 +246,6 @@ def test_max_phases_smaller_than_the_work_is_an_error(operator):
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        (dict(rtol=0.0), r"rtol must be a number in \(0, 1\), got 0.0"),
-        (dict(rtol=float("nan")), "rtol must be a number in"),
-        (dict(atol=-1e-9), "atol must be a number in"),
-        (dict(max_steps=0), "max_steps must be an int >= 1, got 0"),
         (dict(max_phases=2.5), "max_phases must be an int >= 1, got 2.5"),
         (dict(samples_per_phase=1.5), r"samples_per_phase must be an int >= 2, got 1.5"),
     ],

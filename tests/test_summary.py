@@ -63,8 +63,10 @@ def test_periodic_problem_is_raised_or_returned(operator):
 @pytest.mark.slow  # ≈ 22–29 s, two ODE programs: with the slow set (default suite < 5 min)
 def test_ode_problem_is_raised_or_returned(operator):
     with pytest.raises(ValueError, match="maximum number of solver steps"):
-        jf.simulate(SHORT, operator, method="ode", max_steps=4)
-    sim = jf.simulate(SHORT, operator, method="ode", max_steps=4, throw=False)
+        jf.simulate(SHORT, operator, method="ode", tolerances=jf.Tolerances(max_steps=4))
+    sim = jf.simulate(
+        SHORT, operator, method="ode", tolerances=jf.Tolerances(max_steps=4), throw=False
+    )
     assert sim.summary.result == jf.RESULTS.max_steps_reached
 
 

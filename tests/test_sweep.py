@@ -479,7 +479,9 @@ def test_three_compartment_lunch_takes_the_ode(operator):
     assert res.method == "ode" and res.valid.all()
     for i, x in enumerate((0.35, 0.4)):
         task = jf.Task(p0=(x, 0.1), duration=360.0, lunch_after=12, lunch_duration=60.0)
-        ref = jf.simulate(task, operator, jf.ThreeCompartment(), rtol=1e-10, atol=1e-10)
+        ref = jf.simulate(
+            task, operator, jf.ThreeCompartment(), tolerances=jf.Tolerances(1e-10, 1e-10)
+        )
         np.testing.assert_allclose(res.cem_final[i], ref.summary.cem_final, rtol=1e-8)
 
 

@@ -185,11 +185,14 @@ def test_fit_recovers_three_compartment_rates():
     """Noise-free endurance times from known F, R (shoulder), refitted from the defaults."""
     truth = jf.ThreeCompartment(F_shoulder=0.025, R_shoulder=0.003)
     loads = np.array([0.3, 0.45, 0.6, 0.75, 0.9])
-    et = jax.vmap(lambda f: jf.endurance_time(truth, "shoulder", f, rtol=1e-9, atol=1e-9))(
-        jnp.asarray(loads)
-    )
+    et = jax.vmap(
+        lambda f: jf.endurance_time(truth, "shoulder", f, tolerances=jf.Tolerances(1e-9, 1e-9))
+    )(jnp.asarray(loads))
     data = jf.EnduranceData(["shoulder"] * len(loads), loads, np.asarray(et))
     res = jf.fit(
-        jf.ThreeCompartment(), data, params=["F_shoulder", "R_shoulder"], rtol=1e-9, atol=1e-9
+        jf.ThreeCompartment(),
+        data,
+        params=["F_shoulder", "R_shoulder"],
+        tolerances=jf.Tolerances(1e-9, 1e-9),
     )
     np.testing.assert_allclose(res.value[0], [0.025, 0.003], rtol=1e-4)

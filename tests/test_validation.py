@@ -10,7 +10,6 @@ from jaxfatigue._batch import _engine
 from jaxfatigue._validation import (
     check,
     check_int,
-    default_tolerances,
     positive,
     traced_checks_off,
 )
@@ -33,15 +32,6 @@ def test_one_integer_option_check(bad):
     assert check_int("steps", np.int64(3)) == 3 and type(check_int("steps", 3)) is int
     with pytest.raises(ValueError, match=rf"every must be an int >= 1 \(cycles\), got {bad!r}"):
         check_int("every", bad, unit="cycles")
-
-
-def test_one_tolerance_default_follows_the_float_width():
-    # simulate, endurance_time, fit, fit_population, sweep and population_risk all resolve
-    # rtol/atol=None here.
-    assert default_tolerances(None, None) == (1e-10, 1e-10)
-    assert default_tolerances(1e-7, None) == (1e-7, 1e-10)
-    with jax.enable_x64(False):
-        assert default_tolerances(None, 3e-5) == (1e-6, 3e-5)
 
 
 def test_traced_checks_off_compiles_no_check_but_still_checks_concrete_values():

@@ -63,7 +63,9 @@ def capacity_problem(outliers, seed=2, S=4):
     obs, rows = [], []
     for s in range(S):
         cem = np.asarray(
-            jf.capacity_at(TASK, None, jf.MaRecovery(*truth[s]), T, rtol=TOL, atol=TOL)
+            jf.capacity_at(
+                TASK, None, jf.MaRecovery(*truth[s]), T, tolerances=jf.Tolerances(TOL, TOL)
+            )
         )
         cem = cem + 0.1 * rng.standard_normal(cem.shape)
         if outliers:
@@ -81,12 +83,14 @@ def capacity_problem(outliers, seed=2, S=4):
 
     def loss(u, y):
         m = jf.MaRecovery(*jnp.exp(jnp.clip(u, -40.0, 40.0)))
-        cem = jf.capacity_at(TASK, None, m, T, rtol=TOL, atol=TOL, adjoint=diffrax.ForwardMode())
+        cem = jf.capacity_at(
+            TASK, None, m, T, tolerances=jf.Tolerances(TOL, TOL), adjoint=diffrax.ForwardMode()
+        )
         r = cem - y
         return jnp.sum(0.5 * r**2) if delta is None else jnp.sum(huber(r, delta))
 
     u0 = np.log([1.0, 1.0, 0.3, 0.3])
-    kw = dict(task=TASK, params=list(RATES), rtol=TOL, atol=TOL)
+    kw = dict(task=TASK, params=list(RATES), tolerances=jf.Tolerances(TOL, TOL))
     if delta is not None:
         kw.update(loss="huber", huber_delta=delta)
     return loss, u0, jnp.asarray(np.stack(obs)), (jf.MaRecovery(), data, kw)
@@ -114,14 +118,14 @@ def endurance_problem(seed=1, S=200):
         pred = jax.vmap(
             lambda j: jax.vmap(
                 lambda f: jf.endurance_time(
-                    m, j, f, rtol=TOL, atol=TOL, adjoint=diffrax.ForwardMode()
+                    m, j, f, tolerances=jf.Tolerances(TOL, TOL), adjoint=diffrax.ForwardMode()
                 )
             )(jnp.asarray(loads))
         )(jnp.arange(2))
         return jnp.sum(huber(jnp.log(pred) - jnp.log(y), 0.1))
 
     u0 = np.log([float(m0.k_shoulder), float(m0.k_elbow)])
-    kw = dict(loss="huber", huber_delta=0.1, rtol=TOL, atol=TOL)
+    kw = dict(loss="huber", huber_delta=0.1, tolerances=jf.Tolerances(TOL, TOL))
     return loss, u0, jnp.asarray(et), (m0, data, kw)
 
 

@@ -399,10 +399,8 @@ def diffrax_diffs(c, idx, minutes, res, samples):
         s = jf.simulate(
             task,
             model=jf.Ma2009(*K),
-            rtol=1e-12,
-            atol=1e-12,
+            tolerances=jf.Tolerances(1e-12, 1e-12, 4_000_000),
             samples_per_phase=samples,
-            max_steps=4_000_000,
         ).summary
         d_cem = max(d_cem, float(np.max(np.abs(res.cem_final[i] / s.cem_final - 1))))
         risk, ref = res.risk_time[i], np.asarray(s.risk_time)

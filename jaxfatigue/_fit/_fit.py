@@ -20,10 +20,13 @@ from .._body._strength import AbstractStrength
 from .._fatigue._ma import AbstractFatigueModel
 from .._solve import (
     DEFAULT_HORIZON,
+    DEFAULT_MAX_STEPS,
     RESULTS,
+    Tolerances,
     capacity_at_compiled,
     endurance_time_compiled,
     simulation_options,
+    tolerance_options,
 )
 from .._task._assignment import Assignment, assignment_options
 from .._task._trajectory import Task
@@ -31,7 +34,6 @@ from .._validation import (
     as_array,
     as_float_array,
     check_choice,
-    default_tolerances,
     warn_if_float32,
 )
 from ._data import CapacityData, EnduranceData
@@ -444,8 +446,7 @@ def fit(
     operator: Operator | None = None,
     strength: AbstractStrength | None = None,
     assignment: Assignment | None = None,
-    rtol: float | None = None,
-    atol: float | None = None,
+    tolerances: Tolerances | None = None,
     horizon: float = DEFAULT_HORIZON,
     chunk: int = 10,
     progress: Callable[[int, int], None] | None = None,
@@ -486,7 +487,8 @@ def fit(
       solver noise keeps the gradient above `gtol`).
     - `task`, `operator`, `strength`, `assignment`: the task during which capacity data were
       measured (defaults as in [`jaxfatigue.simulate`][]); unused for endurance data.
-    - `rtol`, `atol`: solver tolerances (default 1e-10 in float64, 1e-6 in float32).
+    - `tolerances`: the solver's [`jaxfatigue.Tolerances`][] (default 1e-10 in float64,
+      1e-6 in float32; the step budgets of `endurance_time` and `simulate`).
     - `horizon`: longest endurance time considered, s.
     - `chunk`: optimiser steps per compiled call; `progress(step, max_steps)` is called after
       each chunk (e.g. to draw a progress bar).
@@ -502,6 +504,7 @@ def fit(
     Ergonomics 53(1):109-129, 2010, doi:10.1080/00140130903389068 (log-normal endurance).
     """
     mode, mvc = assignment_options(assignment)
+    tolerances = tolerance_options(tolerances)
     warn_if_float32()
     check_choice("loss", loss, ("least_squares", "huber"))
     check_choice("optimizer", optimizer, ("lbfgs", "adam"))
@@ -527,11 +530,12 @@ def fit(
                 f"subject {s!r} has {c} data points for {len(names)} free parameters "
                 f"({', '.join(names)}); standard errors need more points than parameters"
             )
-    rtol, atol = default_tolerances(rtol, atol)
+    rtol, atol = tolerances.resolved()
+    hold_steps = tolerances.max_steps or DEFAULT_MAX_STEPS
     if isinstance(data, EnduranceData):
-        residuals = Residuals("endurance", {}, (float(horizon), rtol, atol, 100_000))
+        residuals = Residuals("endurance", {}, (float(horizon), rtol, atol, hold_steps))
     else:
-        o = simulation_options(task, operator, model, strength, mode, mvc, None, rtol, atol, None)
+        o = simulation_options(task, operator, model, strength, mode, mvc, None, tolerances)
         late = np.asarray(data.t, dtype=float) > float(o.task.duration)
         if late.any():
             i = int(np.argmax(late))

@@ -16,10 +16,16 @@ from .._fatigue._ma import AbstractFatigueModel
 from .._fatigue._three_compartment import ThreeCompartment
 from .._fit._data import CapacityData, EnduranceData
 from .._fit._fit import check_fit_inputs, stack_data
-from .._solve import DEFAULT_HORIZON, simulation_options
+from .._solve import (
+    DEFAULT_HORIZON,
+    DEFAULT_MAX_STEPS,
+    Tolerances,
+    simulation_options,
+    tolerance_options,
+)
 from .._task._assignment import Assignment, assignment_options
 from .._task._trajectory import Task
-from .._validation import check_int, default_tolerances, warn_if_float32
+from .._validation import check_int, warn_if_float32
 from ._diagnostics import ess_bulk, split_rhat
 from ._likelihood import Predictor, has_exact_hold
 from ._nuts import as_arrays, nuts_program
@@ -114,8 +120,7 @@ def fit_population(
     operator: Operator | None = None,
     strength: AbstractStrength | None = None,
     assignment: Assignment | None = None,
-    rtol: float | None = None,
-    atol: float | None = None,
+    tolerances: Tolerances | None = None,
     horizon: float = DEFAULT_HORIZON,
 ) -> PopulationFit:
     """Fit a fatigue model's parameters to every subject at once, hierarchically: each
@@ -158,7 +163,7 @@ def fit_population(
       adaptation runs one Cholesky factorisation and a triangular solve per window, in
       sequence (never two LAPACK calls at once: MODEL.md's XLA deadlock needs concurrent
       ones; the `jaxfatigue` command also sets the XLA flag that rules it out).
-    - `task`, `operator`, `strength`, `assignment`, `rtol`, `atol`, `horizon`: as in
+    - `task`, `operator`, `strength`, `assignment`, `tolerances`, `horizon`: as in
       [`jaxfatigue.fit`][] (the task of capacity data; the solves without a closed form).
 
     **Returns:** a [`jaxfatigue.PopulationFit`][]: draws, the population median `exp(μ)` and
@@ -176,6 +181,7 @@ def fit_population(
     Int. J. Ind. Ergon. 39(1):211-220, 2009, doi:10.1016/j.ergon.2008.04.004.
     """
     mode, mvc = assignment_options(assignment)
+    tolerances = tolerance_options(tolerances)
     import numpyro.distributions as dist
 
     warn_if_float32()
@@ -200,16 +206,17 @@ def fit_population(
 
     stacked, _ = stack_data(data)
     kind = "endurance" if isinstance(data, EnduranceData) else "capacity"
-    rtol, atol = default_tolerances(rtol, atol)
+    rtol, atol = tolerances.resolved()
+    hold_steps = tolerances.max_steps or DEFAULT_MAX_STEPS
     context = None
     if kind == "capacity":
-        o = simulation_options(task, operator, model, strength, mode, mvc, None, rtol, atol, None)
+        o = simulation_options(task, operator, model, strength, mode, mvc, None, tolerances)
         predictor = Predictor(names, "capacity", (mode, mvc, o.n, rtol, atol, o.max_steps))
         context = (o.task, o.operator, o.strength)
     elif has_exact_hold(model):
         predictor = Predictor(names, "exact", ())
     else:
-        predictor = Predictor(names, "ode", (float(horizon), rtol, atol, 100_000))
+        predictor = Predictor(names, "ode", (float(horizon), rtol, atol, hold_steps))
 
     all_priors = default_priors(model, names, kind, np.asarray(stacked["obs"]))
     for site, d in dict(priors or {}).items():

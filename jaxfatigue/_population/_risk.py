@@ -14,14 +14,13 @@ from .._body._range_of_motion import resolve as resolve_range_of_motion
 from .._fatigue._ma import AbstractFatigueModel, Ma2009
 from .._fatigue._models import MODELS, registered_name
 from .._io import output_transaction, write_csv_units, write_text
-from .._solve import piecewise_applies
+from .._solve import Tolerances, piecewise_applies, tolerance_options
 from .._task._assignment import Assignment, assignment_options
 from .._task._groups import GROUPS, JOINTS
 from .._task._trajectory import Task
 from .._validation import (
     check_choice,
     check_int,
-    default_tolerances,
     refuse_traced,
     warn_if_float32,
 )
@@ -181,8 +180,7 @@ def population_risk(
     range_of_motion: RangeOfMotion | bool | None = None,
     chunk: int | None = None,
     samples_per_phase: int = 65,
-    rtol: float | None = None,
-    atol: float | None = None,
+    tolerances: Tolerances | None = None,
     num_times: int = 201,
     progress: Callable[[int, int], None] | None = None,
 ) -> PopulationRisk:
@@ -210,7 +208,7 @@ def population_risk(
       [`jaxfatigue.sweep`][]).
     - `range_of_motion`: as in [`jaxfatigue.sweep`][] (default: the AAOS ranges; an
       operator who would have to leave them is unable to do the task).
-    - `chunk`, `samples_per_phase`, `rtol`, `atol`: the sweep engine's options.
+    - `chunk`, `samples_per_phase`, `tolerances`: the sweep engine's options.
     - `num_times`: points of the percent-capable curve on `[0, duration]`.
     - `progress`: called as `progress(done, n)` after each chunk.
 
@@ -231,6 +229,7 @@ def population_risk(
         "it samples operators in NumPy and runs them in compiled chunks",
         task, population, model, n,
     )  # fmt: skip
+    tolerances = tolerance_options(tolerances)
     if not isinstance(task, Task):
         raise TypeError(f"task must be a Task, got {type(task).__name__}")
     model = Ma2009() if model is None else model
@@ -309,8 +308,8 @@ def population_risk(
             int(task.rest_every),
             n_phases,
             int(samples_per_phase),
-            *default_tolerances(rtol, atol),
-            max_steps,
+            *tolerances.resolved(),
+            tolerances.max_steps or max_steps,
             rom_limits(rom),
             lunch_after=int(task.lunch_after),
         )

@@ -26,6 +26,7 @@ from ._summary import raise_flags as raise_flags
 from .ode._capacity import capacity_at as capacity_at
 from .ode._capacity import capacity_at_compiled as capacity_at_compiled
 from .ode._endurance import DEFAULT_HORIZON as DEFAULT_HORIZON
+from .ode._endurance import DEFAULT_MAX_STEPS as DEFAULT_MAX_STEPS
 from .ode._endurance import JOINT_INDEX as JOINT_INDEX
 from .ode._endurance import endurance_time as endurance_time
 from .ode._endurance import endurance_time_compiled as endurance_time_compiled
@@ -36,6 +37,8 @@ from .ode._simulate import piecewise_applies as piecewise_applies
 from .ode._simulate import simulate as simulate
 from .ode._simulate import simulate_compiled as simulate_compiled
 from .ode._simulate import simulation_options as simulation_options
+from .ode._tolerances import Tolerances as Tolerances
+from .ode._tolerances import tolerance_options as tolerance_options
 from .periodic._periodic import initial_constant_mvc as initial_constant_mvc
 from .periodic._periodic import periodic_summary as periodic_summary
 from .periodic._periodic import periodic_summary_unchecked as periodic_summary_unchecked

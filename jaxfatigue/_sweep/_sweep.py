@@ -28,9 +28,9 @@ from .._csv import check_digits, write_csv
 from .._fatigue._ma import AbstractFatigueModel
 from .._fatigue._models import get_model, registry_entry
 from .._io import atomic_write, output_transaction, write_csv_units
-from .._solve import FLAG_MVC, piecewise_applies
+from .._solve import FLAG_MVC, Tolerances, piecewise_applies, tolerance_options
 from .._task._groups import GROUPS, JOINTS, end_margin, limiting_groups
-from .._validation import check_choice, check_int, default_tolerances, refuse_traced
+from .._validation import check_choice, check_int, refuse_traced
 
 METHODS = ("auto", "periodic", "piecewise", "ode")
 
@@ -345,8 +345,7 @@ def sweep(
     method: str = "auto",
     chunk: int | None = None,
     samples_per_phase: int = 65,
-    rtol: float | None = None,
-    atol: float | None = None,
+    tolerances: Tolerances | None = None,
     part: tuple[int, int] | None = None,
     progress: Callable[[int, int], None] | None = None,
     range_of_motion: RangeOfMotion | bool | None = None,
@@ -391,8 +390,9 @@ def sweep(
     - `chunk`: cases per compiled batch (default, the fastest on a 2-core CPU: 2048
       periodic, among 256 to 32768, but 512 for `ma-recovery`, whose larger working set
       leaves the cache beyond it; 256 piecewise; 16 ode).
-    - `samples_per_phase`, `rtol`, `atol`: the ODE engine's resolution and tolerances
-      (default 1e-10 with float64 enabled, 1e-6 in float32).
+    - `samples_per_phase`, `tolerances`: the ODE engine's resolution and its
+      [`jaxfatigue.Tolerances`][] (default 1e-10 with float64 enabled, 1e-6 in float32, and
+      a step budget sized to the longest case).
     - `part`: `(i, n)`: evaluate only the i-th of n contiguous slices of the cases (for one
       host of a multi-host run; see the manual, Workstation sweeps).
     - `progress`: called as `progress(done, total)` after every chunk.
@@ -422,6 +422,7 @@ def sweep(
         "it builds its table of cases in NumPy and runs them in compiled chunks",
         dict(axes or {}), dict(fixed or {}), population, model,
     )  # fmt: skip
+    tolerances = tolerance_options(tolerances)
     given_model = model
     model, rates = registry_entry(model, "sweep")
     check_choice("method", method, METHODS)
@@ -519,8 +520,8 @@ def sweep(
             int(every),
             n_phases,
             int(samples_per_phase),
-            *default_tolerances(rtol, atol),
-            max_steps,
+            *tolerances.resolved(),
+            tolerances.max_steps or max_steps,
             rom_static,
             lunch_after=int(lunch),
         )

@@ -167,16 +167,17 @@ def run_simulate(args) -> int:
     with jax.enable_x64(True):  # scoped: the CLI leaves the global JAX config alone
         task, operator = cli_task(cfg)
         model = cli_model(cfg)
-        tolerances = {"rtol": args.rtol, "atol": args.atol}
-        tolerances = {k: v for k, v in tolerances.items() if v is not None}
-        for name, value in tolerances.items():
-            if not (math.isfinite(value) and value > 0):
-                raise CliError(f"--{name} must be a finite number > 0, got {value!r}")
+        for name, value in (("rtol", args.rtol), ("atol", args.atol)):
+            if value is not None and not (math.isfinite(value) and 0 < value < 1):
+                raise CliError(f"--{name} must be a number in (0, 1), got {value!r}")
+        tolerances = jf.Tolerances(rtol=args.rtol, atol=args.atol)
         options = jf.check_inputs(
-            task, operator, model, assignment=cli_assignment(cfg), **tolerances
+            task, operator, model, assignment=cli_assignment(cfg), tolerances=tolerances
         )
         if args.plot:
-            sim = jf.simulate(task, operator, model, assignment=cli_assignment(cfg), **tolerances)
+            sim = jf.simulate(
+                task, operator, model, assignment=cli_assignment(cfg), tolerances=tolerances
+            )
             s = sim.summary
             arrays = (s.mvc_initial, s.cem_final, s.torque_peak, s.risk_time)
             arrays += (s.elbow_displacement, s.least_margin)

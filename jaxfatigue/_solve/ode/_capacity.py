@@ -19,6 +19,7 @@ from ._simulate import (
     check_range_of_motion,
     simulation_options,
 )
+from ._tolerances import Tolerances
 
 
 @eqx.filter_jit
@@ -49,9 +50,7 @@ def capacity_at(
     strength: AbstractStrength | None = None,
     assignment: Assignment | None = None,
     max_phases: int | None = None,
-    rtol: float | None = None,
-    atol: float | None = None,
-    max_steps: int | None = None,
+    tolerances: Tolerances | None = None,
     adjoint: diffrax.AbstractAdjoint | None = None,
     range_of_motion=None,
 ) -> Float[Array, "N 2 2"]:
@@ -63,7 +62,7 @@ def capacity_at(
 
     - `task`, `operator`, `model`: as for `simulate` (`None` for its defaults).
     - `t`: times, s, shape `(N,)`, sorted, in `[0, task.duration]`.
-    - `strength`, `assignment`, `max_phases`, `rtol`, `atol`, `max_steps`: as for `simulate`.
+    - `strength`, `assignment`, `max_phases`, `tolerances`: as for `simulate`.
     - `range_of_motion`: as for `simulate` (default: warn outside the AAOS ranges).
     - `adjoint`: diffrax adjoint (default `diffrax.RecursiveCheckpointAdjoint()`, for
       reverse mode); pass `diffrax.ForwardMode()` for `jax.jvp`/`jax.jacfwd` and for second
@@ -77,9 +76,7 @@ def capacity_at(
     """
     mode, mvc = assignment_options(assignment)
     warn_if_float32()
-    o = simulation_options(
-        task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps
-    )
+    o = simulation_options(task, operator, model, strength, mode, mvc, max_phases, tolerances)
     check_range_of_motion(o, range_of_motion)
     t = jnp.asarray(t, dtype=float)
     if t.ndim != 1:

@@ -11,14 +11,8 @@ import optimistix as optx
 from jaxtyping import Array, ArrayLike, Float, Int
 
 from ..._fatigue._ma import AbstractFatigueModel
-from ..._validation import (
-    check,
-    check_choice,
-    check_int,
-    default_tolerances,
-    is_traced,
-    warn_if_float32,
-)
+from ..._validation import check, check_choice, is_traced, warn_if_float32
+from ._tolerances import Tolerances, tolerance_options
 
 JOINT_INDEX = {"shoulder": 0, "elbow": 1}
 
@@ -27,6 +21,8 @@ DEFAULT_HORIZON = 24 * 3600.0
 #: A hold whose state changes slower than this (per s, every component) with capacity to spare
 #: is at a stable equilibrium: it lasts indefinitely.
 STEADY_RATE = 1e-7
+#: Default step budget of an endurance solve.
+DEFAULT_MAX_STEPS = 100_000
 
 
 def joint_index(joint: "str | int | Int[ArrayLike, '']") -> "int | Int[Array, '']":
@@ -110,7 +106,8 @@ def endurance_time_compiled(model, joint, f, horizon, rtol, atol, max_steps, adj
             sol,
             broken,
             "endurance_time: the solve failed (maximum number of solver steps reached, or "
-            "the hold's end could not be located; pass max_steps= or a shorter horizon)",
+            "the hold's end could not be located; pass tolerances=Tolerances(max_steps=...) or "
+            "a shorter horizon)",
         )
     failed_at_start = margin(y0) <= 0  # load at or above the fresh capacity: no hold at all
     reached = failed | failed_at_start
@@ -126,9 +123,7 @@ def endurance_time(
     relative_load: Float[ArrayLike, ""],
     *,
     horizon: float = DEFAULT_HORIZON,
-    rtol: float | None = None,
-    atol: float | None = None,
-    max_steps: int = 100_000,
+    tolerances: Tolerances | None = None,
     adjoint: diffrax.AbstractAdjoint | None = None,
     method: Literal["ode", "exact"] = "ode",
 ) -> Float[Array, ""]:
@@ -145,9 +140,9 @@ def endurance_time(
     - `joint`: `"shoulder"`, `"elbow"`, or its index 0 / 1 (may be traced).
     - `relative_load`: f = Γ_joint / Γ_MVC in (0, 1] (dimensionless).
     - `horizon`: longest hold considered, s (default 24 h).
-    - `rtol`, `atol`: solver tolerances on the relative capacity (default 1e-10 in float64,
-      1e-6 in float32); the event time is located to the same relative tolerance.
-    - `max_steps`: solver step budget.
+    - `tolerances`: the solver's [`jaxfatigue.Tolerances`][] on the relative capacity
+      (default 1e-10 in float64, 1e-6 in float32; the event time is located to the same
+      relative tolerance) and its step budget (default 100,000).
     - `adjoint`: diffrax adjoint (default `RecursiveCheckpointAdjoint` for `jax.grad`); pass
       `diffrax.ForwardMode()` for `jax.jvp`, `jax.jacfwd` and second order (see
       **Derivatives**).
@@ -190,10 +185,7 @@ def endurance_time(
         raise ValueError(f"horizon must be > 0 s, got {horizon!r}")
     if not math.isfinite(horizon):
         raise ValueError(f"horizon must be finite (> 0 s), got {horizon!r}")
-    for name, tol in (("rtol", rtol), ("atol", atol)):
-        if tol is not None and not (isinstance(tol, int | float) and 0 < tol < 1):
-            raise ValueError(f"{name} must be a number in (0, 1), got {tol!r}")
-    max_steps = check_int("max_steps", max_steps)
+    tolerances = tolerance_options(tolerances)
     check_choice("method", method, ("ode", "exact"))
     if method == "exact":
         if is_traced(j):
@@ -206,8 +198,9 @@ def endurance_time(
                 "hold endurance time; use method='ode'"
             )
         return et
-    rtol, atol = default_tolerances(rtol, atol)
+    rtol, atol = tolerances.resolved()
+    max_steps = DEFAULT_MAX_STEPS if tolerances.max_steps is None else tolerances.max_steps
     adjoint = diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint
     return endurance_time_compiled(
-        model, jnp.asarray(j), f, float(horizon), rtol, atol, int(max_steps), adjoint
+        model, jnp.asarray(j), f, float(horizon), rtol, atol, max_steps, adjoint
     )

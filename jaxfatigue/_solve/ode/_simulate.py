@@ -44,7 +44,6 @@ from ..._task._trajectory import (
 from ..._validation import (
     check,
     check_int,
-    default_tolerances,
     is_traced,
     positive,
     warn_if_float32,
@@ -63,6 +62,7 @@ from ..periodic._periodic import periodic_summary_unchecked, reach_checked
 from ..piecewise import _compartment_path as _cp
 from ..samples._phase_samples import MAX_ROOTS, NODES, PIECES
 from ..samples._quadrature import sign_scans, torque_zeros
+from ._tolerances import Tolerances, tolerance_options
 
 
 class PointState(eqx.Module):
@@ -449,9 +449,7 @@ def simulate(
     assignment: Assignment | None = None,
     samples_per_phase: int = 65,
     max_phases: int | None = None,
-    rtol: float | None = None,
-    atol: float | None = None,
-    max_steps: int | None = None,
+    tolerances: Tolerances | None = None,
     range_of_motion: RangeOfMotion | bool | None = None,
     in_graph_checks: bool | None = None,
     adjoint: diffrax.AbstractAdjoint | None = None,
@@ -499,12 +497,11 @@ def simulate(
     - `samples_per_phase`: time-series samples per phase, ≥ 2 (static).
     - `max_phases`: static number of phases to allocate; default: the task's own count
       (needs concrete durations — pass it when durations are traced or vmapped).
-    - `rtol`, `atol`: diffrax step-size tolerances (default 1e-10 with float64 enabled,
-      1e-6 in float32).
-    - `max_steps`: solver step budget (default `32 × max_phases + 1024`, plus
-      `model.steps_per_second × duration` for stiff models such as the 3CC; when the
-      duration is traced, e.g. a `Task` built inside your `jit`, that term is unknown: a
-      warning says so, and a stiff model then needs `max_steps` given).
+    - `tolerances`: the solver's [`jaxfatigue.Tolerances`][] (`rtol`, `atol`, `max_steps`;
+      default: 1e-10 in float64 and a step budget sized to the work). When the duration is
+      traced (e.g. a `Task` built inside your `jit`) the budget cannot include a stiff
+      model's steps per second of work: a warning says so, and such a model then needs
+      `max_steps` given.
     - `range_of_motion`: the joints' [`jaxfatigue.RangeOfMotion`][] (default `None`: the
       AAOS ranges); a hand path that needs a posture outside it raises a
       `RangeOfMotionWarning` naming the joint, its angle and the limit (the model still
@@ -523,8 +520,8 @@ def simulate(
       `r_rule="rest"` (every preset), the exact piecewise-linear engine: each regime of the
       controller solved in closed form on the phase's pieces, the switches between them
       located (agrees with a tight diffrax solve to ~1e-9 relative; an 8-h shift in well
-      under a second instead of minutes; `rtol`, `atol`, `max_steps`, `adjoint` are then
-      unused). Default `"auto"`: `"piecewise"` where it applies, else `"ode"`.
+      under a second instead of minutes; `tolerances` and `adjoint` are then unused).
+      Default `"auto"`: `"piecewise"` where it applies, else `"ode"`.
     - `throw`: whether a problem found inside the engine (Γ_MVC ≤ 0 on the path, a failed
       solve, a case beyond the piecewise engine) raises (default), or is returned in
       `summary.result` (a [`jaxfatigue.RESULTS`][] item) for the caller to handle, as a
@@ -546,9 +543,7 @@ def simulate(
     """
     mode, mvc = assignment_options(assignment)
     warn_if_float32()
-    o = simulation_options(
-        task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps
-    )
+    o = simulation_options(task, operator, model, strength, mode, mvc, max_phases, tolerances)
     check_range_of_motion(o, range_of_motion)
     samples_per_phase = check_int("samples_per_phase", samples_per_phase, minimum=2)
     method = resolve_method(o.model, method, o.task)
@@ -580,9 +575,7 @@ def check_inputs(
     strength: AbstractStrength | None = None,
     assignment: Assignment | None = None,
     max_phases: int | None = None,
-    rtol: float | None = None,
-    atol: float | None = None,
-    max_steps: int | None = None,
+    tolerances: Tolerances | None = None,
     range_of_motion: RangeOfMotion | bool | None = None,
 ) -> dict:
     """Check the inputs of [`jaxfatigue.simulate`][] without simulating: every eager check
@@ -591,17 +584,16 @@ def check_inputs(
 
     **Arguments:** as for `simulate` (concrete values).
 
-    **Returns:** the options `simulate` would use, `{"max_phases", "max_steps", "rtol",
-    "atol"}`: pass them on when calling it with traced inputs.
+    **Returns:** the options `simulate` would use, `{"max_phases", "tolerances"}` (the
+    [`jaxfatigue.Tolerances`][] with every default filled in): pass them on when calling it
+    with traced inputs.
 
     **Raises:** the `ValueError`s of `simulate`; warns as it does.
     """
     mode, mvc = assignment_options(assignment)
-    o = simulation_options(
-        task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps
-    )
+    o = simulation_options(task, operator, model, strength, mode, mvc, max_phases, tolerances)
     check_range_of_motion(o, range_of_motion)
-    return {"max_phases": o.n, "max_steps": o.max_steps, "rtol": o.rtol, "atol": o.atol}
+    return {"max_phases": o.n, "tolerances": Tolerances(o.rtol, o.atol, o.max_steps)}
 
 
 def check_range_of_motion(o: "_Options", range_of_motion, *, stacklevel: int = 4) -> None:
@@ -625,10 +617,9 @@ class _Options(eqx.Module):
     traced: bool  # whether an input is traced: checks must then be compiled in
 
 
-def simulation_options(
-    task, operator, model, strength, mode, mvc, max_phases, rtol, atol, max_steps
-):
+def simulation_options(task, operator, model, strength, mode, mvc, max_phases, tolerances):
     """Defaults and eager checks shared by `simulate` and `capacity_at`."""
+    tolerances = tolerance_options(tolerances)
     task, operator, model, strength = default_inputs(task, operator, model, strength)
     durations_known = not is_traced((task.t_push, task.t_pull, task.duration, task.rest_duration))
     needed = check_phase_count(task) if durations_known else None
@@ -645,11 +636,7 @@ def simulation_options(
     # checked inside the compiled program).
     if not is_traced((task.p0, task.pf, operator.arm)):
         check_path_reachable(task.p0, task.pf, operator.arm)
-    for name, tol in (("rtol", rtol), ("atol", atol)):
-        if tol is not None and not (isinstance(tol, int | float) and 0 < tol < 1):
-            raise ValueError(f"{name} must be a number in (0, 1), got {tol!r}")
-    if max_steps is not None:
-        max_steps = check_int("max_steps", max_steps)
+    max_steps = tolerances.max_steps
     if max_steps is None:
         stiff = float(model.steps_per_second)
         seconds = 0.0 if stiff == 0 or is_traced(task.duration) else float(task.duration)
@@ -657,14 +644,14 @@ def simulation_options(
             warnings.warn(
                 f"simulate: the task's duration is traced, so the default max_steps "
                 f"({32 * n + 1024}) cannot include {type(model).__name__}'s "
-                f"{stiff:g} steps per second of work; pass max_steps (about "
-                f"{stiff:g} × duration + {32 * n + 1024}) if the solve stops with "
+                f"{stiff:g} steps per second of work; pass tolerances=Tolerances(max_steps=...) "
+                f"(about {stiff:g} × duration + {32 * n + 1024}) if the solve stops with "
                 "'maximum number of solver steps'",
                 stacklevel=3,
             )
         steps = 32 * n + 1024 + math.ceil(stiff * seconds)
     else:
         steps = int(max_steps)
-    rtol, atol = default_tolerances(rtol, atol)
+    rtol, atol = tolerances.resolved()
     traced = is_traced((task, operator, model, strength))
     return _Options(task, operator, model, strength, n, rtol, atol, steps, traced)
