@@ -135,10 +135,15 @@ def test_ctrl_c_during_the_renames_lands_after_them(tmp_path, monkeypatch):
 
     monkeypatch.setattr(os, "replace", replace_then_ctrl_c)
     before = len(_io.committed_outputs())
-    with pytest.raises(KeyboardInterrupt):
-        with _io.output_transaction():
-            write_text(csv, "new\n")
-            write_text(units, "new units\n")
+    # Python's own Ctrl-C handler, whatever a test before this one in the worker left.
+    outer = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with _io.output_transaction():
+                write_text(csv, "new\n")
+                write_text(units, "new units\n")
+    finally:
+        signal.signal(signal.SIGINT, outer)
     # both were replaced (never a new CSV beside the old units), and the record says so
     assert (csv.read_text(), units.read_text()) == ("new\n", "new units\n")
     assert _io.committed_outputs()[before:] == [csv, units]
