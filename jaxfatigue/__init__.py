@@ -28,7 +28,6 @@ from ._fit._fit import FitResult as FitResult
 from ._fit._fit import fit as fit
 from ._hierarchical._fit_population import fit_population as fit_population
 from ._hierarchical._independent import independent_fits as independent_fits
-from ._hierarchical._result import EnduranceCurves as EnduranceCurves
 from ._hierarchical._result import PopulationFit as PopulationFit
 from ._hierarchical._result import Posterior as Posterior
 from ._layout import LayoutResult as LayoutResult

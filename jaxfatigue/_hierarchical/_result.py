@@ -15,7 +15,8 @@ QUANTILES = (0.025, 0.5, 0.975)
 
 
 class EnduranceCurves(eqx.Module):
-    """Posterior-predictive endurance curves, per joint with data (`joints`, static):
+    """Posterior-predictive endurance curves, per joint with data (`joints`, static); a
+    part of [`jaxfatigue.PopulationFit`][] (`curves`), documented there:
 
     - `relative_load`: the grid of f, `(F,)`;
     - `median`: the endurance time (s) of the population-median subject, `exp(μ)`, its
@@ -43,7 +44,12 @@ class PopulationFit(eqx.Module):
     - `divergences`: divergent transitions after warm-up, all chains.
     - `r_hat`, `ess_bulk`: `{site: array}` for `mu_*`, `sigma_*`, `tau` (scalars) and
       `theta_*` (per subject), rank-normalised split R-hat and bulk ESS.
-    - `curves`: [`jaxfatigue.EnduranceCurves`][] (endurance data), else `None`.
+    - `curves` (endurance data, else `None`): the posterior-predictive endurance curves
+      per joint with data, an `EnduranceCurves` with `joints` (static), `relative_load`
+      (the grid of f, `(F,)`), `median` (the endurance time, s, of the population-median
+      subject `exp(μ)`: its 2.5 %, 50 % and 97.5 % posterior quantiles, `(J, 3, F)`) and
+      `predictive` (a new measurement of a new subject, `θ = exp(μ + σ ε)` times
+      `exp(τ ε')`: the same quantiles, `(J, 3, F)`).
     - `priors` (static): each hyperprior as text.
     """
 
