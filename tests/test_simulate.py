@@ -22,7 +22,7 @@ def test_paper_elbow_displacements_within_1cm(which, want):
 
 @pytest.mark.slow
 def test_summary_is_consistent_with_the_series():
-    sim = jf.simulate(SHORT, model=jf.Ma2009(3.0, 3.0), samples_per_phase=17)
+    sim = jf.simulate(SHORT, model=jf.Ma2009(3.0, 3.0), samples_per_phase=5)
     s = sim.summary
     np.testing.assert_allclose(s.mvc_initial, sim.cem[0])
     np.testing.assert_allclose(s.cem_final, sim.cem[-1])
@@ -39,8 +39,9 @@ def test_summary_is_consistent_with_the_series():
 
 @pytest.mark.slow
 def test_constant_mvc_fatigues_more():
-    var = jf.simulate(SHORT, samples_per_phase=17)
-    const = jf.simulate(SHORT, assignment=jf.Assignment(mvc="constant"), samples_per_phase=17)
+    # (5 samples per phase, as the other 20-s tasks here: one compiled program for all)
+    var = jf.simulate(SHORT, samples_per_phase=5)
+    const = jf.simulate(SHORT, assignment=jf.Assignment(mvc="constant"), samples_per_phase=5)
     mvc = np.asarray(const.mvc)
     np.testing.assert_allclose(mvc, np.broadcast_to(mvc[:1], mvc.shape))  # constant in time
     np.testing.assert_allclose(mvc[0, :, 0], mvc[0, :, 1])  # both groups of a joint
