@@ -257,5 +257,5 @@ def test_a_traced_duration_warns_that_a_stiff_models_budget_needs_max_steps():
         task = jf.Task(duration=d)
         return jf.simulate(task, model=model, max_phases=4, method="ode").summary.cem_final
 
-    with pytest.warns(UserWarning, match="pass max_steps"):
+    with pytest.warns(UserWarning, match=r"pass tolerances=Tolerances\(max_steps=\.\.\.\)"):
         jax.eval_shape(f, 10.0)
