@@ -11,6 +11,13 @@ from jaxfatigue._io import check_output_dir, check_output_file, write_text
 from jaxfatigue.cli._main import interrupt_message
 
 
+def _write_new_pair(csv, units):
+    """Replace the CSV and its units file together, in one output transaction."""
+    with _io.output_transaction():
+        write_text(csv, "new\n")
+        write_text(units, "new units\n")
+
+
 def test_atomic_write_replaces_only_when_complete(tmp_path):
     target = tmp_path / "out.csv"
     target.write_text("old\n")
@@ -101,9 +108,7 @@ def test_a_transaction_replaces_its_files_together_or_not_at_all(tmp_path):
     assert (csv.read_text(), units.read_text()) == ("old\n", "old units\n")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.csv", "r.csv.units.json"]
     before = len(_io.committed_outputs())
-    with _io.output_transaction():
-        write_text(csv, "new\n")
-        write_text(units, "new units\n")
+    _write_new_pair(csv, units)
     assert (csv.read_text(), units.read_text()) == ("new\n", "new units\n")
     assert _io.committed_outputs()[before:] == [csv, units]
 
@@ -115,9 +120,7 @@ def test_an_interrupt_swallowed_earlier_stops_the_commit(tmp_path):
     _io.request_interrupt()
     try:
         with pytest.raises(KeyboardInterrupt):
-            with _io.output_transaction():
-                write_text(csv, "new\n")
-                write_text(units, "new units\n")
+            _write_new_pair(csv, units)
     finally:
         _io.clear_interrupt()
     assert (csv.read_text(), units.read_text()) == ("old\n", "old units\n")
@@ -139,9 +142,7 @@ def test_ctrl_c_during_the_renames_lands_after_them(tmp_path, monkeypatch):
     outer = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         with pytest.raises(KeyboardInterrupt):
-            with _io.output_transaction():
-                write_text(csv, "new\n")
-                write_text(units, "new units\n")
+            _write_new_pair(csv, units)
     finally:
         signal.signal(signal.SIGINT, outer)
     # both were replaced (never a new CSV beside the old units), and the record says so
